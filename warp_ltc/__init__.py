@@ -1,0 +1,1 @@
+"""Analytic direct lighting with Linearly Transformed Cosines, and its reference path tracer."""
