@@ -63,11 +63,15 @@ class Light:
     path: str
     kind: LightKind
     radiance: tuple  # emitted radiance (RGB), UsdLux semantics applied
-    xform: np.ndarray  # (4, 4) local to world, column-vector convention (p_w = M @ p_l)
-    width: float = 0.0  # RectLight
-    height: float = 0.0  # RectLight
+    # (4, 4) rigid local-to-world (rotation + translation, column vectors: p_w = M @ p_l).
+    # The loader factors any scale of the prim's transform into the sizes below, which are
+    # therefore in world units.
+    xform: np.ndarray
+    width: float = 0.0  # RectLight, along local X
+    height: float = 0.0  # RectLight, along local Y
     radius: float = 0.0  # Disk, Sphere, Cylinder
     length: float = 0.0  # Cylinder, along local X
+    two_sided: bool = False  # Rect/Disk emit towards local -Z only unless this is set
     mesh: int = -1  # MESH: index into Scene.meshes
     texture: np.ndarray | None = None  # DOME: (H, W, 3) lat-long radiance, or None for constant
 
