@@ -73,7 +73,10 @@ class Light:
     length: float = 0.0  # Cylinder, along local X
     two_sided: bool = False  # Rect/Disk emit towards local -Z only unless this is set
     mesh: int = -1  # MESH: index into Scene.meshes
-    texture: np.ndarray | None = None  # DOME: (H, W, 3) lat-long radiance, or None for constant
+    # DOME: (H, W, 3) lat-long radiance, or None for constant. Already multiplied by radiance
+    # (do not multiply again); orientation in usd_scenes/load_lights.py (OpenEXR lat-long,
+    # +Y pole in the dome's local frame, row 0 = top).
+    texture: np.ndarray | None = None
 
 
 @dataclass
@@ -96,6 +99,7 @@ class Camera:
     horizontal_aperture: float = 20.955
     vertical_aperture: float = 15.2908
     clipping_range: tuple = (0.01, 1.0e6)
+    projection: str = "perspective"  # UsdGeomCamera projection: "perspective" | "orthographic"
 
 
 @dataclass

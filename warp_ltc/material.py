@@ -1,0 +1,57 @@
+"""UsdPreviewSurface as one BSDF: Lambert diffuse plus Schlick-Fresnel GGX, added without
+energy coupling, so that the analytic methods (diffuse form factor + LTC specular) integrate
+exactly the same function as the path tracer. Directions are in the local shading frame."""
+
+import warp as wp
+
+from usd_scenes.device import MaterialData
+from .ggx import ggx_eval, ggx_pdf, ggx_sample, fresnel_schlick
+from .lambert import lambert_eval, lambert_pdf, lambert_sample
+from .sampling import luminance
+
+
+@wp.struct
+class BSDFSample:
+    wi: wp.vec3
+    f: wp.vec3  # BSDF value (without the cosine)
+    pdf: float  # solid-angle density of the mixture; 0 marks a failed sample
+
+
+@wp.func
+def specular_probability(m: MaterialData, wo: wp.vec3) -> float:
+    """Pick the GGX lobe in proportion to its Fresnel-weighted share, never starving a lobe."""
+    s = luminance(fresnel_schlick(m.f0, wo[2]))
+    d = luminance(m.diffuse)
+    if d <= 0.0:
+        return 1.0
+    if s <= 0.0:
+        return 0.0
+    return wp.clamp(s / (s + d), 0.1, 0.9)
+
+
+@wp.func
+def preview_eval(m: MaterialData, wo: wp.vec3, wi: wp.vec3) -> wp.vec3:
+    if wo[2] <= 0.0 or wi[2] <= 0.0:
+        return wp.vec3(0.0, 0.0, 0.0)
+    h = wp.normalize(wo + wi)
+    spec = fresnel_schlick(m.f0, wp.dot(wo, h)) * ggx_eval(wo, wi, m.alpha_x, m.alpha_y)
+    return m.diffuse * lambert_eval(wo, wi) + spec
+
+
+@wp.func
+def preview_pdf(m: MaterialData, wo: wp.vec3, wi: wp.vec3) -> float:
+    ps = specular_probability(m, wo)
+    return ps * ggx_pdf(wo, wi, m.alpha_x, m.alpha_y) + (1.0 - ps) * lambert_pdf(wo, wi)
+
+
+@wp.func
+def preview_sample(m: MaterialData, wo: wp.vec3, u0: float, u1: float, u2: float) -> BSDFSample:
+    s = BSDFSample()
+    ps = specular_probability(m, wo)
+    if u0 < ps:
+        s.wi = ggx_sample(wo, m.alpha_x, m.alpha_y, u1, u2)
+    else:
+        s.wi = lambert_sample(u1, u2)
+    s.pdf = preview_pdf(m, wo, s.wi)
+    s.f = preview_eval(m, wo, s.wi)
+    return s

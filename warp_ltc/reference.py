@@ -1,0 +1,162 @@
+"""Reference path tracer: the unbiased ground truth for every analytic method.
+
+Next-event estimation from every light type (solid-angle sampling for rectangles and
+spheres) combined with BSDF sampling by the power heuristic; lights found by BSDF rays count
+with their MIS weight. Russian roulette from the fourth vertex on. `max_depth = 1` is direct
+lighting only, exactly what the analytic methods compute.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import warp as wp
+
+from usd_scenes.device import DeviceScene, SceneData
+from .camera import CameraData, camera_data, camera_ray_dir
+from .emitters import (
+    DOME, MESH, dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf,
+    mesh_light_pdf, sample_one_light, upper_bound,
+)
+from .light_sampling import INF
+from .material import preview_eval, preview_pdf, preview_sample
+from .sampling import power_heuristic
+from .surface import SurfaceHit, spawn_origin, surface_hit, to_local, to_world
+
+MIS_BOTH = 0  # light sampling + BSDF sampling, power heuristic
+MIS_LIGHT_ONLY = 1
+MIS_BSDF_ONLY = 2
+RR_START = 3
+
+
+@wp.func
+def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: wp.vec4, mis_mode: int) -> wp.vec3:
+    """One light sample, MIS-weighted, for a surface hit (Warp funcs take the RNG state by
+    value, so the caller passes the uniforms)."""
+    li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
+    s_p = spawn_origin(hit)
+    ls = sample_one_light(scene, li, s_p, u[1], u[2], u[3])
+    if ls.pdf <= 0.0 or wp.dot(ls.wi, hit.ng) <= 0.0:
+        return wp.vec3(0.0, 0.0, 0.0)
+    m = scene.materials[m_idx]
+    wi = to_local(hit, ls.wi)
+    f = preview_eval(m, wo, wi)
+    if f[0] + f[1] + f[2] <= 0.0:
+        return wp.vec3(0.0, 0.0, 0.0)
+    t_max = wp.where(ls.dist >= INF, INF, ls.dist * (1.0 - 1.0e-5))
+    if wp.mesh_query_ray_anyhit(scene.mesh, s_p, ls.wi, t_max):
+        return wp.vec3(0.0, 0.0, 0.0)
+    pdf_l = light_select_pdf(scene, li) * ls.pdf
+    w = float(1.0)
+    if mis_mode == MIS_BOTH:
+        w = power_heuristic(pdf_l, preview_pdf(m, wo, wi))
+    return wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l)
+
+
+@wp.kernel
+def pt_kernel(
+    scene: SceneData, cam: CameraData, width: int, height: int, spp_total: int, sample0: int,
+    samples: int, seed: int, max_depth: int, mis_mode: int,
+    accum: wp.array[wp.vec3], rays: wp.array[wp.int64], rejected: wp.array[wp.int32],
+):
+    pix = wp.tid()
+    px = pix % width
+    py = pix // width
+    total = wp.vec3(0.0, 0.0, 0.0)
+    nrays = int(0)
+    for s in range(samples):
+        rng = wp.rand_init(seed, pix * spp_total + sample0 + s)
+        d = camera_ray_dir(cam, float(px) + wp.randf(rng), float(py) + wp.randf(rng), width, height)
+        cos_f = wp.dot(d, cam.forward)
+        o = cam.origin + (cam.near / cos_f) * d
+        t_far = (cam.far - cam.near) / cos_f
+        L = wp.vec3(0.0, 0.0, 0.0)
+        beta = wp.vec3(1.0, 1.0, 1.0)
+        pdf_prev = float(0.0)
+        for bounce in range(max_depth + 1):
+            # Weight of emitters found by this ray: 1 for camera rays, else MIS or strategy.
+            use_mis = wp.where(bounce > 0 and mis_mode == MIS_BOTH, 1, 0)
+            skip_emit = bounce > 0 and mis_mode == MIS_LIGHT_ONLY
+            q = wp.mesh_query_ray(scene.mesh, o, d, wp.where(bounce == 0, t_far, INF))
+            nrays += 1
+            t_hit = wp.where(q.result, q.t, INF)
+            if not skip_emit:
+                L += wp.cw_mul(beta, emission_along_ray(scene, o, d, t_hit, pdf_prev, use_mis))
+            if not q.result:
+                if scene.dome >= 0 and not skip_emit:
+                    w = float(1.0)
+                    if use_mis != 0:
+                        w = power_heuristic(pdf_prev, light_select_pdf(scene, scene.dome) * dome_pdf(scene, d))
+                    L += wp.cw_mul(beta, dome_radiance(scene, d)) * w
+                break
+            hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
+            li = scene.tri_light[q.face]
+            if li >= 0 and not skip_emit and (hit.front == 1 or scene.lights[li].two_sided != 0):
+                w = float(1.0)
+                if use_mis != 0:
+                    w = power_heuristic(pdf_prev, light_select_pdf(scene, li) * mesh_light_pdf(scene.lights[li], d, q.t, hit.ng))
+                L += wp.cw_mul(beta, scene.lights[li].radiance) * w
+            if bounce == max_depth:
+                break
+            wo = to_local(hit, -d)
+            m_idx = scene.tri_material[q.face]
+            p = spawn_origin(hit)
+            if scene.num_lights > 0 and mis_mode != MIS_BSDF_ONLY:
+                u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
+                L += wp.cw_mul(beta, direct_light(scene, hit, m_idx, wo, u, mis_mode))
+                nrays += 1
+            bs = preview_sample(scene.materials[m_idx], wo, wp.randf(rng), wp.randf(rng), wp.randf(rng))
+            wi = to_world(hit, bs.wi)
+            if bs.pdf <= 0.0 or wp.dot(wi, hit.ng) <= 0.0:
+                break
+            beta = wp.cw_mul(beta, bs.f) * (bs.wi[2] / bs.pdf)
+            pdf_prev = bs.pdf
+            if bounce + 1 >= RR_START:
+                survive = wp.min(wp.max(wp.max(beta[0], beta[1]), beta[2]), 1.0)
+                if wp.randf(rng) >= survive:
+                    break
+                beta = beta / survive
+            o = p
+            d = wi
+        if wp.isfinite(L):
+            total += L
+        else:
+            wp.atomic_add(rejected, 0, 1)
+    accum[pix] = accum[pix] + total
+    rays[pix] = rays[pix] + wp.int64(nrays)
+
+
+def render_pt(
+    dscene: DeviceScene, camera, width: int, height: int, spp: int = 16, seed: int = 0,
+    max_depth: int = 8, mis_mode: int = MIS_BOTH, progress: bool = True, samples_per_launch: int = 1,
+) -> tuple[np.ndarray, dict]:
+    """Progressively accumulate `spp` samples per pixel; returns the (H, W, 3) mean and stats."""
+    from tqdm.auto import tqdm
+
+    device = dscene.device
+    n = width * height
+    accum = wp.zeros(n, dtype=wp.vec3, device=device)
+    rays = wp.zeros(n, dtype=wp.int64, device=device)
+    rejected = wp.zeros(1, dtype=wp.int32, device=device)
+    cam = camera_data(camera, width, height)
+    t0 = time.perf_counter()
+    bar = tqdm(total=spp, unit="spp", desc="pt", disable=not progress, leave=False)
+    done = 0
+    while done < spp:
+        k = min(samples_per_launch, spp - done)
+        wp.launch(pt_kernel, dim=n, device=device, inputs=[
+            dscene.data, cam, width, height, spp, done, k, seed, max_depth, mis_mode, accum, rays, rejected,
+        ])
+        done += k
+        bar.update(k)
+    wp.synchronize_device(device)
+    bar.close()
+    seconds = time.perf_counter() - t0
+    img = (accum.numpy() / float(spp)).reshape(height, width, 3).astype(np.float32)
+    total_rays = int(rays.numpy().sum())
+    stats = {
+        "seconds": seconds, "rays": total_rays, "rays_per_second": total_rays / max(seconds, 1e-12),
+        "samples_per_second": n * spp / max(seconds, 1e-12), "rejected_samples": int(rejected.numpy()[0]),
+    }
+    return img, stats
