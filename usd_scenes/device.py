@@ -251,7 +251,7 @@ def upload(scene: Scene, device: str | None = None) -> DeviceScene:
     d.dome_conditional = arr(np.asarray(cond, np.float32), float)
     radius = _scene_radius(scene)
     d.scene_radius = radius
-    d.ray_eps = 1.0e-4 * radius
+    d.ray_eps = 1.0e-6 * radius
     has_aniso = any(m.anisotropic for m in scene.materials if m.kind == MaterialKind.PREVIEW)
     stats = {"triangles": int(len(tris)), "lights": len(records), "emitting_triangles": len(emit_tris)}
     return DeviceScene(d, mesh, device, has_aniso, bool(scene.curves), stats)

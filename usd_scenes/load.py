@@ -17,9 +17,12 @@ load_util.
 from __future__ import annotations
 
 import os
+import re
+import sys
+import types
 
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdLux, UsdShade
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdLux
 
 from .errors import SceneError
 from .load_camera import default_camera, read_camera, settings_camera_and_resolution
@@ -51,15 +54,20 @@ def open_stage(path: str) -> Usd.Stage:
         raise SceneError(file, "/", "-", f"cannot open stage: {_first_line(e)}") from e
     if stage is None:
         raise SceneError(file, "/", "-", "cannot open stage")
+    # A reference or sublayer that cannot be opened is a broken scene, not a partial one.
     errors = stage.GetCompositionErrors() if hasattr(stage, "GetCompositionErrors") else []
     if errors:
-        raise SceneError(file, str(errors[0].GetSite() if hasattr(errors[0], "GetSite") else "/"),
-                         "-", f"composition error: {errors[0]}")
+        site = getattr(errors[0], "rootSite", None)
+        prim = str(getattr(site, "path", "/") or "/")
+        raise SceneError(file, prim, "references/sublayers", f"composition error: {errors[0]}")
     return stage
 
 
 def _first_line(e: Exception) -> str:
+    # Tf errors start with the C++ function and source location; keep the parser's message.
     text = " ".join(str(e).split())
+    text = re.sub(r"Error in '.*?' at line \d+ in file \S+ : ", "", text)
+    text = re.sub(r"pxrInternal_v\w+::", "", text).strip("' ")
     return text[:300]
 
 
@@ -150,3 +158,15 @@ def load_stage(path: str) -> Scene:
         warn(f"{file}: skipped {len(scene.skipped)} unsupported item(s):\n  "
              + "\n  ".join(scene.skipped))
     return scene
+
+
+class _CallableModule(types.ModuleType):
+    """Importing this submodule rebinds the package attribute `usd_scenes.load` from the
+    public function to this module (Python sets parent.child on first import). Making the
+    module callable keeps `usd_scenes.load(path)` working either way."""
+
+    def __call__(self, path: str) -> Scene:
+        return load_stage(path)
+
+
+sys.modules[__name__].__class__ = _CallableModule

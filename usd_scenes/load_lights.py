@@ -10,10 +10,11 @@ symmetric in X) so the emitting side is kept.
 Dome. Light.xform is the dome prim's world rotation. In the dome's local frame the lat-long
 texture follows the OpenEXR convention that UsdLux adopts: +Y is the top pole; a direction
 d has latitude asin(d.y) and longitude atan2(d.x, d.z); texel column u = (pi - lon) / (2 pi)
-(times W), row v = (pi/2 - lat) / pi (times H), row 0 = top (+Y). DomeLight_1 with poleAxis
-"Z" (or "scene" on a Z-up stage) is pre-rotated so its pole is +Z. Light.texture already
-includes Light.radiance (color x intensity x 2^exposure x colour temperature); normalize has
-no effect on a dome.
+(times W), row v = (pi/2 - lat) / pi (times H), row 0 = top (+Y); see latlong_uv. So +Z
+is the image centre and +X is a quarter of the way across. DomeLight_1 with poleAxis "Z" (or
+"scene" on a Z-up stage) is pre-rotated so its pole is +Z. Light.texture holds the raw texels;
+the emitted radiance is texel x Light.radiance (color x intensity x 2^exposure x colour
+temperature). normalize has no effect on a dome.
 
 Mesh lights (MeshLightAPI) have their normalize area computed from the mesh's world area.
 """
@@ -24,7 +25,7 @@ import math
 import os
 
 import numpy as np
-from pxr import Sdf, Usd, UsdLux
+from pxr import Usd, UsdLux
 
 from .load_util import Ctx, split_rigid, warn, world_matrix
 from .scene import Light, LightKind
@@ -75,13 +76,13 @@ def _shape(ctx: Ctx, prim: Usd.Prim, kind: LightKind, s: np.ndarray, light: Ligh
     """Fill world-unit sizes; return the world-space emitting area."""
     path = prim.GetPath()
     if kind == LightKind.RECT:
-        light.width = _size(ctx, prim, "inputs:width", 1.0) * s[0]
-        light.height = _size(ctx, prim, "inputs:height", 1.0) * s[1]
+        light.width = float(_size(ctx, prim, "inputs:width", 1.0) * s[0])
+        light.height = float(_size(ctx, prim, "inputs:height", 1.0) * s[1])
         return light.width * light.height
     if kind == LightKind.DISK:
         if abs(s[0] - s[1]) > 1e-4 * max(s[0], s[1]):
             warn(f"{ctx.file}: {path}: non-uniform scale of a DiskLight; using sqrt(sx*sy)")
-        light.radius = _size(ctx, prim, "inputs:radius", 0.5) * math.sqrt(s[0] * s[1])
+        light.radius = _size(ctx, prim, "inputs:radius", 0.5) * math.sqrt(float(s[0] * s[1]))
         return math.pi * light.radius ** 2
     if kind == LightKind.SPHERE:
         if np.ptp(s) > 1e-4 * s.max():
@@ -91,8 +92,8 @@ def _shape(ctx: Ctx, prim: Usd.Prim, kind: LightKind, s: np.ndarray, light: Ligh
     if kind == LightKind.CYLINDER:
         if abs(s[1] - s[2]) > 1e-4 * max(s[1], s[2]):
             warn(f"{ctx.file}: {path}: non-uniform cross-section scale of a CylinderLight")
-        light.length = _size(ctx, prim, "inputs:length", 1.0) * s[0]
-        light.radius = _size(ctx, prim, "inputs:radius", 0.5) * math.sqrt(s[1] * s[2])
+        light.length = float(_size(ctx, prim, "inputs:length", 1.0) * s[0])
+        light.radius = _size(ctx, prim, "inputs:radius", 0.5) * math.sqrt(float(s[1] * s[2]))
         return 2.0 * math.pi * light.radius * light.length  # UsdLux: the caps do not emit
     return 0.0
 
@@ -104,16 +105,17 @@ def _read_exr(ctx: Ctx, prim: Usd.Prim, path: str) -> np.ndarray:
     if not os.path.isfile(path):
         raise ctx.error(prim, attr, f"texture file {path!r} not found")
     try:
+        # Copy the pixels out while the file is open: leaving the context frees them.
         with OpenEXR.File(path) as f:
-            ch = f.channels()
+            ch = {name: np.array(c.pixels) for name, c in f.channels().items()}
     except Exception as e:  # OpenEXR raises plain exceptions for unreadable files
         raise ctx.error(prim, attr, f"cannot read EXR {path!r}: {e}") from e
     if "RGB" in ch or "RGBA" in ch:
-        img = np.asarray(ch.get("RGB", ch.get("RGBA")).pixels)[..., :3]
+        img = ch.get("RGB", ch.get("RGBA"))[..., :3]
     elif all(c in ch for c in "RGB"):
-        img = np.stack([np.asarray(ch[c].pixels) for c in "RGB"], axis=-1)
+        img = np.stack([ch[c] for c in "RGB"], axis=-1)
     elif "Y" in ch:
-        img = np.repeat(np.asarray(ch["Y"].pixels)[..., None], 3, axis=-1)
+        img = np.repeat(ch["Y"][..., None], 3, axis=-1)
     else:
         raise ctx.error(prim, attr, f"EXR {path!r} has no R, G, B (or Y) channels: {sorted(ch)}")
     img = img.astype(np.float32)
@@ -147,7 +149,14 @@ def _dome(ctx: Ctx, prim: Usd.Prim, light: Light, up_axis: str) -> None:
     if fmt not in ("automatic", "latlong"):
         raise ctx.error(prim, "inputs:texture:format", f"unsupported format {fmt!r} (latlong only)")
     img = _read_exr(ctx, prim, path)
-    light.texture = (img * np.asarray(light.radiance, np.float32)).astype(np.float32)
+    light.texture = img  # raw texels: emitted radiance = texel x light.radiance
+
+
+def latlong_uv(d: np.ndarray) -> np.ndarray:
+    """Reference (u, v) in [0, 1]^2 of unit directions (..., 3) in the dome's local frame."""
+    lat = np.arcsin(np.clip(d[..., 1], -1.0, 1.0))
+    lon = np.arctan2(d[..., 0], d[..., 2])
+    return np.stack([(np.pi - lon) / (2 * np.pi), (np.pi / 2 - lat) / np.pi], axis=-1)
 
 
 def load_light(ctx: Ctx, prim: Usd.Prim, up_axis: str) -> Light:

@@ -73,9 +73,9 @@ class Light:
     length: float = 0.0  # Cylinder, along local X
     two_sided: bool = False  # Rect/Disk emit towards local -Z only unless this is set
     mesh: int = -1  # MESH: index into Scene.meshes
-    # DOME: (H, W, 3) lat-long radiance, or None for constant. Already multiplied by radiance
-    # (do not multiply again); orientation in usd_scenes/load_lights.py (OpenEXR lat-long,
-    # +Y pole in the dome's local frame, row 0 = top).
+    # DOME: (H, W, 3) lat-long texels, or None for constant; emitted = texel x radiance.
+    # Orientation: usd_scenes/load_lights.py (OpenEXR lat-long in the dome's local frame:
+    # +Y pole at row 0, +Z at the image centre, +X a quarter across).
     texture: np.ndarray | None = None
 
 

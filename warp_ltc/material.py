@@ -1,6 +1,10 @@
 """UsdPreviewSurface as one BSDF: Lambert diffuse plus Schlick-Fresnel GGX, added without
 energy coupling, so that the analytic methods (diffuse form factor + LTC specular) integrate
-exactly the same function as the path tracer. Directions are in the local shading frame."""
+exactly the same function as the path tracer. Directions are in the local shading frame.
+
+F0 = 0 switches the specular lobe off: Schlick's (1 - cos)^5 term would otherwise reflect at
+grazing angles, where an index-matched (ior = 1) surface really reflects nothing. It is also
+how a scene asks for a pure Lambertian surface."""
 
 import warp as wp
 
@@ -18,8 +22,15 @@ class BSDFSample:
 
 
 @wp.func
+def has_specular(m: MaterialData) -> bool:
+    return wp.max(wp.max(m.f0[0], m.f0[1]), m.f0[2]) > 0.0
+
+
+@wp.func
 def specular_probability(m: MaterialData, wo: wp.vec3) -> float:
     """Pick the GGX lobe in proportion to its Fresnel-weighted share, never starving a lobe."""
+    if not has_specular(m):
+        return 0.0
     s = luminance(fresnel_schlick(m.f0, wo[2]))
     d = luminance(m.diffuse)
     if d <= 0.0:
@@ -33,9 +44,11 @@ def specular_probability(m: MaterialData, wo: wp.vec3) -> float:
 def preview_eval(m: MaterialData, wo: wp.vec3, wi: wp.vec3) -> wp.vec3:
     if wo[2] <= 0.0 or wi[2] <= 0.0:
         return wp.vec3(0.0, 0.0, 0.0)
-    h = wp.normalize(wo + wi)
-    spec = fresnel_schlick(m.f0, wp.dot(wo, h)) * ggx_eval(wo, wi, m.alpha_x, m.alpha_y)
-    return m.diffuse * lambert_eval(wo, wi) + spec
+    f = m.diffuse * lambert_eval(wo, wi)
+    if has_specular(m):
+        h = wp.normalize(wo + wi)
+        f += fresnel_schlick(m.f0, wp.dot(wo, h)) * ggx_eval(wo, wi, m.alpha_x, m.alpha_y)
+    return f
 
 
 @wp.func

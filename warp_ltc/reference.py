@@ -35,8 +35,9 @@ def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: 
     """One light sample, MIS-weighted, for a surface hit (Warp funcs take the RNG state by
     value, so the caller passes the uniforms)."""
     li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
-    s_p = spawn_origin(hit)
-    ls = sample_one_light(scene, li, s_p, u[1], u[2], u[3])
+    # Sample from the hit itself so the estimate is for that point; only the shadow ray
+    # starts from the offset origin.
+    ls = sample_one_light(scene, li, hit.p, u[1], u[2], u[3])
     if ls.pdf <= 0.0 or wp.dot(ls.wi, hit.ng) <= 0.0:
         return wp.vec3(0.0, 0.0, 0.0)
     m = scene.materials[m_idx]
@@ -45,7 +46,7 @@ def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: 
     if f[0] + f[1] + f[2] <= 0.0:
         return wp.vec3(0.0, 0.0, 0.0)
     t_max = wp.where(ls.dist >= INF, INF, ls.dist * (1.0 - 1.0e-5))
-    if wp.mesh_query_ray_anyhit(scene.mesh, s_p, ls.wi, t_max):
+    if wp.mesh_query_ray_anyhit(scene.mesh, spawn_origin(hit), ls.wi, t_max):
         return wp.vec3(0.0, 0.0, 0.0)
     pdf_l = light_select_pdf(scene, li) * ls.pdf
     w = float(1.0)
@@ -58,12 +59,13 @@ def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: 
 def pt_kernel(
     scene: SceneData, cam: CameraData, width: int, height: int, spp_total: int, sample0: int,
     samples: int, seed: int, max_depth: int, mis_mode: int,
-    accum: wp.array[wp.vec3], rays: wp.array[wp.int64], rejected: wp.array[wp.int32],
+    accum: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3], rays: wp.array[wp.int64], rejected: wp.array[wp.int32],
 ):
     pix = wp.tid()
     px = pix % width
     py = pix // width
     total = wp.vec3(0.0, 0.0, 0.0)
+    total_sq = wp.vec3(0.0, 0.0, 0.0)
     nrays = int(0)
     for s in range(samples):
         rng = wp.rand_init(seed, pix * spp_total + sample0 + s)
@@ -121,9 +123,11 @@ def pt_kernel(
             d = wi
         if wp.isfinite(L):
             total += L
+            total_sq += wp.cw_mul(L, L)
         else:
             wp.atomic_add(rejected, 0, 1)
     accum[pix] = accum[pix] + total
+    accum_sq[pix] = accum_sq[pix] + total_sq
     rays[pix] = rays[pix] + wp.int64(nrays)
 
 
@@ -131,12 +135,15 @@ def render_pt(
     dscene: DeviceScene, camera, width: int, height: int, spp: int = 16, seed: int = 0,
     max_depth: int = 8, mis_mode: int = MIS_BOTH, progress: bool = True, samples_per_launch: int = 1,
 ) -> tuple[np.ndarray, dict]:
-    """Progressively accumulate `spp` samples per pixel; returns the (H, W, 3) mean and stats."""
+    """Progressively accumulate `spp` samples per pixel; returns the (H, W, 3) mean and stats.
+
+    Samples with a non-finite value are dropped and counted in stats["rejected_samples"]."""
     from tqdm.auto import tqdm
 
     device = dscene.device
     n = width * height
     accum = wp.zeros(n, dtype=wp.vec3, device=device)
+    accum_sq = wp.zeros(n, dtype=wp.vec3, device=device)
     rays = wp.zeros(n, dtype=wp.int64, device=device)
     rejected = wp.zeros(1, dtype=wp.int32, device=device)
     cam = camera_data(camera, width, height)
@@ -146,17 +153,21 @@ def render_pt(
     while done < spp:
         k = min(samples_per_launch, spp - done)
         wp.launch(pt_kernel, dim=n, device=device, inputs=[
-            dscene.data, cam, width, height, spp, done, k, seed, max_depth, mis_mode, accum, rays, rejected,
+            dscene.data, cam, width, height, spp, done, k, seed, max_depth, mis_mode, accum, accum_sq, rays, rejected,
         ])
         done += k
         bar.update(k)
     wp.synchronize_device(device)
     bar.close()
     seconds = time.perf_counter() - t0
-    img = (accum.numpy() / float(spp)).reshape(height, width, 3).astype(np.float32)
+    mean = accum.numpy().astype(np.float64) / spp
+    # Per-pixel variance of the mean (for error bars); private key, kept out of --json.
+    var = np.maximum(accum_sq.numpy() / spp - mean * mean, 0.0) / max(spp - 1, 1)
+    img = mean.reshape(height, width, 3).astype(np.float32)
     total_rays = int(rays.numpy().sum())
     stats = {
         "seconds": seconds, "rays": total_rays, "rays_per_second": total_rays / max(seconds, 1e-12),
         "samples_per_second": n * spp / max(seconds, 1e-12), "rejected_samples": int(rejected.numpy()[0]),
+        "_variance_of_mean": var.reshape(height, width, 3),
     }
     return img, stats

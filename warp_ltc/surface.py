@@ -43,7 +43,7 @@ def surface_hit(scene: SceneData, o: wp.vec3, d: wp.vec3, dist: float, tri: int,
     s.b = wp.cross(ns, s.t)
     # Absolute term: a few float32 ulps of the hit's coordinates; relative term: scene size.
     pm = wp.max(wp.max(wp.abs(s.p[0]), wp.abs(s.p[1])), wp.abs(s.p[2]))
-    s.eps = scene.ray_eps + 4.0e-6 * pm
+    s.eps = scene.ray_eps + 2.0e-6 * pm
     return s
 
 

@@ -1,0 +1,75 @@
+"""`warp-render`: parse arguments, call usd_scenes.render, write EXR + PNG, report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="warp-render",
+        description="Render a USD scene with warp-pbr. With no SCENE, renders the bundled default scene.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("scene", nargs="?", default=None, help="USD stage (.usda/.usdc/.usdz); default: the bundled default.usda")
+    p.add_argument("-o", "--output", default="render.exr", help="output EXR path (a PNG preview is written next to it)")
+    p.add_argument("--method", default="auto", help="auto, pt, ltc, ltc-shadow, hair-pt or hair-neural; auto picks the fastest accurate method available for the scene")
+    p.add_argument("--spp", type=int, default=64, help="samples per pixel (stochastic methods)")
+    p.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"), default=None, help="image size; overrides the stage's UsdRender.Settings (default 640 360 when neither is given)")
+    p.add_argument("--device", default=None, help="cpu or cuda:N (default: cuda:0 when available, else cpu)")
+    p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same image on the same device")
+    p.add_argument("--max-depth", type=int, default=8, help="path depth; 1 = direct lighting only")
+    p.add_argument("--beta", type=int, default=5, help="hair-neural: path depth traced before the network takes over")
+    p.add_argument("--exposure", type=float, default=0.0, help="PNG preview exposure in stops (the EXR is never scaled)")
+    p.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--json", action="store_true", help="print a machine-readable summary (method, times, stages run and skipped)")
+    return p
+
+
+def _fail(msg: str) -> int:
+    print(f"warp-render: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    import warp as wp
+
+    wp.config.quiet = True  # keep stdout clean for --json; Warp's banner is not an error
+    from . import default_scene_path, load
+    from .errors import SceneError
+    from .film import write_exr, write_png
+    from .render import MethodUnavailable, RenderOptions, render_with_stats
+
+    if args.spp < 1 or args.max_depth < 1:
+        return _fail(f"--spp and --max-depth must be >= 1 (got {args.spp}, {args.max_depth})")
+    path = args.scene or default_scene_path()
+    opts = RenderOptions(
+        spp=args.spp, seed=args.seed, max_depth=args.max_depth, device=args.device,
+        resolution=tuple(args.resolution) if args.resolution else None, beta=args.beta,
+        progress=not (args.no_progress or args.json),
+    )
+    try:
+        scene = load(path)
+        img, stats = render_with_stats(scene, args.method, opts)
+        out = Path(args.output)
+        write_exr(out, img)
+        if not args.no_preview:
+            write_png(out.with_suffix(".png"), img, args.exposure)
+    except (SceneError, MethodUnavailable, ValueError, OSError, RuntimeError) as e:
+        return _fail(str(e))
+    stats = {k: v for k, v in stats.items() if not k.startswith("_")}
+    stats["output"] = str(out)
+    if args.json:
+        print(json.dumps(stats, indent=2, default=float))
+    else:
+        print(f"{stats['method']} on {stats['device']}: {img.shape[1]}x{img.shape[0]} in {stats['seconds_total']:.2f} s -> {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

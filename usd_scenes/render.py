@@ -1,0 +1,127 @@
+"""`render()`: one entry point over all methods. A method is one registered function.
+
+A method receives the host Scene, its DeviceScene and the RenderOptions, and returns the
+(H, W, 3) image plus a stats dict. `stages` (name -> seconds) and `skipped` (name -> reason)
+in that dict are what `--json` and the benchmarks report.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .scene import Scene
+
+DEFAULT_RESOLUTION = (640, 360)
+
+
+@dataclass
+class RenderOptions:
+    spp: int = 16
+    seed: int = 0
+    max_depth: int = 8
+    device: str | None = None
+    resolution: tuple[int, int] | None = None  # overrides UsdRender.Settings when given
+    beta: int = 5
+    progress: bool = False
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass
+class Method:
+    name: str
+    fn: Callable | None
+    summary: str
+    missing: str = ""  # why it is not available yet
+
+
+class MethodUnavailable(ValueError):
+    pass
+
+
+METHODS: dict[str, Method] = {}
+
+
+def register(name: str, summary: str, missing: str = ""):
+    """Decorator: `@register("pt", "reference path tracing")` over fn(scene, dscene, opts)."""
+
+    def wrap(fn):
+        METHODS[name] = Method(name, None if missing else fn, summary, missing)
+        return fn
+
+    return wrap
+
+
+def _declare_planned():
+    for name, summary, issue in [
+        ("ltc", "analytic LTC direct lighting, unshadowed", 5),
+        ("ltc-shadow", "analytic LTC direct lighting with analytic soft shadows", 6),
+        ("hair-pt", "hair path tracing (Chiang 2016 BSDF)", 7),
+        ("hair-neural", "hair path tracing to depth beta plus an online-trained MLP", 8),
+    ]:
+        if name not in METHODS:
+            METHODS[name] = Method(name, None, summary, f"not available yet (planned in issue {issue})")
+
+
+def _load_methods():
+    from warp_ltc import methods as _ltc_methods  # noqa: F401  (registers pt, ltc...)
+
+    _declare_planned()
+
+
+def resolve_method(name: str, scene: Scene) -> Method:
+    _load_methods()
+    if name == "auto":
+        prefs = ["hair-neural", "hair-pt"] if scene.curves else ["ltc-shadow", "ltc"]
+        for p in prefs + ["pt"]:
+            if METHODS[p].fn is not None:
+                return METHODS[p]
+    if name not in METHODS:
+        raise MethodUnavailable(f"unknown method {name!r}; choose from auto, {', '.join(sorted(METHODS))}")
+    m = METHODS[name]
+    if m.fn is None:
+        raise MethodUnavailable(f"method {name!r} ({m.summary}) is {m.missing}")
+    return m
+
+
+def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOptions | None = None):
+    """Render and return (image, stats). `scene` may be a path to a USD stage."""
+    import warp as wp
+
+    from .device import upload
+
+    opts = opts or RenderOptions()
+    stages: dict[str, float] = {}
+    t0 = time.perf_counter()
+    if isinstance(scene, str):
+        from . import load
+
+        scene = load(scene)
+        stages["load"] = time.perf_counter() - t0
+    m = resolve_method(method, scene)
+    t1 = time.perf_counter()
+    dscene = upload(scene, opts.device)
+    wp.synchronize_device(dscene.device)
+    stages["upload"] = time.perf_counter() - t1
+    img, stats = m.fn(scene, dscene, opts)
+    stats["stages"] = {**stages, **stats.get("stages", {})}
+    stats.setdefault("skipped", {})
+    stats.update(method=m.name, device=dscene.device, scene=scene.source, **dscene.stats)
+    stats["seconds_total"] = time.perf_counter() - t0
+    return img, stats
+
+
+def render(scene: Scene | str, method: str = "auto", spp: int = 16, device: str | None = None, **kwargs) -> np.ndarray:
+    """(H, W, 3) float32 linear RGB; kwargs are RenderOptions fields."""
+    img, _ = render_with_stats(scene, method, RenderOptions(spp=spp, device=device, **kwargs))
+    return img
+
+
+def image_size(scene: Scene, opts: RenderOptions) -> tuple[int, int]:
+    w, h = opts.resolution or scene.resolution or DEFAULT_RESOLUTION
+    if w <= 0 or h <= 0:
+        raise ValueError(f"{scene.source}: resolution must be positive, got {w}x{h}")
+    return int(w), int(h)

@@ -1,0 +1,65 @@
+"""`python -m warp_ltc.fit iso|aniso [--device D] [--seed S] ...`: fit and write a table."""
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import FIT_VERSION, grid
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+PARAM = {
+    "iso": "Heitz 2016: [t, r], sqrt(1 - cos theta_v) = t/63, roughness = r/63, alpha = "
+           "max(roughness^2, 1e-4), cos theta_v >= 1e-3. minv = (a, b, c, d) of "
+           "Minv = [[a, 0, b], [0, 1, 0], [c, 0, d]], view in the xz-plane towards +x.",
+    "aniso": "[i, j, k, l]: roughness_x = i/7, alpha_x = max(roughness_x^2, 1e-4), lambda = "
+             "j/7, alpha_y = max(alpha_x lambda^2, 1e-4), sqrt(1 - cos theta_v) = k/7 "
+             "(cos >= 1e-3), phi_v = l/7 pi/2. minv: aligned 3x3 (det > 0, symmetric top-left "
+             "2x2 block, unit Frobenius norm), alpha_x along +x.",
+}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m warp_ltc.fit", description=__doc__)
+    ap.add_argument("table", choices=["iso", "aniso"])
+    ap.add_argument("--device", default="cpu", help="torch/Warp device: cpu or cuda[:N]")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--iters", type=int, default=None)
+    ap.add_argument("--samples", type=int, default=None,
+                    help="lobe samples per cell (iso: rounded to a square)")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+
+    import torch
+    import warp as wp
+
+    wp.config.quiet = True
+    torch.manual_seed(args.seed)
+    start = time.perf_counter()
+    if args.table == "iso":
+        from .isotropic import fit_table
+        side = int(round(np.sqrt(args.samples or 1024)))
+        tab = fit_table(side=side, iters=args.iters or 300, seed=args.seed, device=args.device)
+    else:
+        from .anisotropic import fit_table
+        tab = fit_table(samples=args.samples or 512, iters=args.iters or 400, seed=args.seed,
+                        device=args.device)
+    seconds = time.perf_counter() - start
+    meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
+            "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),
+            "cpu_count": os.cpu_count(), "load_average_1min": os.getloadavg()[0],
+            "machine": platform.processor() or platform.machine(),
+            "date": time.strftime("%Y-%m-%d %H:%M"), "settings": tab.pop("settings"),
+            "grid_alpha_min": grid.ALPHA_MIN, "grid_cos_min": grid.COS_MIN}
+    out = args.out or DATA / f"ltc_{args.table}.npz"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out, meta=np.array(json.dumps(meta)), **tab)
+    print(f"wrote {out} in {seconds:.1f} s (load average {meta['load_average_1min']:.2f})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""Table parameterisations, shared by the fit, the lookups and the tests.
+
+Isotropic (Heitz 2016): row t, column r of an N x N table,
+    sqrt(1 - cos theta_v) = t / (N - 1),   roughness = r / (N - 1),   alpha = roughness^2.
+Anisotropic (8^4): index (i, j, k, l),
+    roughness_x = i / 7 (alpha_x = roughness_x^2), lambda = j / 7 = sqrt(alpha_y / alpha_x),
+    sqrt(1 - cos theta_v) = k / 7, phi_v = l / 7 * pi / 2.
+Both use roughness-like (square-root) axes because the lobe changes fastest for small alpha.
+"""
+
+import numpy as np
+
+ALPHA_MIN = 1.0e-4  # same clamp as warp_ltc.ggx and the materials
+# The last theta row is grazing (cos = 0), where the lobe is undefined; fit it at this cosine.
+COS_MIN = 1.0e-3
+ISO_N = 64
+ANISO_N = 8
+
+
+def cos_from_t(t: np.ndarray) -> np.ndarray:
+    return np.maximum(1.0 - np.asarray(t, np.float64) ** 2, COS_MIN)
+
+
+def view_dir(cos_theta: np.ndarray, phi: np.ndarray | float = 0.0) -> np.ndarray:
+    """Local-frame view vectors (..., 3) for the given cos(theta_v) and phi_v."""
+    c = np.asarray(cos_theta, np.float64)
+    s = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+    phi = np.broadcast_to(phi, c.shape)
+    return np.stack([s * np.cos(phi), s * np.sin(phi), c], axis=-1)
+
+
+def iso_grid(n: int = ISO_N) -> tuple[np.ndarray, np.ndarray]:
+    """(wo (n, n, 3), alpha (n, n)) indexed [t, r]."""
+    u = np.arange(n) / (n - 1)
+    t, r = np.meshgrid(u, u, indexing="ij")
+    return view_dir(cos_from_t(t)), np.maximum(r * r, ALPHA_MIN)
+
+
+def aniso_alphas(rx: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ax = np.maximum(rx * rx, ALPHA_MIN)
+    return ax, np.maximum(ax * lam * lam, ALPHA_MIN)
+
+
+def aniso_grid(n: int = ANISO_N) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(wo (n,n,n,n,3), alpha_x, alpha_y (n,n,n,n)) indexed [i, j, k, l]."""
+    u = np.arange(n) / (n - 1)
+    rx, lam, t, ph = np.meshgrid(u, u, u, u * (np.pi / 2), indexing="ij")
+    ax, ay = aniso_alphas(rx, lam)
+    return view_dir(cos_from_t(t), ph), ax, ay

@@ -1,0 +1,211 @@
+"""Spherical polygons in the local shading frame (normal +Z): Lambert's form factor, exact
+horizon clipping and LTC evaluation (Heitz et al. 2016, "Real-Time Polygonal-Light Shading with
+Linearly Transformed Cosines").
+
+Vertices are directions from the shading point and need not be unit length: every formula
+here is invariant to scaling a vertex by a positive factor, so polygons are never normalised.
+
+Winding. A polygon integrates positive when it winds counter-clockwise as seen from the
+shading point, i.e. its right-hand normal (v1 - v0) x (v2 - v0) faces the shading point, like
+a front face. Mesh triangles with outward normals are therefore positive where they face the
+point. `light_shapes` always returns positively wound polygons. For a polygon of unknown
+winding take abs() of the result for a two-sided light and max(0, .) for a one-sided one.
+
+Clipping assumes the polygon lies in an open hemisphere (true for any planar polygon and any
+convex body seen from outside), so that each piece of horizon between an exit and the next
+entry is the shorter great-circle arc.
+"""
+
+import warp as wp
+
+MAX_VERTS = 16  # polygons of this many vertices, of any shape, clip exactly into CAPACITY
+CAPACITY = 24  # clipping adds one vertex per below-horizon run: at most 16 + 8
+# Cross products in float64 (products of float32 are exact there): the edge integral then
+# matches a float64 evaluation of the same float32 vertices to 1e-6 relative even for nearly
+# parallel or antiparallel vertices, where a float32 cross product cancels.
+PRECISE_CROSS = True
+
+Vertices = wp.types.matrix(shape=(CAPACITY, 3), dtype=wp.float32)
+
+
+@wp.struct
+class Polygon:
+    v: Vertices  # rows 0..n-1 are the vertices, in order
+    n: wp.int32
+
+
+@wp.struct
+class ClippedLoop:
+    """Running Lambert integral of a closed loop clipped at the horizon, fed one edge at a time
+    in loop order: clipping and integration with no vertex storage (see clipped_loop_edge)."""
+
+    sum: wp.float64  # sum of edge integrals so far; float64 as the terms cancel for small FF
+    exit: wp.vec3  # last point where the loop went below the horizon
+    first_entry: wp.vec3  # an entry seen before any exit; closed against the last exit
+    has_exit: wp.int32
+    has_first_entry: wp.int32
+
+
+@wp.func
+def polygon_empty() -> Polygon:
+    p = Polygon()
+    p.n = 0
+    return p
+
+
+@wp.func
+def polygon_add(p: Polygon, x: wp.vec3) -> Polygon:
+    """Append a vertex; vertices beyond CAPACITY are dropped."""
+    q = p
+    if q.n < CAPACITY:
+        q.v[q.n] = x
+        q.n = q.n + 1
+    return q
+
+
+@wp.func
+def polygon_triangle(a: wp.vec3, b: wp.vec3, c: wp.vec3) -> Polygon:
+    return polygon_add(polygon_add(polygon_add(polygon_empty(), a), b), c)
+
+
+@wp.func
+def cross_precise(a: wp.vec3, b: wp.vec3) -> wp.vec3:
+    if wp.static(PRECISE_CROSS):
+        ax, ay, az = wp.float64(a[0]), wp.float64(a[1]), wp.float64(a[2])
+        bx, by, bz = wp.float64(b[0]), wp.float64(b[1]), wp.float64(b[2])
+        return wp.vec3(wp.float32(ay * bz - az * by), wp.float32(az * bx - ax * bz), wp.float32(ax * by - ay * bx))
+    else:
+        return wp.cross(a, b)
+
+
+@wp.func
+def edge_integral_vec(v1: wp.vec3, v2: wp.vec3) -> wp.vec3:
+    """theta * unit normal of the great arc v1 -> v2 (the edge's share of 2 pi x the form-factor
+    vector). theta = atan2(|c|, v1.v2) and theta/|c| stay exact as theta -> 0 and theta -> pi,
+    where acos(x)/sqrt(1 - x^2) loses all precision."""
+    c = cross_precise(v2, v1)
+    s = wp.length(c)
+    if s == 0.0:
+        return wp.vec3(0.0)
+    return c * (wp.atan2(s, wp.dot(v1, v2)) / s)
+
+
+@wp.func
+def edge_integral(v1: wp.vec3, v2: wp.vec3) -> float:
+    """The z component of edge_integral_vec: this edge's term of 2 pi x the form factor."""
+    c = cross_precise(v2, v1)
+    s = wp.length(c)
+    if s == 0.0:
+        return 0.0
+    return c[2] * (wp.atan2(s, wp.dot(v1, v2)) / s)
+
+
+@wp.func
+def horizon_point(a: wp.vec3, b: wp.vec3) -> wp.vec3:
+    """Where the great arc a -> b meets z = 0, for a and b on opposite sides (or on it)."""
+    if a[2] == 0.0:
+        return a
+    if b[2] == 0.0:
+        return b
+    # |b.z| a + |a.z| b has z = 0 and positive weights, so it lies on the arc; no division.
+    # In float64: for an edge passing close to the shading point the two terms cancel.
+    wa, wb = wp.float64(wp.abs(b[2])), wp.float64(wp.abs(a[2]))
+    hx = wa * wp.float64(a[0]) + wb * wp.float64(b[0])
+    hy = wa * wp.float64(a[1]) + wb * wp.float64(b[1])
+    return wp.vec3(wp.float32(hx), wp.float32(hy), 0.0)
+
+
+@wp.func
+def clip_to_horizon(p: Polygon) -> Polygon:
+    """Sutherland-Hodgman against z >= 0. Vertices on the horizon are kept and add no crossing,
+    so touching polygons gain no duplicate vertices."""
+    q = polygon_empty()
+    if p.n == 0:
+        return q
+    a = p.v[p.n - 1]
+    for i in range(p.n):
+        b = p.v[i]
+        if a[2] >= 0.0:
+            q = polygon_add(q, a)
+        if (a[2] > 0.0 and b[2] < 0.0) or (a[2] < 0.0 and b[2] > 0.0):
+            q = polygon_add(q, horizon_point(a, b))
+        a = b
+    return q
+
+
+@wp.func
+def clipped_loop_begin() -> ClippedLoop:
+    acc = ClippedLoop()
+    acc.sum = wp.float64(0.0)
+    acc.has_exit = 0
+    acc.has_first_entry = 0
+    return acc
+
+
+@wp.func
+def clipped_loop_edge(acc: ClippedLoop, a: wp.vec3, b: wp.vec3) -> ClippedLoop:
+    """Add edge a -> b of the loop clipped to z >= 0: its part above the horizon, plus the
+    horizon arc from the previous exit when the edge comes back up."""
+    r = acc
+    if a[2] >= 0.0 and b[2] >= 0.0:
+        r.sum = r.sum + wp.float64(edge_integral(a, b))
+    elif a[2] >= 0.0:
+        h = horizon_point(a, b)
+        r.sum = r.sum + wp.float64(edge_integral(a, h))
+        r.exit = h
+        r.has_exit = 1
+    elif b[2] >= 0.0:
+        h = horizon_point(a, b)
+        r.sum = r.sum + wp.float64(edge_integral(h, b))
+        if r.has_exit != 0:
+            r.sum = r.sum + wp.float64(edge_integral(r.exit, h))
+        else:
+            r.first_entry = h
+            r.has_first_entry = 1
+    return r
+
+
+@wp.func
+def clipped_loop_end(acc: ClippedLoop) -> float:
+    """The clipped loop's form factor (cosine-weighted solid angle / pi)."""
+    s = acc.sum
+    if acc.has_first_entry != 0 and acc.has_exit != 0:
+        s = s + wp.float64(edge_integral(acc.exit, acc.first_entry))
+    return wp.float32(s / wp.float64(2.0 * wp.pi))
+
+
+@wp.func
+def ltc_evaluate(Minv: wp.mat33, p: Polygon) -> float:
+    """Integral of the LTC distribution with inverse matrix Minv over polygon p: transform the
+    vertices by Minv, clip at the horizon, apply Lambert's formula. Flip the sign if
+    det(Minv) < 0 (a mirroring transform reverses the winding)."""
+    acc = clipped_loop_begin()
+    if p.n < 3:
+        return 0.0
+    a = Minv * p.v[p.n - 1]
+    for i in range(p.n):
+        b = Minv * p.v[i]
+        acc = clipped_loop_edge(acc, a, b)
+        a = b
+    return clipped_loop_end(acc)
+
+
+@wp.func
+def polygon_form_factor(p: Polygon) -> float:
+    """Lambert: the cosine-weighted solid angle / pi of p clipped to the upper hemisphere."""
+    return ltc_evaluate(wp.identity(n=3, dtype=wp.float32), p)
+
+
+@wp.func
+def polygon_form_factor_vector(p: Polygon) -> wp.vec3:
+    """Unclipped form-factor vector F (Heitz 2017): F.z is the form factor when p is wholly
+    above the horizon, |F| is that of p's equivalent sphere cap."""
+    f = wp.vec3(0.0)
+    if p.n < 3:
+        return f
+    a = p.v[p.n - 1]
+    for i in range(p.n):
+        b = p.v[i]
+        f = f + edge_integral_vec(a, b)
+        a = b
+    return f / (2.0 * wp.pi)

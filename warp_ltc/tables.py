@@ -1,0 +1,173 @@
+"""Fitted LTC tables (warp_ltc/data/*.npz, written by `python -m warp_ltc.fit`) and lookups.
+
+Each lookup returns an `LtcLobe`: `minv` maps local-frame directions (normal +Z, tangent +X,
+alpha_x along X) to the cosine's space, and specular = F0 * magnitude + (1 - F0) * fresnel.
+`minv` always has det > 0, so polygon winding is preserved, and it is continuous in the view
+direction across every symmetry fold. Inputs out of range (or NaN) are clamped.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+from .fit.grid import ALPHA_MIN, ANISO_N, ISO_N
+
+DATA = Path(__file__).resolve().parent / "data"
+
+
+@wp.struct
+class LtcLobe:
+    minv: wp.mat33
+    magnitude: float
+    fresnel: float
+
+
+@wp.struct
+class IsoTable:
+    minv: wp.array2d(dtype=wp.vec4)  # [t, r] -> (a, b, c, d) of [[a, 0, b], [0, 1, 0], [c, 0, d]]
+    amp: wp.array2d(dtype=wp.vec2)  # (magnitude, fresnel)
+
+
+@wp.struct
+class AnisoTable:
+    minv: wp.array4d(dtype=wp.mat33)  # [i, j, k, l], aligned (see warp_ltc.fit.ltc_torch.align)
+    amp: wp.array4d(dtype=wp.vec2)
+
+
+@wp.func
+def _unit(x: float) -> float:
+    """Clamp to [0, 1]; NaN -> 0 (comparisons with NaN are false)."""
+    if x >= 0.0:
+        return wp.min(x, 1.0)
+    return 0.0
+
+
+@wp.func
+def _cell(u: float, n: int):
+    """Cell index and fraction of u in [0, 1] on an n-node axis."""
+    f = _unit(u) * float(n - 1)
+    i = wp.min(int(f), n - 2)
+    return i, f - float(i)
+
+
+@wp.func
+def _roughness(alpha: float) -> float:
+    if alpha >= ALPHA_MIN:
+        return wp.sqrt(wp.min(alpha, 1.0))
+    return wp.sqrt(ALPHA_MIN)
+
+
+@wp.func
+def _t_of(cos_theta: float) -> float:
+    return wp.sqrt(1.0 - _unit(cos_theta))
+
+
+@wp.func
+def _rot_z(c: float, s: float) -> wp.mat33:
+    return wp.mat33(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+
+
+@wp.func
+def _safe_dir(wo: wp.vec3) -> wp.vec3:
+    """Unit view vector; the normal for zero-length or NaN input."""
+    l2 = wp.dot(wo, wo)
+    if l2 > 1.0e-20 and l2 < 1.0e30:
+        return wo / wp.sqrt(l2)
+    return wp.vec3(0.0, 0.0, 1.0)
+
+
+@wp.func
+def ltc_iso_view(tab: IsoTable, cos_theta: float, alpha: float) -> LtcLobe:
+    """Bilinear iso lookup; minv is in the view frame (view in the xz-plane towards +x)."""
+    t, ft = _cell(_t_of(cos_theta), tab.minv.shape[0])
+    r, fr = _cell(_roughness(alpha), tab.minv.shape[1])
+    m = wp.lerp(wp.lerp(tab.minv[t, r], tab.minv[t, r + 1], fr),
+                wp.lerp(tab.minv[t + 1, r], tab.minv[t + 1, r + 1], fr), ft)
+    a = wp.lerp(wp.lerp(tab.amp[t, r], tab.amp[t, r + 1], fr),
+                wp.lerp(tab.amp[t + 1, r], tab.amp[t + 1, r + 1], fr), ft)
+    out = LtcLobe()
+    out.minv = wp.mat33(m[0], 0.0, m[1], 0.0, 1.0, 0.0, m[2], 0.0, m[3])
+    out.magnitude = a[0]
+    out.fresnel = a[1]
+    return out
+
+
+@wp.func
+def ltc_iso_lookup(tab: IsoTable, wo: wp.vec3, alpha: float) -> LtcLobe:
+    """Iso lookup for a local-frame view wo: R(phi) Minv_view R(-phi). The left rotation is an
+    LTC ambiguity; it makes minv continuous at normal incidence, where phi is undefined."""
+    w = _safe_dir(wo)
+    out = ltc_iso_view(tab, w[2], alpha)
+    s = wp.sqrt(w[0] * w[0] + w[1] * w[1])
+    if s > 1.0e-12:
+        rot = _rot_z(w[0] / s, w[1] / s)
+        out.minv = rot * out.minv * wp.transpose(rot)
+    return out
+
+
+@wp.func
+def _aniso_corner(tab: AnisoTable, i: int, j: int, k: int, l: int, f: wp.vec4) -> wp.mat33:
+    """Bilinear over (k, l) at fixed (i, j)."""
+    a = wp.lerp(tab.minv[i, j, k, l], tab.minv[i, j, k, l + 1], f[3])
+    b = wp.lerp(tab.minv[i, j, k + 1, l], tab.minv[i, j, k + 1, l + 1], f[3])
+    return wp.lerp(a, b, f[2])
+
+
+@wp.func
+def _amp_corner(tab: AnisoTable, i: int, j: int, k: int, l: int, f: wp.vec4) -> wp.vec2:
+    a = wp.lerp(tab.amp[i, j, k, l], tab.amp[i, j, k, l + 1], f[3])
+    b = wp.lerp(tab.amp[i, j, k + 1, l], tab.amp[i, j, k + 1, l + 1], f[3])
+    return wp.lerp(a, b, f[2])
+
+
+@wp.func
+def ltc_aniso_canonical(tab: AnisoTable, rx: float, lam: float, t: float, u_phi: float) -> LtcLobe:
+    """Quadrilinear lookup at table coordinates in [0, 1]: roughness_x, lambda = sqrt(ay/ax),
+    sqrt(1 - cos theta_v), phi_v / (pi/2)."""
+    n = tab.minv.shape[0]
+    i, fi = _cell(rx, n)
+    j, fj = _cell(lam, n)
+    k, fk = _cell(t, n)
+    l, fl = _cell(u_phi, n)
+    f = wp.vec4(fi, fj, fk, fl)
+    m = wp.lerp(wp.lerp(_aniso_corner(tab, i, j, k, l, f), _aniso_corner(tab, i, j + 1, k, l, f), fj),
+                wp.lerp(_aniso_corner(tab, i + 1, j, k, l, f), _aniso_corner(tab, i + 1, j + 1, k, l, f), fj), fi)
+    a = wp.lerp(wp.lerp(_amp_corner(tab, i, j, k, l, f), _amp_corner(tab, i, j + 1, k, l, f), fj),
+                wp.lerp(_amp_corner(tab, i + 1, j, k, l, f), _amp_corner(tab, i + 1, j + 1, k, l, f), fj), fi)
+    out = LtcLobe()
+    out.minv = m
+    out.magnitude = a[0]
+    out.fresnel = a[1]
+    return out
+
+
+@wp.func
+def ltc_aniso_lookup(tab: AnisoTable, wo: wp.vec3, alpha_x: float, alpha_y: float) -> LtcLobe:
+    """Aniso lookup for a local-frame view wo, folded into alpha_x >= alpha_y, phi in [0, pi/2].
+
+    The fold S (an x/y swap, then mirrors of x and y) maps wo into the table's quadrant; the
+    result is S^T Minv S. The left S^T is an LTC ambiguity that keeps det > 0 (no winding
+    change for the caller), and the table is symmetric on its fold planes, so this is
+    continuous across them.
+    """
+    w = _safe_dir(wo)
+    ax = _roughness(alpha_x) * _roughness(alpha_x)
+    ay = _roughness(alpha_y) * _roughness(alpha_y)
+    s = wp.identity(n=3, dtype=float)
+    if ax < ay:
+        s = wp.mat33(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        tmp = ax
+        ax = ay
+        ay = tmp
+    wc = s * w
+    if wc[0] < 0.0:
+        s = wp.mat33(-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0) * s
+    if wc[1] < 0.0:
+        s = wp.mat33(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0) * s
+    wc = s * w
+    u_phi = wp.atan2(wc[1], wc[0]) / (0.5 * wp.pi)
+    out = ltc_aniso_canonical(tab, wp.sqrt(ax), wp.sqrt(ay / ax), _t_of(wc[2]), u_phi)
+    out.minv = wp.transpose(s) * out.minv * s
+    return out
