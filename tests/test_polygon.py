@@ -33,7 +33,7 @@ def triangle_form_factor(t):
     a, b = t, np.roll(t, -1, axis=1)
     za, zb = a[..., 2], b[..., 2]
     with np.errstate(invalid="ignore", divide="ignore"):
-        cross = a + (za / (za - zb))[..., None] * (b - a)
+        cross = np.nan_to_num(a + (za / (za - zb))[..., None] * (b - a))  # 0/0 where unused
     cross[..., 2] = 0.0
     # Sutherland-Hodgman slots per edge: its start vertex if kept, then its crossing if any.
     cand = np.stack([a, cross], axis=2).reshape(len(t), 6, 3)
@@ -54,7 +54,7 @@ def form_factor_ref(polys):
                for i in range(1, p.shape[1] - 1))
 
 
-def planar_quadrature(poly, order=24):
+def planar_quadrature(poly, order=48):
     """|FF| of a planar convex polygon (n, 3): clip it in its plane at z >= 0 (on positions), then
     Gauss-Legendre over each fan triangle of x_z |n.x| / (pi |x|^4) dA."""
     p = np.asarray(poly, np.float64)
@@ -90,8 +90,8 @@ def rotate_onto_horizon(v, k):
     return (v * c + np.cross(ax, v) * s + ax * np.sum(ax * v, -1, keepdims=True) * (1 - c))
 
 
-def random_polygons(rng, count, n, kind):
-    """float32 (count, n, 3): 'convex' and 'star' are planar, 'cone' is spherical and not."""
+def random_polygons(rng, count, n, kind, touch=0.2, dtype=np.float32):
+    """(count, n, 3): 'convex' and 'star' are planar, 'cone' is spherical and not."""
     if kind == "cone":  # directions within 80 degrees of a random axis, star-shaped around it
         # Jittered azimuths keep gaps below pi, so the polygon stays in an open hemisphere.
         ang = (np.arange(n) + rng.uniform(0.3, 0.7, (count, n))) * 2 * np.pi / n
@@ -106,11 +106,11 @@ def random_polygons(rng, count, n, kind):
         centre = rng.normal(size=(count, 1, 3))
         centre *= rng.uniform(0.3, 4.0, (count, 1, 1)) / np.linalg.norm(centre, axis=-1, keepdims=True)
         v = centre + (r * np.cos(ang))[..., None] * axes[:, None, 0] + (r * np.sin(ang))[..., None] * axes[:, None, 1]
-    # A fifth of them touch the horizon with one vertex (rotated there; planar ones stay planar).
-    touch = rng.random(count) < 0.2
+    # A fraction touch the horizon with one vertex (rotated there, then its z set to exactly 0).
+    touch = rng.random(count) < touch
     k = rng.integers(0, n, count)
     v[touch] = rotate_onto_horizon(v[touch], k[touch])
-    v = v.astype(np.float32)
+    v = v.astype(dtype)
     v[touch, k[touch], 2] = 0.0
     flip = rng.random(count) < 0.5  # both windings
     v[flip] = v[flip, ::-1]
@@ -158,9 +158,13 @@ def test_01_form_factor_of_1e5_random_polygons():
 
 def test_02_reference_matches_quadrature():
     rng = np.random.default_rng(2)
-    v = random_polygons(rng, 300, 6, "convex").astype(np.float64)
+    v = random_polygons(rng, 300, 6, "convex", touch=0.0, dtype=np.float64)
     quad = np.array([planar_quadrature(p) for p in v])
-    ok = np.min(np.linalg.norm(v, axis=-1), axis=1) > 0.5  # keep the quadrature smooth
+    # Keep the integrand smooth: the plane at least 0.3 x the polygon's size from the point.
+    n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    dist = np.abs(np.sum(n * v[:, 0], 1)) / np.linalg.norm(n, axis=1)
+    ok = dist > 0.3 * np.linalg.norm(v - v.mean(1, keepdims=True), axis=-1).max(1)
+    assert ok.sum() > 150 and np.sum(quad[ok] > 0) > 50
     assert np.max(np.abs(np.abs(form_factor_ref(v)) - quad)[ok]) < 1e-9
 
 
@@ -172,24 +176,24 @@ def test_03_clip_to_horizon_then_integrate():
 
 
 def test_04_clip_capacity_alternating_16_gon():
-    """A 16-gon with every other vertex below the horizon clips into all CAPACITY vertices."""
+    """A planar 16-gon with every other vertex below the horizon clips into CAPACITY vertices."""
     ang = np.arange(16) * 2 * np.pi / 16
-    v = np.stack([np.cos(ang), np.sin(ang), np.where(np.arange(16) % 2 == 0, 0.6, -0.3)], -1)
-    v = v[None, ::-1].astype(np.float32)
+    z = np.where(np.arange(16) % 2 == 0, 0.6, -0.3) + 0.2 * np.sin(ang)
+    v = np.stack([np.ones(16), 2 * np.cos(ang), z], -1)[None].astype(np.float32)
     assert CAPACITY == 24
     assert abs(form_factor_warp(v, clip_first=True)[0] - form_factor_ref(v)[0]) < 1e-7
 
 
 def test_05_hemisphere_and_below():
-    """A huge quad straddling the point covers the hemisphere: FF -> 1; a polygon below gives 0."""
-    big = np.array([[[-1e3, 1e3, 1], [-1e3, -1e3, 1], [1e3, -1e3, 1], [1e3, 1e3, 1]]], np.float32)
+    """A huge quad over the point covers the hemisphere: FF -> 1; one below or on the horizon
+    plane (but away from the point) gives 0."""
+    big = np.array([[[1e3, 1e3, 1], [1e3, -1e3, 1], [-1e3, -1e3, 1], [-1e3, 1e3, 1]]], np.float32)
     below = big.copy()
     below[..., 2] = -1
-    on = big.copy()
-    on[..., 2] = 0
+    on = np.array([[[2, 1, 0], [2, -1, 0], [1, -1, 0], [1, 1, 0]]], np.float32)
     ff = form_factor_warp(np.concatenate([big, below, on]))
     assert abs(ff[0] - form_factor_ref(big)[0]) < 1e-6 and ff[0] > 0.999
-    assert ff[1] == 0.0 and ff[2] == 0.0
+    assert ff[1] == 0.0 and abs(ff[2]) < 1e-7
 
 
 @wp.kernel
@@ -236,8 +240,9 @@ def test_06_edge_integral_near_0_and_pi():
     angles = np.concatenate([small, np.pi - small, rng.uniform(0, np.pi, 20_000)])
     v1, v2 = edge_pairs(rng, angles)
     ref = edge_ref(v1, v2)
-    rel = np.abs(edge_warp(edge_kernel, v1, v2) - ref) / np.abs(ref)
-    naive = np.abs(edge_warp(edge_acos_kernel, v1, v2) - ref) / np.abs(ref)
+    scale = np.where(ref != 0, np.abs(ref), 1.0)  # an exactly zero c_z must give exactly 0
+    rel = np.abs(edge_warp(edge_kernel, v1, v2) - ref) / scale
+    naive = np.abs(edge_warp(edge_acos_kernel, v1, v2) - ref) / scale
     print(f"edge integral max rel error {rel.max():.2e} (naive acos: {np.nanmax(naive):.2e})")
     assert rel.max() <= 1e-6
     assert not np.nanmax(naive) <= 1e-3

@@ -72,9 +72,19 @@ def test_sphere_light_matches_closed_form():
     light = scene.lights[0]
     c = light_frame(light)[0]
     exp = expected_image(scene, lambda p: sphere_irradiance(p, UP, c, light.radius))
-    # Pixels that see the light itself are not floor pixels.
-    floor = np.broadcast_to((img < 0.9 * np.max(light.radiance)).all(-1, keepdims=True), img.shape)
-    assert floor.sum() > 0.8 * floor.size
+    # Pixels that see the light itself (or its rim, dilated by a pixel) are not floor pixels.
+    cam = camera_data(scene.camera, *RES)
+    o = np.array(cam.origin, np.float64)
+    pts = pixel_floor_points(cam, *RES)
+    d = pts - o
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    oc = o - c
+    b = d @ oc
+    sees = ((b * b - (oc @ oc - light.radius**2)) > 0).any(-1)
+    sees = np.pad(sees, 1)
+    sees = sees[1:-1, 1:-1] | sees[:-2, 1:-1] | sees[2:, 1:-1] | sees[1:-1, :-2] | sees[1:-1, 2:]
+    floor = np.broadcast_to(~sees[..., None], img.shape)
+    assert 0.5 * floor.size < floor.sum() < floor.size
     assert_matches(img, stats["_variance_of_mean"], exp, floor)
 
 
@@ -96,3 +106,16 @@ def test_same_seed_same_image_other_seed_other_image():
     c, _ = render_with_stats(scene, "pt", opts(8))
     assert np.array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+def test_white_furnace_under_constant_dome():
+    """A Lambert sphere of albedo 0.5 under a unit dome reflects 0.5 at any depth-1 pixel."""
+    scene, img, stats = render_direct("dome.usda", spp=64)
+    le = np.array(scene.lights[0].radiance)
+    albedo = np.array(scene.materials[0].diffuse)
+    hit = np.pad(np.abs(img - le).max(-1) > 1e-6, 1)  # others see the dome itself
+    # Erode by a pixel: silhouette pixels mix sphere and dome.
+    on_sphere = hit[1:-1, 1:-1] & hit[:-2, 1:-1] & hit[2:, 1:-1] & hit[1:-1, :-2] & hit[1:-1, 2:]
+    assert on_sphere.sum() > 20
+    expected = np.broadcast_to(albedo * le, img.shape)[on_sphere]
+    assert_matches(img[on_sphere], stats["_variance_of_mean"][on_sphere], expected, np.ones_like(expected, bool))

@@ -10,8 +10,8 @@ def default_scene_path() -> str:
 
 
 def load(path: str) -> Scene:
-    """Read a USD stage (usda, usdc, usdz) into a host-side Scene; see usd_scenes.load."""
-    from .load import load_stage
+    """Read a USD stage (usda, usdc, usdz) into a host-side Scene; see usd_scenes.loader."""
+    from .loader import load_stage
 
     return load_stage(path)
 

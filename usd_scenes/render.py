@@ -97,7 +97,7 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
     stages: dict[str, float] = {}
     t0 = time.perf_counter()
     if isinstance(scene, str):
-        from . import load
+        from . import load  # the public function (usd_scenes/__init__.py)
 
         scene = load(scene)
         stages["load"] = time.perf_counter() - t0

@@ -47,10 +47,11 @@ def light_select_pdf(scene: SceneData, li: int) -> float:
 
 @wp.func
 def dome_uv(scene: SceneData, wi: wp.vec3) -> wp.vec2:
-    """Lat-long coordinates of a world direction: v = 0 at the dome's +Y pole, u = 0.5 towards -Z."""
+    """Lat-long coordinates of a world direction (UsdLux / OpenEXR envmap convention): v = 0 at
+    the dome's +Y pole, u = 0.5 towards +Z, u = 0.25 towards +X."""
     w = scene.dome_to_local * wi
     theta = wp.acos(wp.clamp(w[1], -1.0, 1.0))
-    phi = wp.atan2(w[0], -w[2])
+    phi = wp.atan2(-w[0], w[2])
     return wp.vec2(0.5 + phi / (2.0 * wp.pi), theta / wp.pi)
 
 
@@ -59,7 +60,7 @@ def dome_dir(scene: SceneData, uv: wp.vec2) -> wp.vec3:
     theta = uv[1] * wp.pi
     phi = (uv[0] - 0.5) * 2.0 * wp.pi
     s = wp.sin(theta)
-    local = wp.vec3(s * wp.sin(phi), wp.cos(theta), -s * wp.cos(phi))
+    local = wp.vec3(-s * wp.sin(phi), wp.cos(theta), s * wp.cos(phi))
     return wp.transpose(scene.dome_to_local) * local
 
 

@@ -171,3 +171,81 @@ def ltc_aniso_lookup(tab: AnisoTable, wo: wp.vec3, alpha_x: float, alpha_y: floa
     out = ltc_aniso_canonical(tab, wp.sqrt(ax), wp.sqrt(ay / ax), _t_of(wc[2]), u_phi)
     out.minv = wp.transpose(s) * out.minv * s
     return out
+
+
+@wp.kernel
+def _iso_batch(tab: IsoTable, wo: wp.array[wp.vec3], alpha: wp.array[float],
+               minv: wp.array[wp.mat33], amp: wp.array[wp.vec2]):
+    i = wp.tid()
+    r = ltc_iso_lookup(tab, wo[i], alpha[i])
+    minv[i] = r.minv
+    amp[i] = wp.vec2(r.magnitude, r.fresnel)
+
+
+@wp.kernel
+def _aniso_batch(tab: AnisoTable, wo: wp.array[wp.vec3], ax: wp.array[float],
+                 ay: wp.array[float], minv: wp.array[wp.mat33], amp: wp.array[wp.vec2]):
+    i = wp.tid()
+    r = ltc_aniso_lookup(tab, wo[i], ax[i], ay[i])
+    minv[i] = r.minv
+    amp[i] = wp.vec2(r.magnitude, r.fresnel)
+
+
+def read_table(kind: str, path: Path | None = None) -> dict:
+    """The arrays of ltc_{kind}.npz ('iso' or 'aniso') and its metadata under 'meta'."""
+    with np.load(path or DATA / f"ltc_{kind}.npz") as f:
+        out = {k: f[k] for k in f.files}
+    out["meta"] = json.loads(str(out["meta"]))
+    return out
+
+
+def iso_table(minv4: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
+              device: str | None = None) -> IsoTable:
+    tab = IsoTable()
+    tab.minv = wp.array(np.asarray(minv4, np.float32), dtype=wp.vec4, device=device)
+    tab.amp = wp.array(np.stack([magnitude, fresnel], -1).astype(np.float32), dtype=wp.vec2,
+                       device=device)
+    return tab
+
+
+def aniso_table(minv: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
+                device: str | None = None) -> AnisoTable:
+    tab = AnisoTable()
+    tab.minv = wp.array(np.asarray(minv, np.float32), dtype=wp.mat33, device=device)
+    tab.amp = wp.array(np.stack([magnitude, fresnel], -1).astype(np.float32), dtype=wp.vec2,
+                       device=device)
+    return tab
+
+
+def load_iso_table(device: str | None = None, path: Path | None = None) -> IsoTable:
+    d = read_table("iso", path)
+    assert d["minv"].shape == (ISO_N, ISO_N, 4)
+    return iso_table(d["minv"], d["magnitude"], d["fresnel"], device)
+
+
+def load_aniso_table(device: str | None = None, path: Path | None = None) -> AnisoTable:
+    d = read_table("aniso", path)
+    assert d["minv"].shape == (ANISO_N,) * 4 + (3, 3)
+    return aniso_table(d["minv"], d["magnitude"], d["fresnel"], device)
+
+
+def _run(kernel, tab, wo: np.ndarray, alphas: list[np.ndarray], device):
+    wo = np.asarray(wo, np.float32).reshape(-1, 3)
+    ins = [wp.array(wo, dtype=wp.vec3, device=device)]
+    ins += [wp.array(np.broadcast_to(a, len(wo)).astype(np.float32), dtype=float, device=device)
+            for a in alphas]
+    minv = wp.empty(len(wo), dtype=wp.mat33, device=device)
+    amp = wp.empty(len(wo), dtype=wp.vec2, device=device)
+    wp.launch(kernel, dim=len(wo), inputs=[tab, *ins], outputs=[minv, amp], device=device)
+    a = amp.numpy()
+    return minv.numpy(), a[:, 0], a[:, 1]
+
+
+def lookup_iso(tab: IsoTable, wo: np.ndarray, alpha, device: str | None = None):
+    """Host batch of ltc_iso_lookup: (minv (n, 3, 3), magnitude (n,), fresnel (n,))."""
+    return _run(_iso_batch, tab, wo, [alpha], device)
+
+
+def lookup_aniso(tab: AnisoTable, wo: np.ndarray, alpha_x, alpha_y, device: str | None = None):
+    """Host batch of ltc_aniso_lookup: (minv (n, 3, 3), magnitude (n,), fresnel (n,))."""
+    return _run(_aniso_batch, tab, wo, [alpha_x, alpha_y], device)

@@ -27,23 +27,25 @@ def cosine_samples(n_side: int, generator: torch.Generator, dtype=torch.float64)
     return torch.stack([r * torch.cos(phi), r * torch.sin(phi), torch.sqrt(1.0 - u1)], -1)
 
 
-def moment_init(dirs: torch.Tensor, weight: torch.Tensor | None = None) -> torch.Tensor:
-    """Forward matrices M (B, 3, 3) of cosines roughly matching each lobe's mean and spread.
+# Median of |x / z| for cosine-distributed directions: a cosine scaled by s has median lateral
+# slope s * COS_MEDIAN_SLOPE (a robust spread: GGX's heavy tails inflate variances).
+COS_MEDIAN_SLOPE = 0.577
 
-    A cosine lobe scaled by s has a lateral standard deviation of about s / 2, so the columns
-    are the principal axes of the lobe's spread around its mean, scaled by twice its deviations.
-    """
-    if weight is None:
-        weight = torch.ones(dirs.shape[:2], dtype=dirs.dtype, device=dirs.device)
-    wn = weight / weight.sum(1, keepdim=True)
-    mean = torch.nn.functional.normalize((wn[..., None] * dirs).sum(1), dim=-1)
-    lat = dirs - (dirs * mean[:, None]).sum(-1, keepdim=True) * mean[:, None]
-    cov = torch.einsum("bn,bni,bnj->bij", wn, lat, lat)
-    evals, evecs = torch.linalg.eigh(cov)  # ascending; the smallest is along `mean`
-    e1, e2 = evecs[..., 2], evecs[..., 1]
-    s1 = (2.0 * evals[:, 2].clamp(min=0).sqrt()).clamp(1e-4, 1.0)
-    s2 = (2.0 * evals[:, 1].clamp(min=0).sqrt()).clamp(1e-4, 1.0)
-    m = torch.stack([s1[:, None] * e1, s2[:, None] * e2, mean], dim=-1)
+
+def moment_init(dirs: torch.Tensor) -> torch.Tensor:
+    """Forward matrices M (B, 3, 3) of cosines roughly matching each lobe (B, N, 3 samples):
+    turned to the mean direction, axes along the principal directions of the spread around it,
+    scaled to the median slopes along them."""
+    mean = torch.nn.functional.normalize(dirs.mean(1), dim=-1)
+    z = (dirs * mean[:, None]).sum(-1, keepdim=True)
+    lat = dirs - z * mean[:, None]
+    evals, evecs = torch.linalg.eigh(torch.einsum("bni,bnj->bij", lat, lat))
+    cols = [mean]
+    for e in (evecs[..., 2], evecs[..., 1]):  # largest spread first; the smallest is `mean`
+        slope = ((lat * e[:, None]).sum(-1) / z[..., 0].clamp(min=1e-6)).abs()
+        slope = torch.where(z[..., 0] > 0, slope, torch.nan).nanmedian(1).values
+        cols.insert(-1, (slope / COS_MEDIAN_SLOPE).clamp(1e-4, 1.0)[:, None] * e)
+    m = torch.stack(cols, dim=-1)
     flip = torch.where(torch.linalg.det(m) < 0, -1.0, 1.0).to(m.dtype)
     m[..., 1] *= flip[:, None]  # keep det > 0: flipping a column is an LTC ambiguity
     return m

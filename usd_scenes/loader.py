@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import os
 import re
-import sys
-import types
 
 import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdLux
@@ -158,15 +156,3 @@ def load_stage(path: str) -> Scene:
         warn(f"{file}: skipped {len(scene.skipped)} unsupported item(s):\n  "
              + "\n  ".join(scene.skipped))
     return scene
-
-
-class _CallableModule(types.ModuleType):
-    """Importing this submodule rebinds the package attribute `usd_scenes.load` from the
-    public function to this module (Python sets parent.child on first import). Making the
-    module callable keeps `usd_scenes.load(path)` working either way."""
-
-    def __call__(self, path: str) -> Scene:
-        return load_stage(path)
-
-
-sys.modules[__name__].__class__ = _CallableModule

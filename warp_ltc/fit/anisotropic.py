@@ -1,0 +1,100 @@
+"""Anisotropic GGX LTC table, 8^4 over (roughness_x, lambda, theta_v, phi_v) (see grid.py).
+
+Fit (KT et al. 2022): per cell, the sliced-Wasserstein distance between samples of the LTC,
+normalize(M c) for fixed stratified cosine samples c, and exact samples of the GGX lobe
+(VNDF proposals accepted with probability G2/G1). All cells are fitted at once with Adam on
+M = M0 (I + Delta), M0 from the lobe's mean and spread, so that Delta is in cosine-space units.
+
+Then Minv = M^-1 is aligned (ltc_torch.align), and the symmetries are imposed exactly rather
+than hoped for: phi_v = 0 cells commute with the y mirror, phi_v = pi/2 cells with the x mirror,
+theta_v = 0 cells are diagonal and phi-independent, and lambda = 1 (isotropic) cells are the
+phi_v = 0 cell turned about z, R(phi) Minv R(-phi). Lookups fold onto these planes, so this is
+what makes them continuous. Magnitude and Fresnel are 4D tables as in isotropic.py.
+"""
+
+import math
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from . import grid
+from .ltc_torch import align, cosine_samples, moment_init
+from .targets import accepted_lobe, magnitude_fresnel
+
+
+def sliced_wasserstein(x: torch.Tensor, y_sorted_fn, d: torch.Tensor) -> torch.Tensor:
+    """Per-cell mean squared 1D Wasserstein-2 over directions d (K, 3)."""
+    xs = torch.sort(x @ d.T, dim=1).values
+    return ((xs - y_sorted_fn(d)) ** 2).mean(dim=(1, 2))
+
+
+def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, device="cpu",
+              progress=True):
+    """Fit M for flattened cells; returns (Minv (B, 3, 3) float64 numpy, final SW (B,))."""
+    gen = torch.Generator().manual_seed(seed)
+    y = accepted_lobe(wo.reshape(-1, 3), ax.reshape(-1), ay.reshape(-1), samples, seed, device)
+    side = int(math.isqrt(samples))
+    c = cosine_samples(side, gen, torch.float32).to(y.device)
+    y_sorted = lambda d: torch.sort(y @ d.T, dim=1).values  # noqa: E731
+    m0 = moment_init(y.double()).float()
+    delta = torch.zeros_like(m0, requires_grad=True)
+    eye = torch.eye(3, device=y.device)
+    opt = torch.optim.Adam([delta], lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iters)
+    for _ in tqdm(range(iters), desc="aniso fit", disable=not progress, mininterval=2.0):
+        d = torch.nn.functional.normalize(torch.randn(n_dirs, 3, generator=gen), dim=-1).to(y.device)
+        x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m0 @ (eye + delta), c), dim=-1)
+        opt.zero_grad()
+        sliced_wasserstein(x, y_sorted, d).sum().backward()
+        opt.step()
+        sched.step()
+    with torch.no_grad():
+        m = m0 @ (eye + delta)
+        d = torch.nn.functional.normalize(torch.randn(64, 3, generator=gen), dim=-1).to(y.device)
+        x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m, c), dim=-1)
+        loss = sliced_wasserstein(x, y_sorted, d)
+    return torch.linalg.inv(m.double()).cpu().numpy(), loss.cpu().numpy()
+
+
+def _rot_z(phi: np.ndarray) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    r = np.zeros(np.shape(phi) + (3, 3))
+    r[..., 0, 0], r[..., 0, 1], r[..., 1, 0], r[..., 1, 1], r[..., 2, 2] = c, -s, s, c, 1.0
+    return r
+
+
+def impose_symmetries(minv: np.ndarray) -> np.ndarray:
+    """minv (n, n, n, n, 3, 3) aligned -> the same with the exact symmetries (module doc)."""
+    n = minv.shape[0]
+    out = minv.copy()
+    out[:, :, :, 0][..., [0, 1, 1, 2], [1, 0, 2, 1]] = 0.0  # phi = 0: y mirror
+    out[:, :, :, -1][..., [0, 1, 0, 2], [1, 0, 2, 0]] = 0.0  # phi = pi/2: x mirror
+    diag = np.diagonal(out[:, :, 0, 0], axis1=-2, axis2=-1).copy()
+    diag[:, -1, :2] = diag[:, -1, :2].mean(-1, keepdims=True)  # isotropic: round
+    out[:, :, 0] = (np.eye(3) * diag[..., None, :])[:, :, None]  # theta = 0: no phi dependence
+    phi = np.arange(n) / (n - 1) * (np.pi / 2)
+    r = _rot_z(phi)
+    out[:, -1] = r @ out[:, -1, :, :1] @ np.swapaxes(r, -1, -2)  # isotropic: turned phi = 0
+    return out / np.linalg.norm(out, axis=(-2, -1), keepdims=True)
+
+
+def fit_table(samples: int = 512, iters: int = 400, seed: int = 1, device: str = "cpu",
+              n: int = grid.ANISO_N, mag_side: int = 128, progress: bool = True) -> dict:
+    wo, ax, ay = grid.aniso_grid(n)
+    # Cells that impose_symmetries derives from others are not fitted.
+    fit = np.ones((n,) * 4, bool)
+    fit[:, :, 0, 1:] = False
+    fit[:, -1, :, 1:] = False
+    minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
+    loss = np.zeros((n,) * 4)
+    m, lo = fit_cells(wo[fit], ax[fit], ay[fit], samples, iters, seed=seed, device=device,
+                      progress=progress)
+    minv[fit] = align(torch.from_numpy(m)).numpy()
+    loss[fit] = lo
+    minv = impose_symmetries(minv)
+    mag, fres = magnitude_fresnel(wo, ax, ay, mag_side, seed + 1, device)
+    return {"minv": minv.astype(np.float32), "magnitude": mag.astype(np.float32),
+            "fresnel": fres.astype(np.float32), "objective": loss.astype(np.float32),
+            "settings": dict(samples_per_cell=samples, iters=iters, seed=seed, directions=8,
+                             magnitude_samples=mag_side * mag_side, objective="sliced-W2")}
