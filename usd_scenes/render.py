@@ -102,6 +102,7 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
         scene = load(scene)
         stages["load"] = time.perf_counter() - t0
     m = resolve_method(method, scene)
+    _warn_unrendered(scene, m.name)
     t1 = time.perf_counter()
     dscene = upload(scene, opts.device)
     wp.synchronize_device(dscene.device)
@@ -112,6 +113,16 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
     stats.update(method=m.name, device=dscene.device, scene=scene.source, **dscene.stats)
     stats["seconds_total"] = time.perf_counter() - t0
     return img, stats
+
+
+def _warn_unrendered(scene: Scene, method: str) -> None:
+    """Never a silent black image: say when the scene or method leaves the image dark."""
+    import warnings
+
+    if not scene.lights:
+        warnings.warn(f"{scene.source}: the scene has no lights, so the image will be black", stacklevel=3)
+    if scene.curves and not method.startswith("hair"):
+        warnings.warn(f"{scene.source}: method {method!r} does not render the {len(scene.curves)} curve prim(s); use hair-pt", stacklevel=3)
 
 
 def render(scene: Scene | str, method: str = "auto", spp: int = 16, device: str | None = None, **kwargs) -> np.ndarray:

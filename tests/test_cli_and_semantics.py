@@ -1,0 +1,79 @@
+"""UsdLux radiance semantics as seen in images, the warp-render CLI, and CUDA parity."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+import warp as wp
+from pxr import Usd, UsdLux
+
+import usd_scenes
+from usd_scenes.cli import main
+from usd_scenes.film import read_exr
+from usd_scenes.render import RenderOptions, render_with_stats
+
+RECT = usd_scenes.default_scene_path().replace("default.usda", "lambert_rect.usda")
+
+
+def render_variant(tmp_path, name, **inputs):
+    path = tmp_path / f"{name}.usda"
+    shutil.copy(RECT, path)
+    stage = Usd.Stage.Open(str(path))
+    light = UsdLux.RectLight(stage.GetPrimAtPath("/World/Light"))
+    for k, v in inputs.items():
+        getattr(light, f"Get{k}Attr")().Set(v)
+    stage.Save()
+    img, _ = render_with_stats(str(path), "pt", RenderOptions(spp=4, max_depth=1, device="cpu", resolution=(8, 8)))
+    return img
+
+
+@pytest.mark.parametrize("inputs,factor", [
+    ({"Intensity": 20.0}, (2.0, 2.0, 2.0)),
+    ({"Exposure": 1.0}, (2.0, 2.0, 2.0)),
+    ({"Exposure": -2.0}, (0.25, 0.25, 0.25)),
+    ({"Color": (1.0, 0.5, 0.25)}, (1.0, 0.5, 0.25)),
+    ({"Normalize": True}, (0.25, 0.25, 0.25)),  # divided by the 2 x 2 light's area
+])
+def test_rect_light_inputs_scale_the_image_exactly(tmp_path, inputs, factor):
+    base = render_variant(tmp_path, "base")
+    img = render_variant(tmp_path, "variant", **inputs)
+    assert base.max() > 0
+    np.testing.assert_array_equal(img, base * np.array(factor, np.float32))
+
+
+def test_no_argument_renders_default_scene(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["--spp", "1", "--resolution", "32", "18", "--no-progress"]) == 0
+    img = read_exr(tmp_path / "render.exr")
+    assert img.shape == (18, 32, 3) and np.isfinite(img).all() and img.max() > 0
+    assert (tmp_path / "render.png").stat().st_size > 0
+
+
+def test_json_reports_method_and_stages(tmp_path, capsys):
+    out = tmp_path / "x.exr"
+    assert main([RECT, "-o", str(out), "--method", "pt", "--spp", "1", "--resolution", "8", "8", "--json", "--no-preview"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["method"] == "pt" and "path_trace" in info["stages"] and "hair" in info["skipped"]
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["/nonexistent/scene.usda"], "/nonexistent/scene.usda"),
+    ([RECT, "--method", "ltc-shadow"], "not available yet"),
+    ([RECT, "--method", "bogus"], "unknown method"),
+])
+def test_bad_input_exits_nonzero_with_one_line_error(argv, needle, capsys, tmp_path):
+    assert main(argv + ["-o", str(tmp_path / "o.exr"), "--spp", "1"]) != 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+
+
+@pytest.mark.cuda
+@pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
+def test_cuda_matches_cpu_within_noise():
+    opts = lambda dev: RenderOptions(spp=64, max_depth=1, device=dev, resolution=(16, 16))  # noqa: E731
+    a, sa = render_with_stats(RECT, "pt", opts("cpu"))
+    b, sb = render_with_stats(RECT, "pt", opts("cuda:0"))
+    var = sa["_variance_of_mean"] + sb["_variance_of_mean"]
+    assert abs((a - b).sum() / np.sqrt(var.sum())) < 4.0

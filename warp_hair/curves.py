@@ -1,0 +1,209 @@
+"""USD BasisCurves -> linear segments -> wp.Bvh, and ray-fibre intersection that returns h.
+
+Each segment is a capsule-like fibre: a cylinder around p0-p1 whose radius is interpolated from
+r0 to r1, closed by round caps (the ray's distance to the clamped closest axis point). A hit
+returns t (where the ray enters), the unit tangent (p0 -> p1, root to tip) and h, the signed
+offset across the fibre in [-1, 1] in the convention of warp_hair.bsdf: h = dot(e, y) / r with
+e the ray's closest-approach offset from the axis and y = normalize(tangent x d).
+
+Exit rays (after a BSDF sample or for shadows) start on the axis, at `hit.axis`, and pass
+`ignore_strand = hit.strand`, `ignore_t = 2 * hit.radius`: the far-field BSDF already covers
+the fibre itself, so hits on the same strand closer than its diameter are its own surface.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from .tessellate import tessellate_curves
+
+
+@wp.struct
+class CurveGeometry:
+    bvh: wp.uint64
+    p0: wp.array[wp.vec3]
+    p1: wp.array[wp.vec3]
+    r0: wp.array[float]
+    r1: wp.array[float]
+    prim: wp.array[int]  # index of the Curves prim (material lookup)
+    strand: wp.array[int]  # global strand index
+
+
+@wp.struct
+class CurveHit:
+    seg: int  # -1 on a miss
+    t: float
+    h: float
+    radius: float
+    tangent: wp.vec3
+    axis: wp.vec3  # closest axis point: where exit rays start
+    prim: int
+    strand: int
+
+
+@wp.func
+def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1: float) -> wp.vec4:
+    """(t, h, u, r) of the unit-direction ray o + t d against one fibre segment; t = -1 if missed."""
+    a = p1 - p0
+    aa = wp.dot(a, a)
+    ad = wp.dot(a, d)
+    w = o - p0
+    den = aa - ad * ad  # |a x d|^2
+    u = wp.dot(a, w) / wp.max(aa, 1.0e-30)  # parallel: project the origin
+    if den > 1.0e-10 * aa:
+        u = (wp.dot(a, w) - wp.dot(d, w) * ad) / den  # closest approach of the two lines
+    u = wp.clamp(u, 0.0, 1.0)  # beyond the ends: round caps
+    c = p0 + u * a
+    s = wp.dot(c - o, d)
+    e = o + s * d - c
+    r = r0 + u * (r1 - r0)
+    e2 = wp.dot(e, e)
+    if e2 >= r * r:
+        return wp.vec4(-1.0, 0.0, u, r)
+    y = wp.cross(a, d)
+    h = float(0.0)
+    if wp.length_sq(y) > 1.0e-12 * aa:
+        h = wp.clamp(wp.dot(e, wp.normalize(y)) / r, -1.0, 1.0)
+    return wp.vec4(s - wp.sqrt(r * r - e2), h, u, r)
+
+
+@wp.func
+def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
+                       ignore_strand: int, ignore_t: float) -> CurveHit:
+    """Closest fibre hit with t in [t_min, t_max) along the unit direction d (seg = -1: none).
+
+    Hits on strand `ignore_strand` closer than `ignore_t` are skipped (pass -1, 0 for camera rays)."""
+    hit = CurveHit()
+    hit.seg = -1
+    hit.t = t_max
+    best = wp.vec4(0.0)
+    q = wp.bvh_query_ray(g.bvh, o, d)
+    i = int(0)
+    while wp.bvh_query_next(q, i, hit.t):
+        r = ray_segment(o, d, g.p0[i], g.p1[i], g.r0[i], g.r1[i])
+        if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[i] != ignore_strand):
+            hit.t = r[0]
+            hit.seg = i
+            best = r
+    if hit.seg >= 0:
+        a = g.p1[hit.seg] - g.p0[hit.seg]
+        hit.h = best[1]
+        hit.radius = best[3]
+        hit.tangent = wp.normalize(a)
+        hit.axis = g.p0[hit.seg] + best[2] * a
+        hit.prim = g.prim[hit.seg]
+        hit.strand = g.strand[hit.seg]
+    return hit
+
+
+@wp.func
+def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
+                   ignore_strand: int, ignore_t: float) -> bool:
+    """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
+    q = wp.bvh_query_ray(g.bvh, o, d)
+    i = int(0)
+    while wp.bvh_query_next(q, i, t_max):
+        r = ray_segment(o, d, g.p0[i], g.p1[i], g.r0[i], g.r1[i])
+        if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[i] != ignore_strand):
+            return True
+    return False
+
+
+@wp.kernel
+def closest_hit_kernel(g: CurveGeometry, origins: wp.array[wp.vec3], dirs: wp.array[wp.vec3],
+                       out: wp.array[wp.vec4], tangents: wp.array[wp.vec3]):
+    i = wp.tid()
+    hit = curves_closest_hit(g, origins[i], dirs[i], 0.0, 1.0e30, -1, 0.0)
+    out[i] = wp.vec4(hit.t, hit.h, float(hit.seg), float(hit.strand))
+    tangents[i] = hit.tangent
+
+
+@wp.kernel
+def bounds_kernel(p0: wp.array[wp.vec3], p1: wp.array[wp.vec3], r0: wp.array[float], r1: wp.array[float],
+                  lo: wp.array[wp.vec3], hi: wp.array[wp.vec3]):
+    i = wp.tid()
+    r = wp.vec3(wp.max(r0[i], r1[i]))
+    lo[i] = wp.min(p0[i], p1[i]) - r
+    hi[i] = wp.max(p0[i], p1[i]) + r
+
+
+@dataclass
+class Segments:
+    """Host-side linear fibre segments (numpy)."""
+    p0: np.ndarray  # (S, 3)
+    p1: np.ndarray
+    r0: np.ndarray  # (S,) radii
+    r1: np.ndarray
+    prim: np.ndarray  # (S,) int32
+    strand: np.ndarray  # (S,) int32
+    error_bound: np.ndarray  # (S,) bound on the distance to the true curve (0 for linear input)
+
+
+def split_long_segments(seg: Segments, aspect: float = 2.0) -> Segments:
+    """Cut segments whose axis-aligned box is fat: a piece of length l along unit direction d has
+    box extents l |d_k| + 2 r, so keep l * (second largest |d_k|) <= aspect * 2 r. Splitting a
+    diagonal segment in k shrinks the sum of its boxes' volumes ~k^2-fold, and overlap with it."""
+    a = seg.p1 - seg.p0
+    length = np.linalg.norm(a, axis=1)
+    mid = np.sort(np.abs(a), axis=1)[:, 1]  # = length * second largest |d_k|
+    rmax = np.maximum(np.maximum(seg.r0, seg.r1), 1e-12)
+    k = np.clip(np.ceil(mid / (aspect * 2.0 * rmax)), 1, 64).astype(np.int64)
+    idx = np.repeat(np.arange(len(k)), k)
+    j = np.arange(len(idx)) - np.repeat(np.cumsum(k) - k, k)
+    t0 = (j / k[idx])[:, None]
+    t1 = ((j + 1) / k[idx])[:, None]
+    lerp = lambda x, y, t: (x[idx] + (y[idx] - x[idx]) * (t[:, 0] if x.ndim == 1 else t)).astype(np.float32)
+    del length
+    return Segments(lerp(seg.p0, seg.p1, t0), lerp(seg.p0, seg.p1, t1), lerp(seg.r0, seg.r1, t0),
+                    lerp(seg.r0, seg.r1, t1), seg.prim[idx], seg.strand[idx], seg.error_bound[idx])
+
+
+def curves_to_segments(curves_list, max_error: float | None = None, rel_error: float = 0.1) -> Segments:
+    """Tessellate usd_scenes.Curves prims into linear segments (see warp_hair.tessellate)."""
+    parts, strand0 = [], 0
+    for prim, c in enumerate(curves_list):
+        p0, p1, r0, r1, strand, bound = tessellate_curves(c, max_error, rel_error)
+        parts.append((p0, p1, r0, r1, np.full(len(p0), prim, np.int32), (strand + strand0).astype(np.int32), bound))
+        strand0 += len(c.vertex_counts)
+    cols = [np.concatenate(x) if parts else np.zeros((0,)) for x in zip(*parts)]
+    return Segments(*cols)
+
+
+class CurveBVH:
+    """Device-side fibre segments and their wp.Bvh; `geometry` is what kernels take."""
+
+    def __init__(self, seg: Segments, device=None, split_aspect: float | None = 2.0, constructor: str = "sah"):
+        if split_aspect is not None:
+            seg = split_long_segments(seg, split_aspect)
+        self.segments = seg
+        self.device = wp.get_device(device)
+        arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)
+        self.p0, self.p1 = arr(seg.p0, wp.vec3), arr(seg.p1, wp.vec3)
+        self.r0, self.r1 = arr(seg.r0, float), arr(seg.r1, float)
+        self.prim, self.strand = arr(seg.prim, int), arr(seg.strand, int)
+        n = len(seg.p0)
+        self.lowers = wp.empty(n, dtype=wp.vec3, device=self.device)
+        self.uppers = wp.empty(n, dtype=wp.vec3, device=self.device)
+        wp.launch(bounds_kernel, n, [self.p0, self.p1, self.r0, self.r1, self.lowers, self.uppers], device=self.device)
+        self.bvh = wp.Bvh(self.lowers, self.uppers, constructor=constructor)
+
+    @classmethod
+    def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=2.0):
+        return cls(curves_to_segments(curves_list, max_error), device, split_aspect)
+
+    @property
+    def geometry(self) -> CurveGeometry:
+        g = CurveGeometry()
+        g.bvh = self.bvh.id
+        g.p0, g.p1, g.r0, g.r1, g.prim, g.strand = self.p0, self.p1, self.r0, self.r1, self.prim, self.strand
+        return g
+
+    def intersect(self, origins, dirs):
+        """Closest hits of unit-direction rays: (N, 4) [t, h, seg, strand] (seg -1: miss), (N, 3) tangents."""
+        o = wp.array(np.asarray(origins, np.float32), dtype=wp.vec3, device=self.device)
+        d = wp.array(np.asarray(dirs, np.float32), dtype=wp.vec3, device=self.device)
+        out = wp.empty(len(o), dtype=wp.vec4, device=self.device)
+        tan = wp.empty(len(o), dtype=wp.vec3, device=self.device)
+        wp.launch(closest_hit_kernel, len(o), [self.geometry, o, d, out, tan], device=self.device)
+        return out.numpy(), tan.numpy()

@@ -1,0 +1,106 @@
+"""UsdLux light shapes as spherical polygons seen from a shading point.
+
+Inputs are vectors relative to the shading point (light centre minus point, axis vectors) in
+any orthonormal frame; the polygon comes back in that frame. Pass shading-frame vectors (normal
++Z) to feed clip_to_horizon / ltc_evaluate directly, or world vectors and fold the world-to-local
+rotation R into the LTC: ltc_evaluate(Minv * R, polygon).
+
+Every polygon is wound positively (counter-clockwise seen from the point, see polygon.py), so
+ltc_evaluate returns >= 0. A one-sided light seen from behind returns the empty polygon (n = 0).
+
+Curved shapes are polygonised with n vertices (n <= CAPACITY, chosen by the caller, e.g. more for
+sharp lobes), scaled so the polygon has the shape's area. Disk and sphere errors (float64
+reference, tests/test_light_shapes.py): the error is at most the form factor of the annulus
+between the polygon's inner and outer circles; measured relative error for points at least 0.3
+radii from the rim, form factors above 0.01: n = 12: 5e-2, 16: 2e-2, 20: 1.3e-3, 24: 7e-4.
+"""
+
+import warp as wp
+
+from .polygon import Polygon, polygon_add, polygon_empty
+
+
+@wp.func
+def rect_polygon(c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int) -> Polygon:
+    """RectLight: centre c, half-extent vectors ex (local X * width/2) and ey (local Y *
+    height/2). It emits towards -(ex x ey), local -Z, and from both faces if two_sided."""
+    p = polygon_empty()
+    front = wp.dot(c, wp.cross(ex, ey))  # > 0: the point is on the emitting side
+    if front == 0.0 or (front < 0.0 and two_sided == 0):
+        return p
+    if front < 0.0:
+        ey = -ey  # seen from behind: mirror the winding
+    p = polygon_add(p, c - ex - ey)
+    p = polygon_add(p, c - ex + ey)
+    p = polygon_add(p, c + ex + ey)
+    return polygon_add(p, c + ex - ey)
+
+
+@wp.func
+def disk_polygon(c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int, n: int) -> Polygon:
+    """DiskLight (or an ellipse): c + cos(t) ex + sin(t) ey, ex and ey the radius vectors along
+    local X and Y. Emits towards -(ex x ey) like rect_polygon. n regular vertices, area-matched."""
+    p = polygon_empty()
+    front = wp.dot(c, wp.cross(ex, ey))
+    if front == 0.0 or (front < 0.0 and two_sided == 0):
+        return p
+    step = 2.0 * wp.pi / float(n)
+    scale = wp.sqrt(step / wp.sin(step))  # n/2 sin(step) s^2 = pi: the disk's area
+    u = ex * scale
+    w = ey * scale
+    if front > 0.0:
+        w = -w  # clockwise in (ex, ey), as rect_polygon: counter-clockwise from the point
+    cs = wp.cos(step)
+    sn = wp.sin(step)
+    for k in range(n):
+        p = polygon_add(p, c + u)
+        u_next = cs * u + sn * w  # rotate the (u, w) pair by one step
+        w = cs * w - sn * u
+        u = u_next
+    return p
+
+
+@wp.func
+def sphere_polygon(c: wp.vec3, radius: float, n: int) -> Polygon:
+    """SphereLight: the visible cap is bounded by the circle where the tangent cone from the
+    point touches the sphere, so the sphere integrates as that disk, facing the point."""
+    d2 = wp.dot(c, c)
+    r2 = radius * radius
+    if d2 <= r2:
+        return polygon_empty()  # the point is inside the light
+    a = c / wp.sqrt(d2)
+    # t1, t2 with t1 x t2 = a: a branchless orthonormal basis (Duff et al. 2017).
+    sign = 1.0
+    if a[2] < 0.0:
+        sign = -1.0
+    s = -1.0 / (sign + a[2])
+    b = a[0] * a[1] * s
+    t1 = wp.vec3(1.0 + sign * a[0] * a[0] * s, sign * b, -sign * a[0])
+    t2 = wp.vec3(b, sign + a[1] * a[1] * s, -a[1])
+    rho = radius * wp.sqrt((d2 - r2) / d2)  # the circle's radius; it sits at c (1 - r2 / d2)
+    return disk_polygon(c * (1.0 - r2 / d2), t1 * rho, t2 * rho, 0, n)
+
+
+@wp.func
+def cylinder_polygon(c: wp.vec3, ax: wp.vec3, radius: float, k: int) -> Polygon:
+    """CylinderLight: centre c, ax = half-length vector along the axis (local X * length/2).
+    The side emits outwards, the caps not at all. The cylinder is convex, so what is seen is its
+    front-facing side: two tangent generators joined by the front arcs of the two rims, each arc
+    in k chords (2 k + 2 vertices). Points within the radius of the axis line see no side."""
+    p = polygon_empty()
+    u = wp.normalize(ax)
+    q = -c - wp.dot(-c, u) * u  # the point's radial offset from the axis
+    rho = wp.length(q)
+    if rho <= radius:
+        return p
+    e1 = q / rho
+    e2 = wp.cross(u, e1)
+    alpha = wp.acos(radius / rho)  # front arc half-angle: cos(phi) > radius / rho
+    step = 2.0 * alpha / float(k)
+    for i in range(k + 1):  # rim at +ax, phi from +alpha down to -alpha
+        phi = alpha - step * float(i)
+        p = polygon_add(p, c + ax + radius * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
+    for i in range(k + 1):  # rim at -ax, phi back up
+        phi = -alpha + step * float(i)
+        p = polygon_add(p, c - ax + radius * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
+    return p
