@@ -43,29 +43,54 @@ class CurveHit:
 
 
 @wp.func
+def ray_sphere_entry(o: wp.vec3, d: wp.vec3, c: wp.vec3, r: float) -> float:
+    s = wp.dot(c - o, d)
+    e = o + s * d - c
+    q = r * r - wp.dot(e, e)
+    if q < 0.0:
+        return -1.0
+    return s - wp.sqrt(q)
+
+
+@wp.func
 def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1: float) -> wp.vec4:
-    """(t, h, u, r) of the unit-direction ray o + t d against one fibre segment; t = -1 if missed."""
+    """(t, h, u, r) of the unit-direction ray o + t d entering one fibre segment; t = -1 if missed.
+
+    The radius is r(u*) at the ray's closest approach u* to the axis; the entry is exact for
+    that cylinder, or for the end sphere when it lies past an end, so cutting a segment into
+    pieces leaves the surface (and t) unchanged."""
     a = p1 - p0
-    aa = wp.dot(a, a)
+    aa = wp.max(wp.dot(a, a), 1.0e-30)
     ad = wp.dot(a, d)
     w = o - p0
     den = aa - ad * ad  # |a x d|^2
-    u = wp.dot(a, w) / wp.max(aa, 1.0e-30)  # parallel: project the origin
+    u = wp.dot(a, w) / aa  # parallel: project the origin
     if den > 1.0e-10 * aa:
         u = (wp.dot(a, w) - wp.dot(d, w) * ad) / den  # closest approach of the two lines
-    u = wp.clamp(u, 0.0, 1.0)  # beyond the ends: round caps
-    c = p0 + u * a
+    uc = wp.clamp(u, 0.0, 1.0)
+    c = p0 + uc * a
     s = wp.dot(c - o, d)
     e = o + s * d - c
-    r = r0 + u * (r1 - r0)
+    r = r0 + uc * (r1 - r0)
     e2 = wp.dot(e, e)
     if e2 >= r * r:
-        return wp.vec4(-1.0, 0.0, u, r)
+        return wp.vec4(-1.0, 0.0, uc, r)
     y = wp.cross(a, d)
     h = float(0.0)
-    if wp.length_sq(y) > 1.0e-12 * aa:
+    if den > 1.0e-12 * aa:
         h = wp.clamp(wp.dot(e, wp.normalize(y)) / r, -1.0, 1.0)
-    return wp.vec4(s - wp.sqrt(r * r - e2), h, u, r)
+    t = float(-1.0)
+    ue = float(-1.0)  # along the axis: enter through the end that faces the origin
+    if ad < 0.0:
+        ue = 2.0
+    if den > 1.0e-10 * aa:
+        t = s - wp.sqrt((r * r - e2) * aa / den)  # infinite cylinder: depth / sin(ray, axis)
+        ue = wp.dot(o + t * d - p0, a) / aa
+    if ue < 0.0:  # the entry lies past an end: it is on that end's sphere, if anywhere
+        t = ray_sphere_entry(o, d, p0, r0)
+    elif ue > 1.0:
+        t = ray_sphere_entry(o, d, p1, r1)
+    return wp.vec4(t, h, uc, r)
 
 
 @wp.func
@@ -145,7 +170,6 @@ def split_long_segments(seg: Segments, aspect: float = 2.0) -> Segments:
     box extents l |d_k| + 2 r, so keep l * (second largest |d_k|) <= aspect * 2 r. Splitting a
     diagonal segment in k shrinks the sum of its boxes' volumes ~k^2-fold, and overlap with it."""
     a = seg.p1 - seg.p0
-    length = np.linalg.norm(a, axis=1)
     mid = np.sort(np.abs(a), axis=1)[:, 1]  # = length * second largest |d_k|
     rmax = np.maximum(np.maximum(seg.r0, seg.r1), 1e-12)
     k = np.clip(np.ceil(mid / (aspect * 2.0 * rmax)), 1, 64).astype(np.int64)
@@ -154,12 +178,11 @@ def split_long_segments(seg: Segments, aspect: float = 2.0) -> Segments:
     t0 = (j / k[idx])[:, None]
     t1 = ((j + 1) / k[idx])[:, None]
     lerp = lambda x, y, t: (x[idx] + (y[idx] - x[idx]) * (t[:, 0] if x.ndim == 1 else t)).astype(np.float32)
-    del length
     return Segments(lerp(seg.p0, seg.p1, t0), lerp(seg.p0, seg.p1, t1), lerp(seg.r0, seg.r1, t0),
                     lerp(seg.r0, seg.r1, t1), seg.prim[idx], seg.strand[idx], seg.error_bound[idx])
 
 
-def curves_to_segments(curves_list, max_error: float | None = None, rel_error: float = 0.1) -> Segments:
+def curves_to_segments(curves_list, max_error: float | None = None, rel_error: float = 0.5) -> Segments:
     """Tessellate usd_scenes.Curves prims into linear segments (see warp_hair.tessellate)."""
     parts, strand0 = [], 0
     for prim, c in enumerate(curves_list):

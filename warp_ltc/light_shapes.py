@@ -8,11 +8,13 @@ rotation R into the LTC: ltc_evaluate(Minv * R, polygon).
 Every polygon is wound positively (counter-clockwise seen from the point, see polygon.py), so
 ltc_evaluate returns >= 0. A one-sided light seen from behind returns the empty polygon (n = 0).
 
-Curved shapes are polygonised with n vertices (n <= CAPACITY, chosen by the caller, e.g. more for
-sharp lobes), scaled so the polygon has the shape's area. Disk and sphere errors (float64
-reference, tests/test_light_shapes.py): the error is at most the form factor of the annulus
-between the polygon's inner and outer circles; measured relative error for points at least 0.3
-radii from the rim, form factors above 0.01: n = 12: 5e-2, 16: 2e-2, 20: 1.3e-3, 24: 7e-4.
+Curved shapes are polygonised with n vertices (n <= CAPACITY, the caller's choice, e.g. more
+for sharp lobes), scaled to the shape's area. Errors against float64 references (tests/
+test_light_shapes.py), as max |error| / max(FF, 0.01) over random configurations:
+- disk and sphere: at most the form factor of the annulus between the polygon's inner and
+  outer circles (a proven bound, tested); measured at points >= 0.3 radii from the rim:
+  n = 12: 3.5e-2, 16: 1.1e-2, 20: 2.7e-3, 24: 7.5e-4 (and 1.1e-2 for n = 24 nearer the rim);
+- cylinder, k chords per rim arc: k = 4: 1.0e-2, 7: 1.8e-3, 11: 4.6e-4.
 """
 
 import warp as wp
@@ -97,10 +99,15 @@ def cylinder_polygon(c: wp.vec3, ax: wp.vec3, radius: float, k: int) -> Polygon:
     e2 = wp.cross(u, e1)
     alpha = wp.acos(radius / rho)  # front arc half-angle: cos(phi) > radius / rho
     step = 2.0 * alpha / float(k)
+    # Interior arc vertices sit further out so that the chords match the arc's area; the two
+    # ends stay on the tangent generators.
+    r_in = radius * wp.sqrt(step / wp.sin(step))
     for i in range(k + 1):  # rim at +ax, phi from +alpha down to -alpha
         phi = alpha - step * float(i)
-        p = polygon_add(p, c + ax + radius * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
+        r = wp.where(i == 0 or i == k, radius, r_in)
+        p = polygon_add(p, c + ax + r * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
     for i in range(k + 1):  # rim at -ax, phi back up
         phi = -alpha + step * float(i)
-        p = polygon_add(p, c - ax + radius * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
+        r = wp.where(i == 0 or i == k, radius, r_in)
+        p = polygon_add(p, c - ax + r * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
     return p

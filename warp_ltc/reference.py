@@ -131,6 +131,23 @@ def pt_kernel(
     rays[pix] = rays[pix] + wp.int64(nrays)
 
 
+def progress_bar(total: int, desc: str, enabled: bool):
+    """tqdm when shown; a no-op otherwise, so batch jobs need not import it."""
+    if enabled:
+        from tqdm.auto import tqdm
+
+        return tqdm(total=total, unit="spp", desc=desc, leave=False)
+
+    class _Quiet:
+        def update(self, n):
+            pass
+
+        def close(self):
+            pass
+
+    return _Quiet()
+
+
 def render_pt(
     dscene: DeviceScene, camera, width: int, height: int, spp: int = 16, seed: int = 0,
     max_depth: int = 8, mis_mode: int = MIS_BOTH, progress: bool = True, samples_per_launch: int = 1,
@@ -138,8 +155,6 @@ def render_pt(
     """Progressively accumulate `spp` samples per pixel; returns the (H, W, 3) mean and stats.
 
     Samples with a non-finite value are dropped and counted in stats["rejected_samples"]."""
-    from tqdm.auto import tqdm
-
     device = dscene.device
     n = width * height
     accum = wp.zeros(n, dtype=wp.vec3, device=device)
@@ -148,7 +163,7 @@ def render_pt(
     rejected = wp.zeros(1, dtype=wp.int32, device=device)
     cam = camera_data(camera, width, height)
     t0 = time.perf_counter()
-    bar = tqdm(total=spp, unit="spp", desc="pt", disable=not progress, leave=False)
+    bar = progress_bar(spp, "pt", progress)
     done = 0
     while done < spp:
         k = min(samples_per_launch, spp - done)

@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
         tab = fit_table(side=side, iters=args.iters or 300, seed=args.seed, device=args.device)
     else:
         from .anisotropic import fit_table
-        tab = fit_table(samples=args.samples or 512, iters=args.iters or 400, seed=args.seed,
+        tab = fit_table(samples=args.samples or 576, iters=args.iters or 400, seed=args.seed,
                         device=args.device)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,

@@ -19,8 +19,8 @@ import torch
 from tqdm import tqdm
 
 from . import grid
-from .ltc_torch import align, cosine_samples, moment_init
-from .targets import accepted_lobe, magnitude_fresnel
+from .ltc_torch import align, cosine_samples, ltc_density, moment_init, triangular_discrimination
+from .targets import accepted_lobe, magnitude_fresnel, stratified_lobe
 
 
 def sliced_wasserstein(x: torch.Tensor, y_sorted_fn, d: torch.Tensor) -> torch.Tensor:
@@ -33,8 +33,9 @@ def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, dev
               progress=True):
     """Fit M for flattened cells; returns (Minv (B, 3, 3) float64 numpy, final SW (B,))."""
     gen = torch.Generator().manual_seed(seed)
+    side = math.isqrt(samples)
+    samples = side * side  # stratified cosine samples: a square count, matched by the targets
     y = accepted_lobe(wo.reshape(-1, 3), ax.reshape(-1), ay.reshape(-1), samples, seed, device)
-    side = int(math.isqrt(samples))
     c = cosine_samples(side, gen, torch.float32).to(y.device)
     y_sorted = lambda d: torch.sort(y @ d.T, dim=1).values  # noqa: E731
     m0 = moment_init(y.double()).float()
@@ -55,6 +56,43 @@ def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, dev
         x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m, c), dim=-1)
         loss = sliced_wasserstein(x, y_sorted, d)
     return torch.linalg.inv(m.double()).cpu().numpy(), loss.cpu().numpy()
+
+
+def polish(wo, ax, ay, minv0: np.ndarray, side=32, iters=200, lr=0.02, seed=1, device="cpu",
+           progress=True):
+    """Refine the SW fits by the triangular discrimination of isotropic.py (a general 3x3
+    Minv = A Minv0, A acting in cosine space). SW measures distances along random 3D
+    directions, so it barely sees the narrow axis of a strongly anisotropic lobe; started from
+    the SW fit this polish fixes that. Returns (Minv, objective before, objective after)."""
+    t = stratified_lobe(wo.reshape(-1, 3), ax.reshape(-1), ay.reshape(-1), side, seed, device)
+    dirs, weight = t["dirs"], t["weight"]
+    p = t["value"] / weight.mean(1, keepdim=True)
+    m0 = torch.from_numpy(minv0).float().to(dirs.device)
+    m0 = m0 / torch.linalg.matrix_norm(m0)[:, None, None]
+    theta = torch.zeros_like(m0, requires_grad=True)
+    eye = torch.eye(3, device=dirs.device)
+
+    def minv_of(th):
+        return (torch.diag_embed(torch.exp(torch.diagonal(th, dim1=1, dim2=2))) + th * (1 - eye)) @ m0
+
+    def objective(th):
+        return triangular_discrimination(ltc_density(minv_of(th), dirs), weight, p)
+
+    opt = torch.optim.Adam([theta], lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iters)
+    with torch.no_grad():
+        before = objective(theta)
+    for _ in tqdm(range(iters), desc="aniso polish", disable=not progress, mininterval=2.0):
+        opt.zero_grad()
+        objective(theta).sum().backward()
+        opt.step()
+        sched.step()
+    with torch.no_grad():
+        after = objective(theta)
+        keep = after < before  # never worse than the SW fit
+        out = torch.where(keep[:, None, None], minv_of(theta), m0)
+        after = torch.minimum(after, before)
+    return out.double().cpu().numpy(), before.cpu().numpy(), after.cpu().numpy()
 
 
 def _rot_z(phi: np.ndarray) -> np.ndarray:
@@ -79,7 +117,7 @@ def impose_symmetries(minv: np.ndarray) -> np.ndarray:
     return out / np.linalg.norm(out, axis=(-2, -1), keepdims=True)
 
 
-def fit_table(samples: int = 512, iters: int = 400, seed: int = 1, device: str = "cpu",
+def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str = "cpu",
               n: int = grid.ANISO_N, mag_side: int = 128, progress: bool = True) -> dict:
     wo, ax, ay = grid.aniso_grid(n)
     # Cells that impose_symmetries derives from others are not fitted.

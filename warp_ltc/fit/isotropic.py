@@ -19,6 +19,7 @@ import torch
 from tqdm import tqdm
 
 from . import grid
+from .ltc_torch import triangular_discrimination
 from .targets import magnitude_fresnel, stratified_lobe
 
 
@@ -70,11 +71,8 @@ def _density(minv: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
     return vz.clamp(min=0.0) * (a * d - b * c).abs() / (torch.pi * l2 * l2)
 
 
-def triangular_discrimination(minv, dirs, weight, p):
-    """Per-cell T(p, q) = 2 - 4 E_p[q / (p + q)] from weighted samples of p."""
-    q = _density(minv, dirs)
-    overlap = (weight * q / (p + q).clamp(min=1e-30)).sum(1) / weight.sum(1)
-    return 2.0 - 4.0 * overlap
+def _objective(minv, dirs, weight, p):
+    return triangular_discrimination(_density(minv, dirs), weight, p)
 
 
 def fit_cells(wo: np.ndarray, alpha: np.ndarray, side: int = 32, iters: int = 300,
@@ -98,13 +96,13 @@ def fit_cells(wo: np.ndarray, alpha: np.ndarray, side: int = 32, iters: int = 30
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iters)
     for _ in tqdm(range(iters), desc="iso fit", disable=not progress, mininterval=2.0):
         opt.zero_grad()
-        loss = triangular_discrimination(_minv(theta * mask, minv0), dirs, weight, p)
+        loss = _objective(_minv(theta * mask, minv0), dirs, weight, p)
         loss.sum().backward()
         opt.step()
         sched.step()
     with torch.no_grad():
         minv = _minv(theta * mask, minv0)
-        loss = triangular_discrimination(minv, dirs, weight, p)
+        loss = _objective(minv, dirs, weight, p)
         minv[minv[:, 0, 0] < 0, 0, :] *= -1.0  # the cosine's x-flip ambiguity: keep a > 0
     return minv.double().cpu().numpy(), loss.cpu().numpy()
 

@@ -68,3 +68,10 @@ def align(minv: torch.Tensor) -> torch.Tensor:
     rot = u @ vh
     minv[:, :2, :] = rot.transpose(1, 2) @ minv[:, :2, :]
     return minv / torch.linalg.matrix_norm(minv)[:, None, None]
+
+
+def triangular_discrimination(q: torch.Tensor, weight: torch.Tensor, p: torch.Tensor) -> torch.Tensor:
+    """Per-cell T(p, q) = int (p - q)^2 / (p + q) = 2 - 4 E_p[q / (p + q)], from samples of p
+    with weights (B, N), p and q evaluated at them. Exact for any q of unit mass on the sphere."""
+    overlap = (weight * q / (p + q).clamp(min=1e-30)).sum(1) / weight.sum(1)
+    return 2.0 - 4.0 * overlap

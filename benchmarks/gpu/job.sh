@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Runs on the GPU machine after the bundle is unpacked into /tmp/site (see README.md).
+set -uo pipefail
+export PYTHONPATH=/tmp/site:$PWD WARP_CACHE_PATH=/tmp/warpcache
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$OUT/gpu.txt"
+for job in "$@"; do
+  echo "== $job" | tee -a "$OUT/log.txt"
+  bash -c "$job" 2>&1 | tee -a "$OUT/log.txt"
+done
+cp -r benchmarks/results "$OUT/" 2>/dev/null || true

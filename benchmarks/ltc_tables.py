@@ -1,0 +1,325 @@
+"""LTC table quality against the published tables (../shared/reference, comparison only).
+
+Metrics (float64 ground truth; the LTC side goes through warp_ltc.tables' Warp lookups):
+  lobe L1   int |LTC - normalised GGX lobe| over the sphere (groundtruth.lobe_l1), at grid
+            nodes and off grid (cell centres, random points);
+  irradiance  for random triangles/quads (some partly below the horizon), |E_ltc - E| / E with
+            E = int_P lobe by MIS of polygon-area and VNDF sampling (Sobol points), and
+            E_ltc = magnitude * |form factor of Minv P clipped to z > 0| (Heitz 2016).
+            Polygons receiving < 0.1% of the lobe's energy are left out (relative error is
+            meaningless there). "shape" variants divide both sides by the exact magnitude.
+Usage: python benchmarks/ltc_tables.py [--polygons 10000] [--out benchmarks/plots]
+"""
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+from scipy.stats import qmc
+
+from warp_ltc import tables
+from warp_ltc.fit import grid
+from warp_ltc.fit import groundtruth as gt
+
+REF = Path(__file__).resolve().parents[2] / "shared" / "reference"
+MIN_SHARE = 1e-3
+
+
+# ---- published tables, for comparison only ----------------------------------------------
+def heitz_table() -> tables.IsoTable:
+    """Heitz's ltc_1 (a, b, c, d) is Minv = [[a, 0, c], [0, 1, 0], [b, 0, d]] in our row-major
+    order (the transpose of the shader's reading; checked by check_conventions)."""
+    d = np.load(REF / "heitz2016_ggx_ltc.npz")
+    return tables.iso_table(d["ltc_1"][..., [0, 2, 1, 3]], d["ltc_2"][..., 0], d["ltc_2"][..., 1])
+
+
+def kt_minv(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray, transpose: bool) -> np.ndarray:
+    """KT 2022's table (forward M, alpha/lambda/theta/phi axes, quadrilinear in M) with the same
+    folding as ours; returns local-frame Minv."""
+    m = np.load(REF / "kt2022_aniso_ltc" / "alpha_lambda_theta_phi.npy").astype(np.float64)
+    if transpose:
+        m = np.swapaxes(m, -1, -2)
+    swap = ax < ay
+    ax, ay = np.where(swap, ay, ax), np.where(swap, ax, ay)
+    w = np.where(swap[:, None], wo[:, [1, 0, 2]], wo)
+    s = np.tile(np.eye(3), (len(wo), 1, 1))
+    s[swap] = np.eye(3)[[1, 0, 2]]
+    s[:, 0] *= np.where(w[:, :1] < 0, -1, 1)
+    s[:, 1] *= np.where(w[:, 1:2] < 0, -1, 1)
+    wc = np.abs(w)
+    theta, phi = np.arccos(np.clip(wc[:, 2], 0, 1)), np.arctan2(wc[:, 1], wc[:, 0])
+    u = np.stack([ax, ay / ax, theta / (0.9999 * np.pi / 2), phi / (np.pi / 2)], -1)
+    f = np.clip(u, 0, 1) * 7
+    i0 = np.minimum(f.astype(int), 6)
+    f -= i0
+    out = np.zeros((len(wo), 3, 3))
+    for corner in np.ndindex(2, 2, 2, 2):
+        c = np.array(corner)
+        wgt = np.prod(np.where(c, f, 1 - f), -1)
+        idx = tuple((i0 + c).T)
+        out += wgt[:, None, None] * m[idx]
+    return np.linalg.inv(out) @ s
+
+
+# ---- polygons and ground truth -------------------------------------------------------------
+def random_configs(n: int, rng, aniso: bool):
+    """Views, alphas and convex polygons (n, 4, 3) at unit distance; triangles repeat a vertex."""
+    t = rng.random(n)
+    wo = grid.view_dir(grid.cos_from_t(t), rng.random(n) * 2 * np.pi)
+    if aniso:
+        ax, ay = grid.aniso_alphas(rng.random(n), rng.random(n))
+        swap = rng.random(n) < 0.5
+        ax, ay = np.where(swap, ay, ax), np.where(swap, ax, ay)
+    else:
+        ax = ay = np.maximum(rng.random(n) ** 2, grid.ALPHA_MIN)
+    c = rng.normal(size=(n, 3))
+    c /= np.linalg.norm(c, axis=1, keepdims=True)
+    c[:, 2] = np.abs(c[:, 2]) * np.where(rng.random(n) < 0.2, -0.3, 1.0)  # some below
+    c /= np.linalg.norm(c, axis=1, keepdims=True)
+    nrm = -c + 0.6 * rng.normal(size=(n, 3))  # facing the point, tilted
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    e1 = np.cross(nrm, rng.normal(size=(n, 3)))
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+    e2 = np.cross(nrm, e1)
+    size = np.exp(rng.uniform(np.log(0.03), np.log(3.0), (n, 1)))
+    a = rng.uniform(0.3, 1.0, (n, 2)) * size
+    quad = np.stack([-a[:, 0], a[:, 1] * rng.uniform(-0.5, 0.5, n)], -1)
+    corners = np.stack([[-1, -1], [1, -1], [1, 1], [-1, 1]], 0)[None] * a[:, None]
+    corners[:, :, 0] += corners[:, :, 1] * quad[:, 1:2] / a[:, 1:2]  # shear: parallelograms
+    tri = rng.random(n) < 0.5
+    corners[tri, 3] = corners[tri, 2]
+    poly = c[:, None] + corners[..., :1] * e1[:, None] + corners[..., 1:] * e2[:, None]
+    return wo, ax, ay, poly
+
+
+def clip_z(poly: np.ndarray) -> np.ndarray:
+    """Sutherland-Hodgman clip of one polygon (m, 3) to z >= 0; may return fewer than 3."""
+    out = []
+    for a, b in zip(poly, np.roll(poly, -1, 0)):
+        if a[2] >= 0:
+            out.append(a)
+        if (a[2] >= 0) != (b[2] >= 0):
+            out.append(a + (b - a) * (a[2] / (a[2] - b[2])))
+    return np.array(out).reshape(-1, 3)
+
+
+def form_factor(poly: np.ndarray) -> float:
+    """Cosine integral over a spherical polygon above z = 0 (edge integral, float64)."""
+    p = clip_z(poly)
+    if len(p) < 3:
+        return 0.0
+    u = p / np.linalg.norm(p, axis=1, keepdims=True)
+    v = np.roll(u, -1, 0)
+    cr = np.cross(u, v)
+    s = np.linalg.norm(cr, axis=1)
+    ok = s > 1e-15
+    ang = np.arctan2(s[ok], (u * v).sum(1)[ok])
+    return abs(float((ang * cr[ok, 2] / s[ok]).sum()) / (2 * np.pi))
+
+
+def _fan(p: np.ndarray) -> np.ndarray:
+    """(3, 3, 3): up to 3 fan triangles of a clipped polygon (<= 5 vertices), padded."""
+    tri = np.zeros((3, 3, 3))
+    for k in range(min(len(p) - 2, 3)):
+        tri[k] = p[[0, k + 1, k + 2]]
+    return tri
+
+
+def reference(wo, ax, ay, poly, n_log2=12, seed=0) -> np.ndarray:
+    """int over the polygon (above the horizon) of the GGX lobe, float64 MIS estimate."""
+    pa = qmc.Sobol(3, seed=seed).random_base2(n_log2)
+    pb = qmc.Sobol(2, seed=seed + 1).random_base2(n_log2)
+    rng = np.random.default_rng(seed + 2)
+    out = np.zeros(len(wo))
+    for i in range(len(wo)):
+        p = clip_z(poly[i])
+        if len(p) < 3:
+            continue
+        tri = _fan(p)
+        nrm = np.cross(p[1] - p[0], p[2] - p[0])
+        for k in range(3, len(p)):
+            nrm += np.cross(p[k - 1] - p[0], p[k] - p[0])
+        area_v = 0.5 * np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        areas = np.linalg.norm(area_v, axis=1)
+        area, nhat = areas.sum(), nrm / np.linalg.norm(nrm)
+        ua, ub = (pa + rng.random(3)) % 1.0, (pb + rng.random(2)) % 1.0
+        # A: uniform by area
+        k = np.minimum(np.searchsorted(np.cumsum(areas) / area, ua[:, 0]), 2)
+        r1, r2 = np.sqrt(ua[:, 1]), ua[:, 2]
+        x = ((1 - r1)[:, None] * tri[k, 0] + (r1 * (1 - r2))[:, None] * tri[k, 1]
+             + (r1 * r2)[:, None] * tri[k, 2])
+        # B: VNDF, then the hit on the light's plane and a convex inside test
+        wi, _, _ = gt.sample_lobe(wo[i], ax[i], ay[i], ub[:, 0], ub[:, 1])
+        t = (nhat @ p[0]) / np.where(np.abs(wi @ nhat) > 1e-300, wi @ nhat, 1e-300)
+        xb = t[:, None] * wi
+        edges = np.roll(p, -1, 0) - p
+        inside = (t > 0) & np.all(np.einsum("ej,nej->ne", np.cross(edges, nrm),
+                                            xb[:, None] - p[None]) <= 1e-12 * area, axis=1)
+        total = 0.0
+        for pts, mask in ((x, np.ones(len(x), bool)), (xb, inside)):
+            d2 = (pts * pts).sum(1)
+            w = pts / np.sqrt(d2)[:, None]
+            pdf_a = d2 / (area * np.maximum(np.abs(w @ nhat), 1e-300))
+            pdf_b = gt.lobe_pdf(wo[i], w, ax[i], ay[i])
+            f = np.where(mask, gt.lobe(wo[i], w, ax[i], ay[i]), 0.0)
+            total += (f / (len(pts) * (pdf_a + pdf_b))).sum()
+        out[i] = total
+    return out
+
+
+# ---- metrics ---------------------------------------------------------------------------------
+def ltc_energy(minv: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """|form factor| of each polygon transformed by its Minv (LTC integral over the polygon)."""
+    return np.array([form_factor(p @ m.T) for m, p in zip(minv, poly)])
+
+
+def percentiles(err: np.ndarray) -> dict:
+    return {f"p{q}": float(np.percentile(err, q)) for q in (50, 90, 99)} | {"n": int(err.size)}
+
+
+def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dict:
+    rng = np.random.default_rng(seed)
+    wo, ax, ay, poly = random_configs(n, rng, aniso)
+    t0 = time.perf_counter()
+    ref = reference(wo, ax, ay, poly, seed=seed)
+    mag_exact = gt.magnitude(wo, ax, ay, n=1 << 15, seed=seed)[0]
+    k = min(300, n)  # reference noise: a second, independent estimate of a subset
+    ref2 = reference(wo[:k], ax[:k], ay[:k], poly[:k], seed=seed + 100)
+    keep = ref >= MIN_SHARE * mag_exact
+    res = {"reference_seconds": time.perf_counter() - t0, "kept": int(keep.sum()), "total": n,
+           "reference_noise": percentiles((np.abs(ref2 - ref[:k]) / ref[:k])[keep[:k]])}
+    cands = {}
+    if aniso:
+        m, mag, _ = tables.lookup_aniso(aniso_tab, wo, ax, ay)
+        cands["ours"] = (m, mag)
+        for tr in (False, True):
+            cands[f"kt2022{'_T' if tr else ''}"] = (kt_minv(wo, ax, ay, tr), None)
+    else:
+        for name, tab in iso_tabs.items():
+            m, mag, _ = tables.lookup_iso(tab, wo, ax)
+            cands[name] = (m, mag)
+    for name, (m, mag) in cands.items():
+        e = ltc_energy(m.astype(np.float64), poly)
+        res[name + "_shape"] = percentiles(np.abs(e - ref / mag_exact)[keep] / (ref / mag_exact)[keep])
+        if mag is not None:
+            res[name] = percentiles(np.abs(mag * e - ref)[keep] / ref[keep])
+    return res
+
+
+def lobe_l1_chunked(minv, wo, ax, ay, n=4096) -> np.ndarray:
+    return np.concatenate([gt.lobe_l1(minv[s:s + 128], wo[s:s + 128], ax[s:s + 128],
+                                      ay[s:s + 128], n=n, seed=s) for s in range(0, len(wo), 128)])
+
+
+def iso_lobe_maps(tabs: dict) -> dict:
+    """L1 at the 64x64 nodes and the 63x63 cell centres, for each table."""
+    u = np.arange(64) / 63
+    pts = {"nodes": u, "centres": (u[:-1] + u[1:]) / 2}
+    out = {}
+    for where, v in pts.items():
+        t, r = np.meshgrid(v, v, indexing="ij")
+        wo, alpha = grid.view_dir(1 - t.ravel() ** 2), np.maximum(r.ravel() ** 2, grid.ALPHA_MIN)
+        for name, tab in tabs.items():
+            m = tables.lookup_iso(tab, wo, alpha)[0].astype(np.float64)
+            out[(name, where)] = lobe_l1_chunked(m, wo, alpha, alpha).reshape(t.shape)
+    return out
+
+
+def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
+    """Our L1 at nodes, cell centres and random points; KT's at its own nodes and random points."""
+    rng = np.random.default_rng(seed)
+    u = np.arange(8) / 7
+    c = (u[:-1] + u[1:]) / 2
+    sets = {}
+    for where, v in (("nodes", u), ("centres", c)):
+        g = np.meshgrid(v, v, v, v, indexing="ij")
+        sets[where] = [a.ravel() for a in g]
+    sets["random"] = list(rng.random((4, n_random)))
+    out = {}
+    for where, (rx, lam, t, ph) in sets.items():
+        ax, ay = grid.aniso_alphas(rx, lam)
+        wo = grid.view_dir(1 - t ** 2, ph * np.pi / 2)
+        m = tables.lookup_aniso(tab, wo, ax, ay)[0].astype(np.float64)
+        out[("ours", where)] = lobe_l1_chunked(m, wo, ax, ay)
+        if where != "centres":
+            if where == "nodes":  # KT's own nodes: alpha, lambda, theta linear
+                ax = np.maximum(rx, 1e-4)
+                ay = np.maximum(rx * lam, 1e-4)
+                wo = grid.view_dir(np.cos(t * 0.9999 * np.pi / 2), ph * np.pi / 2)
+            out[("kt2022", where)] = lobe_l1_chunked(kt_minv(wo, ax, ay, False), wo, ax, ay)
+    return out
+
+
+# ---- report ----------------------------------------------------------------------------------
+def plots(iso_maps: dict, aniso_tab, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axs = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
+    ours, heitz = iso_maps[("ours", "nodes")], iso_maps[("heitz2016", "nodes")]
+    for a, img, title in ((axs[0], ours, "ours"), (axs[1], heitz, "Heitz 2016")):
+        im = a.imshow(img, origin="lower", extent=[0, 1, 0, 1], vmin=0, vmax=0.6, cmap="magma")
+        a.set(title=f"iso lobe L1, {title}", xlabel="roughness", ylabel="sqrt(1 - cos theta)")
+    fig.colorbar(im, ax=axs[:2])
+    im = axs[2].imshow(ours - heitz, origin="lower", extent=[0, 1, 0, 1], cmap="RdBu_r",
+                       vmin=-0.2, vmax=0.2)
+    axs[2].set(title="ours - Heitz (blue: ours better)", xlabel="roughness")
+    fig.colorbar(im, ax=axs[2])
+    fig.savefig(out / "ltc_iso_lobe_l1.png", dpi=110)
+    if aniso_tab is not None:
+        u = np.arange(8) / 7
+        fig, axs = plt.subplots(1, 4, figsize=(16, 4), constrained_layout=True)
+        for a, (j, l) in zip(axs, ((7, 0), (4, 0), (4, 4), (1, 7))):
+            rx, t = np.meshgrid(u, u, indexing="ij")
+            ax, ay = grid.aniso_alphas(rx.ravel(), np.full(rx.size, u[j]))
+            wo = grid.view_dir(1 - t.ravel() ** 2, np.full(rx.size, u[l] * np.pi / 2))
+            m = tables.lookup_aniso(aniso_tab, wo, ax, ay)[0].astype(np.float64)
+            img = lobe_l1_chunked(m, wo, ax, ay).reshape(8, 8).T
+            im = a.imshow(img, origin="lower", extent=[0, 1, 0, 1], vmin=0, vmax=0.6, cmap="magma")
+            a.set(title=f"aniso L1, lambda={u[j]:.2f}, phi={u[l] * 90:.0f} deg",
+                  xlabel="roughness_x", ylabel="sqrt(1 - cos theta)")
+        fig.colorbar(im, ax=axs)
+        fig.savefig(out / "ltc_aniso_lobe_l1.png", dpi=110)
+    plt.close("all")
+
+
+def summary(maps: dict) -> dict:
+    return {f"{k[0]}/{k[1]}": {"mean": float(v.mean()), "p50": float(np.median(v)),
+                               "p90": float(np.percentile(v, 90)), "max": float(v.max())}
+            for k, v in maps.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--polygons", type=int, default=10000)
+    ap.add_argument("--lobe-random", type=int, default=2000)
+    ap.add_argument("--skip-aniso", action="store_true")
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "plots")
+    args = ap.parse_args()
+    wp.config.quiet = True
+    iso_tabs = {"ours": tables.load_iso_table(), "heitz2016": heitz_table()}
+    aniso_tab = None if args.skip_aniso else tables.load_aniso_table()
+    report = {"date": time.strftime("%Y-%m-%d %H:%M")}
+    t0 = time.perf_counter()
+    iso_maps = iso_lobe_maps(iso_tabs)
+    report["iso_lobe_l1"] = summary(iso_maps)
+    report["iso_irradiance"] = irradiance(args.polygons, False, iso_tabs, None, args.seed)
+    if aniso_tab is not None:
+        report["aniso_lobe_l1"] = summary(aniso_lobe_errors(aniso_tab, args.lobe_random, args.seed))
+        report["aniso_irradiance"] = irradiance(args.polygons, True, {}, aniso_tab, args.seed + 1)
+    plots(iso_maps, aniso_tab, args.out)
+    report["seconds"] = time.perf_counter() - t0
+    text = json.dumps(report, indent=1)
+    (args.out / "ltc_tables.json").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,170 @@
+"""LTC tables: reproducibility, continuity across folds, normalisation, robustness.
+
+One property per test. Float64 references come from warp_ltc.fit.groundtruth.
+"""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from warp_ltc import tables
+from warp_ltc.fit import grid
+from warp_ltc.fit import groundtruth as gt
+
+wp.config.quiet = True
+HAS_ANISO = (tables.DATA / "ltc_aniso.npz").exists()
+needs_aniso = pytest.mark.skipif(not HAS_ANISO, reason="ltc_aniso.npz not fitted yet")
+
+
+@pytest.fixture(scope="module")
+def iso():
+    return tables.load_iso_table("cpu")
+
+
+@pytest.fixture(scope="module")
+def aniso():
+    return tables.load_aniso_table("cpu")
+
+
+def ltc_l1(m1: np.ndarray, m2: np.ndarray, n: int = 8192, seed: int = 0) -> np.ndarray:
+    """int |q1 - q2| of two LTCs by MIS of both (float64); per row."""
+    u = np.random.default_rng(seed).random((4, len(m1), n // 2))
+    w = np.concatenate([gt.ltc_sample(m1, u[0], u[1]), gt.ltc_sample(m2, u[2], u[3])], 1)
+    q1, q2 = gt.ltc_density(m1, w), gt.ltc_density(m2, w)
+    return (np.abs(q1 - q2) / (0.5 * (q1 + q2))).mean(-1)
+
+
+def test_01_iso_refit_matches_shipped(iso):
+    # Three cells refitted from scratch with 1/4 of the shipped samples and another seed. The
+    # LTCs must agree to L1 < 0.02 (the shipped fits' own L1 error to GGX is 0.02-0.1 here).
+    from warp_ltc.fit.isotropic import fit_cells
+
+    t, r = np.array([20, 40, 55]), np.array([30, 45, 12])
+    wo, alpha = grid.iso_grid()
+    minv, _ = fit_cells(wo[t, r], alpha[t, r], side=16, seed=11, progress=False)
+    shipped = tables.read_table("iso")["minv"][t, r].astype(np.float64)
+    m = np.zeros((3, 3, 3))
+    m[:, [0, 0, 2, 2], [0, 2, 0, 2]] = shipped
+    m[:, 1, 1] = 1.0
+    assert ltc_l1(minv, m).max() < 0.02
+
+
+def test_02_iso_continuous_at_normal_incidence(iso):
+    # phi is undefined at normal incidence; R(phi) Minv R(-phi) must not jump there.
+    eps = 1e-4
+    phi = np.linspace(0, 2 * np.pi, 16)
+    wo = np.stack([eps * np.cos(phi), eps * np.sin(phi), np.ones_like(phi)], -1)
+    for alpha in (1e-4, 0.05, 0.5, 1.0):
+        m, _, _ = tables.lookup_iso(iso, wo, alpha)
+        m0, _, _ = tables.lookup_iso(iso, np.array([[0.0, 0.0, 1.0]]), alpha)
+        assert np.abs(m - m0).max() < 1e-3 * np.abs(m0).max()
+
+
+def test_03_lobe_normalised(iso):
+    # The looked-up LTC integrates to 1 over the sphere (Fibonacci-lattice quadrature).
+    n = 400_000
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    r = np.sqrt(1 - z * z)
+    a = np.pi * (1 + 5 ** 0.5) * k
+    w = np.stack([r * np.cos(a), r * np.sin(a), z], -1)
+    wo = grid.view_dir(np.array([1.0, 0.8, 0.4]), 0.3)
+    m, _, _ = tables.lookup_iso(iso, wo, np.array([0.2, 0.5, 0.9]))
+    total = gt.ltc_density(m.astype(np.float64), np.broadcast_to(w, (3, n, 3))).mean(-1) * 4 * np.pi
+    np.testing.assert_allclose(total, 1.0, atol=2e-3)
+
+
+def test_04_iso_magnitude_fresnel_match_float64(iso):
+    # Table values at random points (bilinear) vs a float64 MC estimate (2^17 samples).
+    rng = np.random.default_rng(4)
+    t, rough = rng.random(24), rng.uniform(0.05, 1.0, 24)
+    wo, alpha = grid.view_dir(grid.cos_from_t(t), rng.random(24) * 6), rough ** 2
+    _, mag, fres = tables.lookup_iso(iso, wo, alpha)
+    mag64, fres64 = gt.magnitude(wo, alpha, alpha, n=1 << 17)
+    np.testing.assert_allclose(mag, mag64, rtol=0.01)  # bilinear error is below 1%
+    np.testing.assert_allclose(fres, fres64, atol=2e-3)
+
+
+def _check_regular(m: np.ndarray):
+    assert np.isfinite(m).all()
+    det = np.linalg.det(m.astype(np.float64))
+    assert (det > 0).all(), "det must stay positive (winding)"
+    assert np.linalg.cond(m.astype(np.float64)).max() < 1e9
+
+
+def _wild_inputs(n: int = 3000):
+    rng = np.random.default_rng(6)
+    wo = rng.normal(size=(n, 3)) * rng.choice([1e-30, 1e-3, 1.0, 1e20], (n, 1))
+    wo[:10] = [[0, 0, 0], [np.nan, 0, 1], [0, 0, -1], [1, 0, 0], [0, 1, 0], [np.inf, 0, 1],
+               [0, 0, 1], [-1, -1, 0], [1e-40, 0, 1], [0, -1e-40, 1]]
+    alpha = rng.choice([-1.0, 0.0, 1e-8, 1e-4, 0.3, 1.0, 5.0, np.nan, np.inf], (2, n))
+    alpha[:, 2 * n // 3:] = rng.random((2, n - 2 * n // 3))
+    return wo, alpha
+
+
+def test_05_iso_never_singular(iso):
+    wo, alpha = _wild_inputs()
+    m, mag, fres = tables.lookup_iso(iso, wo, alpha[0])
+    _check_regular(m)
+    assert np.isfinite(mag).all() and np.isfinite(fres).all()
+
+
+@needs_aniso
+def test_06_aniso_never_singular(aniso):
+    wo, alpha = _wild_inputs()
+    m, mag, fres = tables.lookup_aniso(aniso, wo, alpha[0], alpha[1])
+    _check_regular(m)
+    assert np.isfinite(mag).all() and np.isfinite(fres).all()
+
+
+@needs_aniso
+@pytest.mark.parametrize("fold", ["x_mirror", "y_mirror", "swap", "normal"])
+def test_07_aniso_continuous_across_folds(aniso, fold):
+    # Pairs of inputs 2e-5 apart on either side of each fold give (nearly) the same matrix.
+    rng = np.random.default_rng(7)
+    n, eps = 200, 1e-5
+    ax = np.maximum(rng.random(n), 0.01) ** 2
+    ay = ax * rng.uniform(0.05, 1.0, n)
+    th, ph = rng.uniform(0.05, 1.5, n), rng.uniform(0, 2 * np.pi, n)
+    wo = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], -1)
+    a, b = [wo.copy(), wo.copy()], [ax, ax]
+    c = [ay, ay]
+    if fold == "x_mirror":
+        a[0][:, 0], a[1][:, 0] = -eps, eps
+    elif fold == "y_mirror":
+        a[0][:, 1], a[1][:, 1] = -eps, eps
+    elif fold == "swap":
+        b = [ax, ax * (1 + 2 * eps)]
+        c = [ax * (1 + 2 * eps), ax]
+    else:
+        a = [np.stack([eps * np.cos(ph), eps * np.sin(ph), np.ones(n)], -1),
+             np.stack([eps * np.cos(ph + 2), eps * np.sin(ph + 2), np.ones(n)], -1)]
+    m0 = tables.lookup_aniso(aniso, a[0], b[0], c[0])[0]
+    m1 = tables.lookup_aniso(aniso, a[1], b[1], c[1])[0]
+    # The lookup's largest slope is ~1 per unit of table coordinate over ~1/7-wide cells; allow
+    # 1e-3 of the matrix norm, 20x above the worst slope times 2e-5, far below a real jump.
+    assert np.abs(m0 - m1).max() < 1e-3 * np.abs(m0).max()
+
+
+@needs_aniso
+def test_08_aniso_isotropic_limit_matches_iso(aniso, iso):
+    # With alpha_x = alpha_y the 4D table must describe the iso table's lobe. Compared at the
+    # aniso nodes (where neither table interpolates in alpha, theta) for L1 < 0.1: both fits
+    # are within ~0.05 of GGX there, with different objectives.
+    u = np.arange(1, 8) / 7
+    rx, t, ph = [a.ravel() for a in np.meshgrid(u, u[:-1], [0.0, 0.4, 1.3], indexing="ij")]
+    alpha = rx ** 2
+    wo = grid.view_dir(1 - t ** 2, ph)
+    ma = tables.lookup_aniso(aniso, wo, alpha, alpha)[0].astype(np.float64)
+    mi = tables.lookup_iso(iso, wo, alpha)[0].astype(np.float64)
+    assert np.median(ltc_l1(ma, mi)) < 0.05 and ltc_l1(ma, mi).max() < 0.1
+
+
+@needs_aniso
+def test_09_aniso_magnitude_matches_float64(aniso):
+    wo, ax, ay = grid.aniso_grid()
+    idx = tuple(np.random.default_rng(9).integers(0, 8, (4, 24)))
+    _, mag, fres = tables.lookup_aniso(aniso, wo[idx], ax[idx], ay[idx])
+    mag64, fres64 = gt.magnitude(wo[idx], ax[idx], ay[idx], n=1 << 17)
+    np.testing.assert_allclose(mag, mag64, rtol=5e-3, atol=1e-4)
+    np.testing.assert_allclose(fres, fres64, atol=2e-3)
