@@ -186,6 +186,7 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dic
     t0 = time.perf_counter()
     ref = reference(wo, ax, ay, poly, seed=seed)
     mag_exact = gt.magnitude(wo, ax, ay, n=1 << 15, seed=seed)[0]
+    np.seterr(invalid="ignore", divide="ignore")  # empty polygons give 0 / 0, then are dropped
     k = min(300, n)  # reference noise: a second, independent estimate of a subset
     ref2 = reference(wo[:k], ax[:k], ay[:k], poly[:k], seed=seed + 100)
     keep = ref >= MIN_SHARE * mag_exact
@@ -221,7 +222,7 @@ def iso_lobe_maps(tabs: dict) -> dict:
     out = {}
     for where, v in pts.items():
         t, r = np.meshgrid(v, v, indexing="ij")
-        wo, alpha = grid.view_dir(1 - t.ravel() ** 2), np.maximum(r.ravel() ** 2, grid.ALPHA_MIN)
+        wo, alpha = grid.view_dir(grid.cos_from_t(t.ravel())), np.maximum(r.ravel() ** 2, grid.ALPHA_MIN)
         for name, tab in tabs.items():
             m = tables.lookup_iso(tab, wo, alpha)[0].astype(np.float64)
             out[(name, where)] = lobe_l1_chunked(m, wo, alpha, alpha).reshape(t.shape)
@@ -241,7 +242,7 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
     out = {}
     for where, (rx, lam, t, ph) in sets.items():
         ax, ay = grid.aniso_alphas(rx, lam)
-        wo = grid.view_dir(1 - t ** 2, ph * np.pi / 2)
+        wo = grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2)
         m = tables.lookup_aniso(tab, wo, ax, ay)[0].astype(np.float64)
         out[("ours", where)] = lobe_l1_chunked(m, wo, ax, ay)
         if where != "centres":
@@ -278,7 +279,7 @@ def plots(iso_maps: dict, aniso_tab, out: Path) -> None:
         for a, (j, l) in zip(axs, ((7, 0), (4, 0), (4, 4), (1, 7))):
             rx, t = np.meshgrid(u, u, indexing="ij")
             ax, ay = grid.aniso_alphas(rx.ravel(), np.full(rx.size, u[j]))
-            wo = grid.view_dir(1 - t.ravel() ** 2, np.full(rx.size, u[l] * np.pi / 2))
+            wo = grid.view_dir(grid.cos_from_t(t.ravel()), np.full(rx.size, u[l] * np.pi / 2))
             m = tables.lookup_aniso(aniso_tab, wo, ax, ay)[0].astype(np.float64)
             img = lobe_l1_chunked(m, wo, ax, ay).reshape(8, 8).T
             im = a.imshow(img, origin="lower", extent=[0, 1, 0, 1], vmin=0, vmax=0.6, cmap="magma")

@@ -1,11 +1,10 @@
-"""UsdLux radiance semantics as seen in images, the warp-render CLI, and CUDA parity."""
+"""UsdLux radiance semantics as seen in images, and the warp-render CLI."""
 
 import json
 import shutil
 
 import numpy as np
 import pytest
-import warp as wp
 from pxr import Usd, UsdLux
 
 import usd_scenes
@@ -67,13 +66,3 @@ def test_bad_input_exits_nonzero_with_one_line_error(argv, needle, capsys, tmp_p
     assert main(argv + ["-o", str(tmp_path / "o.exr"), "--spp", "1"]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
-
-
-@pytest.mark.cuda
-@pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")
-def test_cuda_matches_cpu_within_noise():
-    opts = lambda dev: RenderOptions(spp=64, max_depth=1, device=dev, resolution=(16, 16))  # noqa: E731
-    a, sa = render_with_stats(RECT, "pt", opts("cpu"))
-    b, sb = render_with_stats(RECT, "pt", opts("cuda:0"))
-    var = sa["_variance_of_mean"] + sb["_variance_of_mean"]
-    assert abs((a - b).sum() / np.sqrt(var.sum())) < 4.0

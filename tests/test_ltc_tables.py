@@ -35,23 +35,26 @@ def ltc_l1(m1: np.ndarray, m2: np.ndarray, n: int = 8192, seed: int = 0) -> np.n
 
 
 def test_01_iso_refit_matches_shipped(iso):
-    # Three cells refitted from scratch with 1/4 of the shipped samples and another seed. The
-    # LTCs must agree to L1 < 0.02 (the shipped fits' own L1 error to GGX is 0.02-0.1 here).
+    # Three cells refitted from scratch with about half the shipped samples (576 vs 1024, so
+    # different sample points). The refit must be closer to the shipped LTC than half the
+    # shipped LTC's own L1 distance to GGX: a difference users cannot tell from the fit error.
     from warp_ltc.fit.isotropic import fit_cells
 
     t, r = np.array([20, 40, 55]), np.array([30, 45, 12])
     wo, alpha = grid.iso_grid()
-    minv, _ = fit_cells(wo[t, r], alpha[t, r], side=16, seed=11, progress=False)
+    minv, _ = fit_cells(wo[t, r], alpha[t, r], side=24, progress=False)
     shipped = tables.read_table("iso")["minv"][t, r].astype(np.float64)
     m = np.zeros((3, 3, 3))
     m[:, [0, 0, 2, 2], [0, 2, 0, 2]] = shipped
     m[:, 1, 1] = 1.0
-    assert ltc_l1(minv, m).max() < 0.02
+    fit_error = gt.lobe_l1(m, wo[t, r], alpha[t, r], alpha[t, r])
+    assert (ltc_l1(minv, m) < 0.5 * fit_error).all()
 
 
 def test_02_iso_continuous_at_normal_incidence(iso):
-    # phi is undefined at normal incidence; R(phi) Minv R(-phi) must not jump there.
-    eps = 1e-4
+    # phi is undefined at normal incidence; R(phi) Minv R(-phi) must not jump there. At 1e-5
+    # rad from the normal the lookup moves 63 * 1e-5 / sqrt(2) of a row: changes < 1e-3.
+    eps = 1e-5
     phi = np.linspace(0, 2 * np.pi, 16)
     wo = np.stack([eps * np.cos(phi), eps * np.sin(phi), np.ones_like(phi)], -1)
     for alpha in (1e-4, 0.05, 0.5, 1.0):

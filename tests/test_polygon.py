@@ -33,7 +33,7 @@ def triangle_form_factor(t):
     a, b = t, np.roll(t, -1, axis=1)
     za, zb = a[..., 2], b[..., 2]
     with np.errstate(invalid="ignore", divide="ignore"):
-        cross = np.nan_to_num(a + (za / (za - zb))[..., None] * (b - a))  # 0/0 where unused
+        cross = np.nan_to_num(a + (za / (za - zb))[..., None] * (b - a), posinf=0.0, neginf=0.0)  # unused
     cross[..., 2] = 0.0
     # Sutherland-Hodgman slots per edge: its start vertex if kept, then its crossing if any.
     cand = np.stack([a, cross], axis=2).reshape(len(t), 6, 3)

@@ -8,6 +8,10 @@ from closed_forms import disk_polygon, pixel_floor_points, polygon_irradiance, s
 from usd_scenes.render import RenderOptions, render_with_stats
 from warp_ltc.camera import camera_data
 
+import warp as wp
+
+# CUDA runs the same closed-form checks where a GPU exists; elsewhere those cases skip.
+DEVICES = ["cpu", pytest.param("cuda:0", marks=[pytest.mark.cuda, pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")])]
 RES = (20, 20)
 SPP = 256
 ALBEDO = 0.5
@@ -18,9 +22,9 @@ def data_path(name):
     return usd_scenes.default_scene_path().replace("default.usda", name)
 
 
-def render_direct(name, spp=SPP, **extra):
+def render_direct(name, spp=SPP, device="cpu", **extra):
     scene = usd_scenes.load(data_path(name))
-    opts = RenderOptions(spp=spp, max_depth=1, device="cpu", resolution=RES, extra=extra)
+    opts = RenderOptions(spp=spp, max_depth=1, device=device, resolution=RES, extra=extra)
     img, stats = render_with_stats(scene, "pt", opts)
     return scene, img.astype(np.float64), stats
 
@@ -49,8 +53,9 @@ def expected_image(scene, e_over_l_fn):
     return (ALBEDO / np.pi) * e[..., None] * radiance[None, None, :]
 
 
-def test_rect_light_matches_lambert_polygon_formula():
-    scene, img, stats = render_direct("lambert_rect.usda")
+@pytest.mark.parametrize("device", DEVICES)
+def test_rect_light_matches_lambert_polygon_formula(device):
+    scene, img, stats = render_direct("lambert_rect.usda", device=device)
     c, x, y, _ = light_frame(scene.lights[0])
     hw, hh = 0.5 * scene.lights[0].width, 0.5 * scene.lights[0].height
     quad = np.array([c - hw * x - hh * y, c + hw * x - hh * y, c + hw * x + hh * y, c - hw * x + hh * y])
@@ -59,16 +64,18 @@ def test_rect_light_matches_lambert_polygon_formula():
     assert stats["rejected_samples"] == 0
 
 
-def test_disk_light_matches_polygonised_closed_form():
-    scene, img, stats = render_direct("lambert_disk.usda")
+@pytest.mark.parametrize("device", DEVICES)
+def test_disk_light_matches_polygonised_closed_form(device):
+    scene, img, stats = render_direct("lambert_disk.usda", device=device)
     c, x, y, _ = light_frame(scene.lights[0])
     poly = disk_polygon(c, x, y, scene.lights[0].radius)
     exp = expected_image(scene, lambda p: polygon_irradiance(p, UP, poly))
     assert_matches(img, stats["_variance_of_mean"], exp, np.ones(RES[::-1] + (3,), bool))
 
 
-def test_sphere_light_matches_closed_form():
-    scene, img, stats = render_direct("lambert_sphere.usda")
+@pytest.mark.parametrize("device", DEVICES)
+def test_sphere_light_matches_closed_form(device):
+    scene, img, stats = render_direct("lambert_sphere.usda", device=device)
     light = scene.lights[0]
     c = light_frame(light)[0]
     exp = expected_image(scene, lambda p: sphere_irradiance(p, UP, c, light.radius))
@@ -98,9 +105,10 @@ def test_light_only_and_bsdf_only_agree_with_mis(mode):
     assert abs(diff) < 4.0, f"strategy {mode} differs from MIS by {diff:.2f} sigma"
 
 
-def test_same_seed_same_image_other_seed_other_image():
+@pytest.mark.parametrize("device", DEVICES)
+def test_same_seed_same_image_other_seed_other_image(device):
     scene = usd_scenes.load(data_path("default.usda"))
-    opts = lambda seed: RenderOptions(spp=2, max_depth=3, device="cpu", resolution=(16, 9), seed=seed)  # noqa: E731
+    opts = lambda seed: RenderOptions(spp=2, max_depth=3, device=device, resolution=(16, 9), seed=seed)  # noqa: E731
     a, _ = render_with_stats(scene, "pt", opts(7))
     b, _ = render_with_stats(scene, "pt", opts(7))
     c, _ = render_with_stats(scene, "pt", opts(8))
@@ -108,9 +116,10 @@ def test_same_seed_same_image_other_seed_other_image():
     assert not np.array_equal(a, c)
 
 
-def test_white_furnace_under_constant_dome():
+@pytest.mark.parametrize("device", DEVICES)
+def test_white_furnace_under_constant_dome(device):
     """A Lambert sphere of albedo 0.5 under a unit dome reflects 0.5 at any depth-1 pixel."""
-    scene, img, stats = render_direct("dome.usda", spp=64)
+    scene, img, stats = render_direct("dome.usda", spp=64, device=device)
     le = np.array(scene.lights[0].radiance)
     albedo = np.array(scene.materials[0].diffuse)
     hit = np.pad(np.abs(img - le).max(-1) > 1e-6, 1)  # others see the dome itself

@@ -1,7 +1,7 @@
 """USD BasisCurves -> linear segments -> wp.Bvh, and ray-fibre intersection that returns h.
 
-Each segment is a capsule-like fibre: a cylinder around p0-p1 whose radius is interpolated from
-r0 to r1, closed by round caps (the ray's distance to the clamped closest axis point). A hit
+Each segment is a capsule: a cylinder around p0-p1 whose radius is r0..r1 interpolated at the
+ray's closest approach, closed by spheres of radius r0 and r1 at the ends. A hit
 returns t (where the ray enters), the unit tangent (p0 -> p1, root to tip) and h, the signed
 offset across the fibre in [-1, 1] in the convention of warp_hair.bsdf: h = dot(e, y) / r with
 e the ray's closest-approach offset from the axis and y = normalize(tangent x d).
@@ -44,53 +44,57 @@ class CurveHit:
 
 @wp.func
 def ray_sphere_entry(o: wp.vec3, d: wp.vec3, c: wp.vec3, r: float) -> float:
+    """Entry t of the unit-direction ray into the sphere, or 1e30 when missed or behind."""
     s = wp.dot(c - o, d)
     e = o + s * d - c
     q = r * r - wp.dot(e, e)
-    if q < 0.0:
-        return -1.0
+    if q < 0.0 or s - wp.sqrt(q) < 0.0:
+        return 1.0e30
     return s - wp.sqrt(q)
 
 
 @wp.func
-def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1: float) -> wp.vec4:
-    """(t, h, u, r) of the unit-direction ray o + t d entering one fibre segment; t = -1 if missed.
+def offset_h(e: wp.vec3, y: wp.vec3, r: float) -> float:
+    """h = dot(e, y) / r; 0 when the ray runs along the fibre and y is undefined."""
+    if wp.length_sq(y) < 1.0e-20:
+        return 0.0
+    return wp.clamp(wp.dot(e, wp.normalize(y)) / r, -1.0, 1.0)
 
-    The radius is r(u*) at the ray's closest approach u* to the axis; the entry is exact for
-    that cylinder, or for the end sphere when it lies past an end, so cutting a segment into
-    pieces leaves the surface (and t) unchanged."""
+
+@wp.func
+def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1: float) -> wp.vec4:
+    """(t, h, u, r) of the unit-direction ray o + t d entering a capsule; t = -1 if missed.
+
+    Capsule: the cylinder of radius r(u*) (u* the ray's closest approach to the axis, in [0, 1])
+    between the end planes, and spheres r0, r1 at the ends. Entries are exact, so a segment cut
+    into pieces of constant width has the same surface and the same t."""
     a = p1 - p0
     aa = wp.max(wp.dot(a, a), 1.0e-30)
     ad = wp.dot(a, d)
     w = o - p0
     den = aa - ad * ad  # |a x d|^2
-    u = wp.dot(a, w) / aa  # parallel: project the origin
+    y = wp.cross(a, d)
+    best = wp.vec4(1.0e30, 0.0, 0.0, r0)
     if den > 1.0e-10 * aa:
         u = (wp.dot(a, w) - wp.dot(d, w) * ad) / den  # closest approach of the two lines
-    uc = wp.clamp(u, 0.0, 1.0)
-    c = p0 + uc * a
-    s = wp.dot(c - o, d)
-    e = o + s * d - c
-    r = r0 + uc * (r1 - r0)
-    e2 = wp.dot(e, e)
-    if e2 >= r * r:
-        return wp.vec4(-1.0, 0.0, uc, r)
-    y = wp.cross(a, d)
-    h = float(0.0)
-    if den > 1.0e-12 * aa:
-        h = wp.clamp(wp.dot(e, wp.normalize(y)) / r, -1.0, 1.0)
-    t = float(-1.0)
-    ue = float(-1.0)  # along the axis: enter through the end that faces the origin
-    if ad < 0.0:
-        ue = 2.0
-    if den > 1.0e-10 * aa:
-        t = s - wp.sqrt((r * r - e2) * aa / den)  # infinite cylinder: depth / sin(ray, axis)
-        ue = wp.dot(o + t * d - p0, a) / aa
-    if ue < 0.0:  # the entry lies past an end: it is on that end's sphere, if anywhere
-        t = ray_sphere_entry(o, d, p0, r0)
-    elif ue > 1.0:
-        t = ray_sphere_entry(o, d, p1, r1)
-    return wp.vec4(t, h, uc, r)
+        r = r0 + wp.clamp(u, 0.0, 1.0) * (r1 - r0)
+        s = wp.dot(p0 + u * a - o, d)
+        e = o + s * d - (p0 + u * a)
+        e2 = wp.dot(e, e)
+        if e2 < r * r:
+            t = s - wp.sqrt((r * r - e2) * aa / den)  # depth over sin(ray, axis)
+            ue = wp.dot(o + t * d - p0, a) / aa
+            if t >= 0.0 and ue >= 0.0 and ue <= 1.0:
+                best = wp.vec4(t, offset_h(e, y, r), ue, r)
+    t0 = ray_sphere_entry(o, d, p0, r0)
+    if t0 < best[0]:
+        best = wp.vec4(t0, offset_h(o + wp.dot(p0 - o, d) * d - p0, y, r0), 0.0, r0)
+    t1 = ray_sphere_entry(o, d, p1, r1)
+    if t1 < best[0]:
+        best = wp.vec4(t1, offset_h(o + wp.dot(p1 - o, d) * d - p1, y, r1), 1.0, r1)
+    if best[0] >= 1.0e30:
+        best[0] = -1.0
+    return best
 
 
 @wp.func
@@ -196,7 +200,7 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
 class CurveBVH:
     """Device-side fibre segments and their wp.Bvh; `geometry` is what kernels take."""
 
-    def __init__(self, seg: Segments, device=None, split_aspect: float | None = 2.0, constructor: str = "sah"):
+    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None, constructor: str = "sah"):
         if split_aspect is not None:
             seg = split_long_segments(seg, split_aspect)
         self.segments = seg
@@ -212,7 +216,7 @@ class CurveBVH:
         self.bvh = wp.Bvh(self.lowers, self.uppers, constructor=constructor)
 
     @classmethod
-    def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=2.0):
+    def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=None):
         return cls(curves_to_segments(curves_list, max_error), device, split_aspect)
 
     @property

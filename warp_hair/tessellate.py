@@ -17,7 +17,7 @@ TO_BEZIER = {
     "bspline": np.array([[1, 4, 1, 0], [0, 4, 2, 0], [0, 2, 4, 0], [0, 1, 4, 1]]) / 6.0,
     "catmullRom": np.array([[0, 6, 0, 0], [-1, 6, 1, 0], [0, 1, 6, -1], [0, 0, 6, 0]]) / 6.0,
 }
-MAX_SUBDIVISIONS = 64
+MAX_SUBDIVISIONS = 256  # per cubic segment; past it the bound (returned) exceeds tol
 
 
 def _pinned_extend(values, counts):

@@ -201,6 +201,9 @@ def read_table(kind: str, path: Path | None = None) -> dict:
 
 def iso_table(minv4: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
               device: str | None = None) -> IsoTable:
+    det = minv4[..., 0] * minv4[..., 3] - minv4[..., 1] * minv4[..., 2]
+    if not (np.isfinite(minv4).all() and (det > 0).all()):
+        raise ValueError("iso LTC table has non-finite or non-positive-determinant cells")
     tab = IsoTable()
     tab.minv = wp.array(np.asarray(minv4, np.float32), dtype=wp.vec4, device=device)
     tab.amp = wp.array(np.stack([magnitude, fresnel], -1).astype(np.float32), dtype=wp.vec2,
@@ -210,6 +213,8 @@ def iso_table(minv4: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
 
 def aniso_table(minv: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
                 device: str | None = None) -> AnisoTable:
+    if not (np.isfinite(minv).all() and (np.linalg.det(minv) > 0).all()):
+        raise ValueError("aniso LTC table has non-finite or non-positive-determinant cells")
     tab = AnisoTable()
     tab.minv = wp.array(np.asarray(minv, np.float32), dtype=wp.mat33, device=device)
     tab.amp = wp.array(np.stack([magnitude, fresnel], -1).astype(np.float32), dtype=wp.vec2,

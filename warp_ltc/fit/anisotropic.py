@@ -52,6 +52,8 @@ def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, dev
         sched.step()
     with torch.no_grad():
         m = m0 @ (eye + delta)
+        bad = ~torch.isfinite(m).all(-1).all(-1) | ~(torch.linalg.det(m).abs() > 1e-12)
+        m[bad] = m0[bad]  # degenerate cells (a delta on the horizon): keep the initial guess
         d = torch.nn.functional.normalize(torch.randn(64, 3, generator=gen), dim=-1).to(y.device)
         x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m, c), dim=-1)
         loss = sliced_wasserstein(x, y_sorted, d)
@@ -118,7 +120,10 @@ def impose_symmetries(minv: np.ndarray) -> np.ndarray:
 
 
 def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str = "cpu",
-              n: int = grid.ANISO_N, mag_side: int = 128, progress: bool = True) -> dict:
+              n: int = grid.ANISO_N, mag_side: int = 128, polish_iters: int = 300,
+              progress: bool = True) -> dict:
+    """The table as stored in ltc_aniso.npz; 'objective' is the triangular discrimination
+    after polishing (0 for derived cells)."""
     wo, ax, ay = grid.aniso_grid(n)
     # Cells that impose_symmetries derives from others are not fitted.
     fit = np.ones((n,) * 4, bool)
@@ -126,13 +131,19 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
     fit[:, -1, :, 1:] = False
     minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
     loss = np.zeros((n,) * 4)
-    m, lo = fit_cells(wo[fit], ax[fit], ay[fit], samples, iters, seed=seed, device=device,
+    m, sw = fit_cells(wo[fit], ax[fit], ay[fit], samples, iters, seed=seed, device=device,
                       progress=progress)
+    m, t_sw, t_polished = polish(wo[fit], ax[fit], ay[fit], m, iters=polish_iters, seed=seed + 2,
+                                 device=device, progress=progress)
     minv[fit] = align(torch.from_numpy(m)).numpy()
-    loss[fit] = lo
+    loss[fit] = t_polished
     minv = impose_symmetries(minv)
     mag, fres = magnitude_fresnel(wo, ax, ay, mag_side, seed + 1, device)
     return {"minv": minv.astype(np.float32), "magnitude": mag.astype(np.float32),
             "fresnel": fres.astype(np.float32), "objective": loss.astype(np.float32),
-            "settings": dict(samples_per_cell=samples, iters=iters, seed=seed, directions=8,
-                             magnitude_samples=mag_side * mag_side, objective="sliced-W2")}
+            "settings": dict(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, seed=seed,
+                             directions_per_iter=8, objective="sliced-W2, then triangular polish",
+                             polish_iters=polish_iters, polish_samples=1024,
+                             triangular_before_polish_median=float(np.median(t_sw)),
+                             triangular_after_polish_median=float(np.median(t_polished)),
+                             magnitude_samples=mag_side * mag_side)}

@@ -89,6 +89,7 @@ def fit_cells(wo: np.ndarray, alpha: np.ndarray, side: int = 32, iters: int = 30
     # (lookups rotate it about z, so any other a would make them discontinuous there).
     normal = torch.as_tensor(wo[:, 2] >= 1.0, device=dirs.device)
     minv0[normal, 0, 0] = 1.0
+    minv0[normal, 0, 2] = minv0[normal, 2, 0] = 0.0
     mask = torch.ones(len(alpha), 4, device=dirs.device)
     mask[normal, :3] = 0.0
     theta = torch.zeros_like(mask, requires_grad=True)
@@ -103,6 +104,11 @@ def fit_cells(wo: np.ndarray, alpha: np.ndarray, side: int = 32, iters: int = 30
     with torch.no_grad():
         minv = _minv(theta * mask, minv0)
         loss = _objective(minv, dirs, weight, p)
+        # Degenerate cells (grazing and alpha ~ 0: a delta on the horizon) can blow up in float32;
+        # keep the initial guess wherever the fit did not improve on it.
+        loss0 = _objective(minv0, dirs, weight, p)
+        worse = ~(loss <= loss0) | ~torch.isfinite(minv).all(-1).all(-1)
+        minv[worse], loss[worse] = minv0[worse], loss0[worse]
         minv[minv[:, 0, 0] < 0, 0, :] *= -1.0  # the cosine's x-flip ambiguity: keep a > 0
     return minv.double().cpu().numpy(), loss.cpu().numpy()
 

@@ -1,0 +1,200 @@
+"""Curve geometry: tessellation bound, USD segment semantics, ray-fibre hits (t, h, tangent), BVH
+against brute force, self-intersection of exit rays, procedural hair written as USD."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from usd_scenes.scene import Curves
+from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_frame
+from warp_hair.curves import CurveBVH, CurveGeometry, Segments, curves_closest_hit, curves_to_segments, ray_segment
+from warp_hair.generate import hair_on_sphere, write_hair_usd
+from warp_hair.tessellate import tessellate_curves
+
+DEVICE = "cpu"
+# Independent reference: each basis in its textbook power form, weights of P[i..i+3] at t.
+BASIS = {
+    "bezier": lambda t: np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t * t * (1 - t), t**3], 1),
+    "bspline": lambda t: np.stack([(1 - t) ** 3, 3 * t**3 - 6 * t * t + 4, -3 * t**3 + 3 * t * t + 3 * t + 1, t**3], 1) / 6,
+    "catmullRom": lambda t: 0.5 * np.stack([-t**3 + 2 * t * t - t, 3 * t**3 - 5 * t * t + 2, -3 * t**3 + 4 * t * t + t, t**3 - t * t], 1),
+}
+
+
+def reference_curve(p, basis, wrap, n=4000):
+    if wrap == "pinned" and basis != "bezier":
+        p = np.concatenate([[2 * p[0] - p[1]], p, [2 * p[-1] - p[-2]]])
+    step = 3 if basis == "bezier" else 1
+    t = np.linspace(0, 1, n)
+    return np.concatenate([BASIS[basis](t) @ p[i:i + 4] for i in range(0, len(p) - 3, step)])
+
+
+def distance_to_polyline(q, p0, p1):
+    a = p1 - p0
+    u = np.clip(np.einsum("qsk,sk->qs", q[:, None] - p0[None], a) / np.einsum("sk,sk->s", a, a), 0, 1)
+    return np.min(np.linalg.norm(q[:, None] - (p0[None] + u[..., None] * a[None]), axis=2), axis=1)
+
+
+@pytest.mark.parametrize("basis", ["bezier", "bspline", "catmullRom"])
+@pytest.mark.parametrize("wrap", ["nonperiodic", "pinned"])
+def test01_tessellation_error_within_bound(basis, wrap):
+    p = np.random.default_rng(1).normal(size=(10, 3))
+    c = Curves("/c", p.astype(np.float32), np.array([10]), np.array([0.05], np.float32), "cubic", basis, wrap)
+    p0, p1, _, _, _, bound = tessellate_curves(c, max_error=1e-3)
+    dist = distance_to_polyline(reference_curve(p, basis, wrap), p0.astype(np.float64), p1.astype(np.float64))
+    assert bound.max() <= 1e-3
+    assert dist.max() <= bound.max() + 1e-6, (dist.max(), bound.max())
+    assert dist.max() > 0.2 * bound.max()  # the bound is not vacuous
+
+
+@pytest.mark.parametrize("basis,wrap,n_seg", [("bezier", "nonperiodic", 3), ("bspline", "nonperiodic", 7),
+                                              ("catmullRom", "nonperiodic", 7), ("bspline", "pinned", 9),
+                                              ("catmullRom", "pinned", 9)])
+def test02_usd_segment_counts_and_widths(basis, wrap, n_seg):
+    # Collinear, evenly spaced control points: every cubic segment is exact as one chord.
+    p = np.stack([np.arange(10.0), np.zeros(10), np.zeros(10)], 1).astype(np.float32)
+    widths = np.linspace(0.2, 0.1, 10).astype(np.float32)
+    c = Curves("/c", p, np.array([10]), widths, "cubic", basis, wrap)
+    p0, p1, r0, r1, _, _ = tessellate_curves(c)
+    assert len(p0) == n_seg
+    if wrap == "pinned":  # pinned reaches the end points, with their widths
+        assert np.allclose(p0[0], p[0], atol=1e-5) and np.allclose(p1[-1], p[-1], atol=1e-5)
+        assert np.isclose(r0[0], 0.1) and np.isclose(r1[-1], 0.05)
+    lin = tessellate_curves(Curves("/l", p, np.array([4, 6]), np.array([0.3], np.float32)))
+    assert len(lin[0]) == 3 + 5 and np.all(lin[2] == np.float32(0.15))
+
+
+@wp.kernel
+def segment_kernel(o: wp.array[wp.vec3], d: wp.vec3, out: wp.array[wp.vec4]):
+    i = wp.tid()
+    out[i] = ray_segment(o[i], d, wp.vec3(-1.0, 0.0, 0.0), wp.vec3(1.0, 0.0, 0.0), 0.1, 0.1)
+
+
+def test03_hit_t_and_h_across_the_fibre():
+    off = np.linspace(-0.12, 0.12, 25)
+    o = np.stack([np.zeros_like(off), off, np.full_like(off, 5.0)], 1).astype(np.float32)
+    out = wp.empty(len(off), dtype=wp.vec4, device=DEVICE)
+    wp.launch(segment_kernel, len(off), [wp.array(o, dtype=wp.vec3, device=DEVICE), wp.vec3(0.0, 0.0, -1.0), out], device=DEVICE)
+    t, h = out.numpy()[:, 0], out.numpy()[:, 1]
+    inside = np.abs(off) < 0.1 - 1e-6
+    assert np.all(t[~inside] < 0) and np.all(t[inside] > 0)
+    assert np.allclose(t[inside], 5.0 - np.sqrt(0.01 - off[inside] ** 2), atol=1e-5)
+    # y = tangent x d = (+X) x (-Z) = +Y: h is the offset along +Y over the radius.
+    assert np.allclose(h[inside], off[inside] / 0.1, atol=1e-5)
+
+
+@wp.kernel
+def mirror_kernel(g: CurveGeometry, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec3]):
+    i = wp.tid()
+    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
+    p = o[i] + hit.t * d[i]
+    n = wp.normalize(p - hit.axis)
+    wi = d[i] - 2.0 * wp.dot(d[i], n) * n  # the mirror reflection off the cylinder at the hit
+    frame = hair_frame(hit.tangent, -d[i])
+    m = HairMaterial()
+    m.eta = 1.55
+    m.beta_m = 0.05
+    m.beta_n = 0.05
+    b = hair_bsdf_setup(m, hit.h)
+    wl = frame * wi
+    out[i] = wp.vec3(hair_bsdf_eval(b, frame * (-d[i]), wl)[1],
+                     hair_bsdf_eval(b, frame * (-d[i]), wp.vec3(wl[0], -wl[1], wl[2]))[1], hit.h)
+
+
+def test04_hit_h_matches_the_bsdf_frame():
+    """End to end: with h and the frame from a real hit, the R lobe peaks at the mirror direction."""
+    seg = Segments(np.array([[0, 0, -1]], np.float32), np.array([[0.3, 0.2, 1]], np.float32), np.array([0.1], np.float32),
+                   np.array([0.1], np.float32), np.zeros(1, np.int32), np.zeros(1, np.int32), np.zeros(1, np.float32))
+    bvh = CurveBVH(seg, DEVICE, split_aspect=None)
+    rng = np.random.default_rng(2)
+    d = rng.normal(size=(64, 3)) * [1, 1, 0.3]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o = np.array([0.15, 0.1, 0.0]) + 0.07 * np.cross(d, [0, 0, 1]) / np.linalg.norm(np.cross(d, [0, 0, 1]), axis=1, keepdims=True) * rng.uniform(-1, 1, (64, 1)) - 3 * d
+    out = wp.empty(64, dtype=wp.vec3, device=DEVICE)
+    wp.launch(mirror_kernel, 64, [bvh.geometry, wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE),
+                                  wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), out], device=DEVICE)
+    f_mirror, f_flipped, h = out.numpy().T
+    strong = np.abs(h) > 0.2  # near h = 0 the two directions coincide
+    assert strong.sum() > 20
+    assert np.all(f_mirror[strong] > 10.0 * f_flipped[strong])
+
+
+
+
+@wp.kernel
+def brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[float]):
+    i = wp.tid()
+    best = float(1.0e30)
+    for s in range(n):
+        r = ray_segment(o[i], d[i], g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+        if r[0] >= 0.0 and r[0] < best:
+            best = r[0]
+    out[i] = best
+
+
+@pytest.mark.parametrize("style", ["straight", "curly"])
+def test05_bvh_matches_brute_force_and_splitting_keeps_hits(style):
+    c = hair_on_sphere(60, style=style, width_root=0.01, width_tip=0.01, seed=3)
+    seg = curves_to_segments([c])
+    rng = np.random.default_rng(4)
+    o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.2, 1.2, (4000, 3)) * [1, 1, 0]
+    d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (4000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    bvh = CurveBVH(seg, DEVICE, split_aspect=None)
+    out = wp.empty(len(o), dtype=float, device=DEVICE)
+    wo, wd = wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE), wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE)
+    wp.launch(brute_kernel, len(o), [bvh.geometry, len(seg.p0), wo, wd, out], device=DEVICE)
+    ref = out.numpy()
+    hits = bvh.intersect(o, d)[0]
+    split = CurveBVH(seg, DEVICE, split_aspect=1.0).intersect(o, d)[0]
+    assert 0.05 < (ref < 1e30).mean() < 0.95
+    assert np.array_equal(hits[:, 2] >= 0, ref < 1e30)
+    assert np.allclose(hits[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-6)
+    # Constant width: the pieces' union is the same surface, so the same rays hit at the same t.
+    assert np.array_equal(split[:, 2] >= 0, ref < 1e30)
+    assert np.allclose(split[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-4)
+
+
+@wp.kernel
+def exit_kernel(g: CurveGeometry, o: wp.array[wp.vec3], d: wp.array[wp.vec3], seed: int, out: wp.array[wp.vec2]):
+    i = wp.tid()
+    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
+    out[i] = wp.vec2(-1.0, 0.0)
+    if hit.seg >= 0:
+        st = wp.rand_init(seed, i)
+        wi = wp.sample_unit_sphere_surface(st)
+        nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.strand, 2.0 * hit.radius)
+        out[i] = wp.vec2(nxt.t, 0.0)
+        if nxt.seg >= 0 and nxt.strand == hit.strand:
+            out[i] = wp.vec2(nxt.t, 2.0 * hit.radius)
+
+
+def test06_exit_rays_do_not_rehit_their_own_fibre():
+    c = hair_on_sphere(1, style="curly", length=0.6, seed=5)
+    bvh = CurveBVH.from_curves([c], DEVICE)
+    tip = c.points[len(c.points) // 2]
+    rng = np.random.default_rng(6)
+    o = tip + np.array([0.0, 0.0, 3.0]) + rng.uniform(-0.05, 0.05, (2000, 3))
+    d = (tip - o) / np.linalg.norm(tip - o, axis=1, keepdims=True)
+    out = wp.empty(len(o), dtype=wp.vec2, device=DEVICE)
+    wp.launch(exit_kernel, len(o), [bvh.geometry, wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE),
+                                    wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), 7, out], device=DEVICE)
+    t, own = out.numpy().T
+    same = own > 0
+    assert np.all(t[same] >= own[same])  # any re-hit of the strand is farther than its diameter
+
+
+def test07_generated_hair_round_trips_through_usd(tmp_path):
+    from pxr import Usd, UsdGeom, UsdShade
+
+    c = hair_on_sphere(200, style="curly", seed=1)
+    r = np.linalg.norm(c.points.reshape(200, -1, 3), axis=2)
+    assert np.allclose(r[:, 0], 1.0, atol=1e-5) and np.all(r[:, 1:] > 1.0)  # rooted on, and outside, the head
+    path = str(tmp_path / "hair.usda")
+    write_hair_usd(path, c)
+    stage = Usd.Stage.Open(path)
+    curves = UsdGeom.BasisCurves(stage.GetPrimAtPath("/World/Hair"))
+    assert curves.GetTypeAttr().Get() == "cubic" and curves.GetBasisAttr().Get() == "catmullRom"
+    assert np.array_equal(np.array(curves.GetCurveVertexCountsAttr().Get()), c.vertex_counts)
+    assert np.allclose(np.array(curves.GetPointsAttr().Get()), c.points)
+    mat = UsdShade.MaterialBindingAPI(curves.GetPrim()).ComputeBoundMaterial()[0]
+    assert UsdShade.Shader(stage.GetPrimAtPath(str(mat.GetPath()) + "/Shader")).GetIdAttr().Get() == "warp:hair"
