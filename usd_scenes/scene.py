@@ -125,3 +125,33 @@ class Scene:
             return np.zeros(3, np.float32), np.zeros(3, np.float32)
         allp = np.concatenate(pts)
         return allp.min(0), allp.max(0)
+
+
+def transformed(scene: Scene, scale: float = 1.0, offset=(0.0, 0.0, 0.0)) -> Scene:
+    """A copy of `scene` scaled about the origin and then translated: p -> scale * p + offset.
+    Radiance is unchanged, so a renderer should produce the same image (stress tests)."""
+    import copy
+
+    off = np.asarray(offset, np.float64)
+    s = copy.deepcopy(scene)
+
+    def pts(p):
+        return (np.asarray(p, np.float64) * scale + off).astype(np.float32)
+
+    def rigid(m):
+        m = np.array(m, np.float64)
+        m[:3, 3] = m[:3, 3] * scale + off
+        return m.astype(np.float32)
+
+    for m in s.meshes:
+        m.points = pts(m.points)
+    for c in s.curves:
+        c.points = pts(c.points)
+        c.widths = (np.asarray(c.widths, np.float64) * scale).astype(np.float32)
+    for light in s.lights:
+        light.xform = rigid(light.xform)
+        light.width, light.height = light.width * scale, light.height * scale
+        light.radius, light.length = light.radius * scale, light.length * scale
+    s.camera.xform = rigid(s.camera.xform)
+    s.camera.clipping_range = tuple(c * scale for c in s.camera.clipping_range)
+    return s
