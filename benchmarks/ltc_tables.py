@@ -36,12 +36,12 @@ def heitz_table() -> tables.IsoTable:
     return tables.iso_table(d["ltc_1"][..., [0, 2, 1, 3]], d["ltc_2"][..., 0], d["ltc_2"][..., 1])
 
 
-def kt_minv(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray, transpose: bool) -> np.ndarray:
+def kt_minv(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
     """KT 2022's table (forward M, alpha/lambda/theta/phi axes, quadrilinear in M) with the same
-    folding as ours; returns local-frame Minv."""
+    folding as ours; returns local-frame Minv. Convention checked by lobe L1 at 64 random
+    points: w = normalize(M c) with M as stored and alpha_x along x gives a median of 0.15;
+    M transposed 1.35, alpha_x along y 0.88."""
     m = np.load(REF / "kt2022_aniso_ltc" / "alpha_lambda_theta_phi.npy").astype(np.float64)
-    if transpose:
-        m = np.swapaxes(m, -1, -2)
     swap = ax < ay
     ax, ay = np.where(swap, ay, ax), np.where(swap, ax, ay)
     w = np.where(swap[:, None], wo[:, [1, 0, 2]], wo)
@@ -196,8 +196,7 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dic
     if aniso:
         m, mag, _ = tables.lookup_aniso(aniso_tab, wo, ax, ay)
         cands["ours"] = (m, mag)
-        for tr in (False, True):
-            cands[f"kt2022{'_T' if tr else ''}"] = (kt_minv(wo, ax, ay, tr), None)
+        cands["kt2022"] = (kt_minv(wo, ax, ay), None)
     else:
         for name, tab in iso_tabs.items():
             m, mag, _ = tables.lookup_iso(tab, wo, ax)
@@ -250,7 +249,7 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
                 ax = np.maximum(rx, 1e-4)
                 ay = np.maximum(rx * lam, 1e-4)
                 wo = grid.view_dir(np.cos(t * 0.9999 * np.pi / 2), ph * np.pi / 2)
-            out[("kt2022", where)] = lobe_l1_chunked(kt_minv(wo, ax, ay, False), wo, ax, ay)
+            out[("kt2022", where)] = lobe_l1_chunked(kt_minv(wo, ax, ay), wo, ax, ay)
     return out
 
 

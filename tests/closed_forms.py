@@ -21,7 +21,7 @@ def polygon_irradiance(p: np.ndarray, n: np.ndarray, verts: np.ndarray) -> np.nd
     return np.abs(0.5 * np.sum(ang * (g @ n), axis=1))
 
 
-def disk_polygon(center, ax, ay, radius, sides=4096) -> np.ndarray:
+def disk_polygon(center, ax, ay, radius, sides=1024) -> np.ndarray:
     """A regular polygon inscribed in the disk; its irradiance error is ~(pi / sides)^2 / 6."""
     a = np.linspace(0, 2 * np.pi, sides, endpoint=False)
     return center + radius * (np.cos(a)[:, None] * ax + np.sin(a)[:, None] * ay)

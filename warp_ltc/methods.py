@@ -27,3 +27,10 @@ def render_pt_method(scene, dscene, opts: RenderOptions):
         skipped["hair"] = "no curves in the scene"
     stats["skipped"] = skipped
     return img, stats
+
+
+@register("ltc", "analytic LTC direct lighting, unshadowed (rect, disk, sphere, cylinder and mesh lights)")
+def render_ltc_method(scene, dscene, opts: RenderOptions):
+    from . import shade
+
+    return shade.render_scene(scene, dscene, opts)

@@ -1,0 +1,294 @@
+"""`--method ltc`: unshadowed analytic direct lighting (Heitz et al. 2016) of camera hits.
+
+For each light, the diffuse term is albedo x the form factor of the light's polygon (Lambert
+is the identity LTC) and the specular term is (F0 magnitude + (1 - F0) fresnel) x the LTC
+integral with the table's Minv, exactly the Lambert + Schlick-GGX sum of material.py; F0 == 0
+has no specular lobe. Lights wholly below the shading horizon (bounding sphere) or behind a
+one-sided face are skipped. The kernel is specialised on `aniso` with wp.static, so an
+all-isotropic scene never reads the anisotropic table.
+
+Pixels average a k x k grid of camera rays (k = isqrt(spp)): --spp 1 is one ray through each
+pixel centre; larger k box-filters the pixel like the path tracer does. Disk and sphere lights
+are polygons of DISK_VERTS vertices, cylinders CYL_CHORDS chords per rim arc (error bounds in
+light_shapes.py). Camera rays see emitters exactly as the path tracer's first bounce does.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import warp as wp
+
+from usd_scenes.device import DeviceScene, LightData, MaterialData, SceneData
+from usd_scenes.scene import LightKind
+from .camera import CameraData, camera_data, camera_ray_dir
+from .emitters import CYLINDER, DISK, DOME, MESH, RECT, SPHERE, dome_radiance, emission_along_ray
+from .light_sampling import INF
+from .light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
+from .material import has_specular
+from .polygon import Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, ltc_evaluate, polygon_empty
+from .shade_data import LtcData, LtcScene, MeshLight
+from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
+from .surface import SurfaceHit, surface_hit, to_local
+from . import shade_data, tables
+from .tables import AnisoTable, IsoTable, LtcLobe
+
+DISK_VERTS = wp.constant(24)  # disk / sphere: <= 7.5e-4 of max(FF, 0.01) beyond 0.3 radii of the rim
+CYL_CHORDS = wp.constant(11)  # cylinder: 2 x 11 + 2 = 24 vertices, 4.6e-4
+
+
+@wp.func
+def light_polygon(light: LightData, c: wp.vec3) -> Polygon:
+    """The analytic light's polygon as seen from the shading point, c = centre - point."""
+    if light.kind == RECT:
+        return rect_polygon(c, light.ax, light.ay, light.two_sided)
+    if light.kind == DISK:
+        return disk_polygon(c, light.ax * light.radius, light.ay * light.radius, light.two_sided, DISK_VERTS)
+    if light.kind == SPHERE:
+        return sphere_polygon(c, light.radius, DISK_VERTS)
+    if light.kind == CYLINDER:
+        return cylinder_polygon(c, light.ax * light.half_length, light.radius, CYL_CHORDS)
+    return polygon_empty()
+
+
+@wp.func
+def silhouette_pair(R: wp.mat33, minv: wp.mat33, m: MeshEdges, x: wp.vec3) -> wp.vec2:
+    """(diffuse, specular) integrals of a convex mesh's silhouette loop, walked once."""
+    a_d = clipped_loop_begin()
+    a_s = clipped_loop_begin()
+    v0 = silhouette_first(m, x)
+    if v0 < 0:
+        return wp.vec2(0.0)
+    v = v0
+    p = m.points[v0] - x
+    for i in range(m.edge_verts.shape[0]):
+        v = silhouette_next(m, v, x)
+        if v < 0:
+            return wp.vec2(0.0)  # no closed loop: x is on a face plane or inside
+        q = m.points[v] - x
+        a_d = clipped_loop_edge(a_d, R * p, R * q)
+        a_s = clipped_loop_edge(a_s, minv * p, minv * q)
+        p = q
+        if v == v0:
+            break
+    return wp.vec2(clipped_loop_end(a_d), clipped_loop_end(a_s))
+
+
+@wp.func
+def triangle_pair(R: wp.mat33, minv: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec2:
+    a_d = clipped_loop_begin()
+    a_s = clipped_loop_begin()
+    a_d = clipped_loop_edge(clipped_loop_edge(clipped_loop_edge(a_d, R * a, R * b), R * b, R * c), R * c, R * a)
+    a_s = clipped_loop_edge(clipped_loop_edge(clipped_loop_edge(a_s, minv * a, minv * b), minv * b, minv * c), minv * c, minv * a)
+    return wp.vec2(clipped_loop_end(a_d), clipped_loop_end(a_s))
+
+
+@wp.func
+def mesh_light_pair(R: wp.mat33, minv: wp.mat33, ml: MeshLight, x: wp.vec3) -> wp.vec2:
+    """Silhouette for convex mesh lights; else every face towards x, plus (two-sided open
+    meshes) every face away from x with its winding reversed."""
+    m = ml.edges
+    if ml.convex != 0:
+        return silhouette_pair(R, minv, m, x)
+    s = wp.vec2(0.0)
+    for f in range(m.triangles.shape[0]):
+        t = m.triangles[f]
+        a = m.points[t[0]] - x
+        b = m.points[t[1]] - x
+        c = m.points[t[2]] - x
+        if faces_point(m, f, x):
+            s += triangle_pair(R, minv, a, b, c)
+        elif ml.two_sided != 0 and wp.dot(m.face_normal[f], x) < m.face_offset[f]:
+            s += triangle_pair(R, minv, a, c, b)
+    return s
+
+
+@wp.func
+def light_faces_point(light: LightData, c: wp.vec3) -> bool:
+    """False for a one-sided rect or disk seen from behind (or edge-on)."""
+    if (light.kind == RECT or light.kind == DISK) and light.two_sided == 0:
+        return wp.dot(c, light.n) < 0.0
+    return True
+
+
+@wp.func
+def shade_hit(scene: SceneData, ltc: LtcData, hit: SurfaceHit, m: MaterialData, lobe: LtcLobe, spec: bool) -> wp.vec3:
+    """Reflected radiance at a camera hit, summed over the lights; lobe is the LTC for wo."""
+    R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
+    minv = lobe.minv * R
+    f_spec = m.f0 * lobe.magnitude + (wp.vec3(1.0) - m.f0) * lobe.fresnel
+    out = wp.vec3(0.0)
+    for li in range(scene.num_lights):
+        light = scene.lights[li]
+        b = ltc.bound[li]
+        if light.kind == DOME or wp.dot(wp.vec3(b[0], b[1], b[2]) - hit.p, hit.ns) < -b[3]:
+            continue  # the dome is no polygon; the light is wholly below the horizon
+        c = light.center - hit.p
+        if not light_faces_point(light, c):
+            continue
+        e = wp.vec2(0.0)
+        if light.kind == MESH:
+            e = mesh_light_pair(R, minv, ltc.mesh_lights[ltc.mesh_slot[li]], hit.p)
+        else:
+            poly = light_polygon(light, c)
+            e[0] = ltc_evaluate(R, poly)
+            if spec:
+                e[1] = ltc_evaluate(minv, poly)
+        col = m.diffuse * e[0]
+        if spec:
+            col += f_spec * e[1]
+        out += wp.cw_mul(light.radiance, col)
+    return out
+
+
+@wp.func
+def camera_emission(scene: SceneData, o: wp.vec3, d: wp.vec3, hit: bool, t: float, face: int, n_face: wp.vec3) -> wp.vec3:
+    """What the camera ray sees of the emitters, as the path tracer's first bounce counts it."""
+    L = emission_along_ray(scene, o, d, wp.where(hit, t, INF), 0.0, 0)
+    if not hit:
+        if scene.dome >= 0:
+            L += dome_radiance(scene, d)
+        return L
+    li = scene.tri_light[face]
+    if li >= 0 and (wp.dot(n_face, d) < 0.0 or scene.lights[li].two_sided != 0):
+        L += scene.lights[li].radiance
+    return L
+
+
+_KERNELS: dict[bool, wp.Kernel] = {}
+
+
+def shade_kernel(aniso: bool) -> wp.Kernel:
+    """The LTC kernel; aniso=False compiles no anisotropic lookup at all."""
+    if aniso in _KERNELS:
+        return _KERNELS[aniso]
+    ANISO = aniso
+
+    @wp.kernel(module="unique")
+    def ltc_kernel(scene: SceneData, ltc: LtcData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
+                   width: int, height: int, k: int, img: wp.array[wp.vec3]):
+        pix = wp.tid()
+        total = wp.vec3(0.0)
+        for s in range(k * k):
+            x = float(pix % width) + (float(s % k) + 0.5) / float(k)
+            y = float(pix // width) + (float(s // k) + 0.5) / float(k)
+            d = camera_ray_dir(cam, x, y, width, height)
+            cos_f = wp.dot(d, cam.forward)
+            o = cam.origin + (cam.near / cos_f) * d
+            q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
+            total += camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
+            if not q.result:
+                continue
+            hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
+            wo = to_local(hit, -d)
+            if wo[2] <= 0.0:
+                continue  # viewed from below its shading hemisphere: the BSDF is zero
+            m = scene.materials[scene.tri_material[q.face]]
+            spec = has_specular(m)
+            lobe = LtcLobe()
+            if spec:
+                if wp.static(ANISO):
+                    if wp.abs(m.alpha_x - m.alpha_y) > 1.0e-6 * wp.max(m.alpha_x, m.alpha_y):
+                        lobe = tables.ltc_aniso_lookup(atab, wo, m.alpha_x, m.alpha_y)
+                    else:
+                        lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
+                else:
+                    lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
+            total += shade_hit(scene, ltc, hit, m, lobe, spec)
+        img[pix] = total / float(k * k)
+
+    _KERNELS[aniso] = ltc_kernel
+    return ltc_kernel
+
+
+# --- host ------------------------------------------------------------------------------------
+
+
+@dataclass
+class LtcTables:
+    iso: IsoTable
+    aniso: AnisoTable  # an empty struct when not loaded
+
+
+_TABLES: dict[tuple[str, bool], LtcTables] = {}
+ANISO_TABLE = tables.DATA / "ltc_aniso.npz"
+
+
+def aniso_table_available() -> bool:
+    return ANISO_TABLE.exists()
+
+
+def load_tables(device: str, aniso: bool, source: str = "scene") -> LtcTables:
+    """The tables a scene needs, cached per device; anisotropic only when asked for."""
+    key = (device, aniso)
+    if key not in _TABLES:
+        if aniso and not aniso_table_available():
+            from usd_scenes.render import MethodUnavailable
+
+            raise MethodUnavailable(
+                f"{source}: has anisotropic materials but the anisotropic LTC table {ANISO_TABLE} is "
+                f"missing; fit it with `python -m warp_ltc.fit aniso`, or render with --method pt")
+        iso = _TABLES[(device, False)].iso if (device, False) in _TABLES else tables.load_iso_table(device)
+        _TABLES[key] = LtcTables(iso, tables.load_aniso_table(device) if aniso else AnisoTable())
+    return _TABLES[key]
+
+
+def samples_grid(spp: int) -> int:
+    """k of the k x k camera-ray grid per pixel."""
+    return max(1, math.isqrt(max(int(spp), 1)))
+
+
+def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, width: int, height: int,
+               spp: int = 1, aniso: bool | None = None) -> tuple[np.ndarray, dict]:
+    """Shade a width x height image; returns ((H, W, 3) float32, stats). aniso defaults to
+    dscene.has_aniso; pass True to force the anisotropic kernel (tabs must hold its table)."""
+    aniso = dscene.has_aniso if aniso is None else aniso
+    k = samples_grid(spp)
+    kernel = shade_kernel(aniso)
+    img = wp.empty(width * height, dtype=wp.vec3, device=dscene.device)
+    t0 = time.perf_counter()
+    wp.launch(kernel, dim=width * height, device=dscene.device, inputs=[
+        dscene.data, ltc.data, camera_data(camera, width, height), tabs.iso, tabs.aniso, width, height, k, img])
+    wp.synchronize_device(dscene.device)
+    seconds = time.perf_counter() - t0
+    n_lights = int(dscene.stats["lights"]) - int(dscene.data.dome >= 0)
+    evals = width * height * k * k * n_lights
+    stats = {"seconds": seconds, "camera_rays": width * height * k * k, "light_pixel_evaluations": evals,
+             "evaluations_per_second": evals / max(seconds, 1e-12), "aniso_kernel": aniso, **ltc.stats}
+    return img.numpy().reshape(height, width, 3), stats
+
+
+def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False) -> tuple[np.ndarray, dict]:
+    """The registered `ltc` method: tables, light data, compile, shade; with stages/skipped."""
+    from usd_scenes.render import image_size
+
+    stages, skipped = {}, {}
+    t = time.perf_counter()
+    tabs = load_tables(dscene.device, dscene.has_aniso, scene.source)
+    stages["ltc_tables"] = time.perf_counter() - t
+    if not dscene.has_aniso:
+        skipped["aniso_table"] = "every material is isotropic"
+    t = time.perf_counter()
+    ltc = shade_data.build(scene, dscene, force_triangles=force_triangles or opts.extra.get("mesh_triangles", False))
+    stages["ltc_light_data"] = time.perf_counter() - t
+    t = time.perf_counter()
+    wp.load_module(shade_kernel(dscene.has_aniso).module, device=dscene.device)
+    stages["compile"] = time.perf_counter() - t
+    w, h = image_size(scene, opts)
+    img, stats = render_ltc(dscene, ltc, tabs, scene.camera, w, h, opts.spp)
+    stages["ltc_shade"] = stats["seconds"]
+    skipped["shadows"] = "ltc is unshadowed (ltc-shadow adds visibility)"
+    if dscene.data.dome >= 0:
+        import warnings
+
+        skipped["dome_lighting"] = "LTC integrates polygonal lights; the dome is seen by the camera but lights nothing"
+        warnings.warn(f"{scene.source}: --method ltc does not light surfaces with the DomeLight; use pt", stacklevel=2)
+    if not any(lt.kind == LightKind.MESH for lt in scene.lights):
+        skipped["mesh_lights"] = "no mesh lights"
+    if not scene.curves:
+        skipped["hair"] = "no curves in the scene"
+    stats.update(stages=stages, skipped=skipped)
+    return img, stats
