@@ -72,10 +72,14 @@ def _load_methods():
     _declare_planned()
 
 
-def resolve_method(name: str, scene: Scene) -> Method:
+def resolve_method(name: str, scene: Scene, opts: RenderOptions | None = None) -> Method:
+    """The method to run. `auto` takes the fastest one that computes what was asked for:
+    the analytic (direct-lighting) methods only when --max-depth is 1, and among those
+    only shadowed ones, since unshadowed LTC is exact only where nothing occludes a light."""
     _load_methods()
+    opts = opts or RenderOptions()
     if name == "auto":
-        prefs = ["hair-neural", "hair-pt"] if scene.curves else ["ltc-shadow", "ltc"]
+        prefs = ["hair-neural", "hair-pt"] if scene.curves else (["ltc-shadow"] if opts.max_depth == 1 else [])
         for p in prefs + ["pt"]:
             if METHODS[p].fn is not None:
                 return METHODS[p]
@@ -101,7 +105,7 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
 
         scene = load(scene)
         stages["load"] = time.perf_counter() - t0
-    m = resolve_method(method, scene)
+    m = resolve_method(method, scene, opts)
     _warn_unrendered(scene, m.name)
     t1 = time.perf_counter()
     dscene = upload(scene, opts.device)

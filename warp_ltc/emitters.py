@@ -9,10 +9,11 @@ import warp as wp
 
 from usd_scenes.device import LightData, SceneData
 from .light_sampling import (
-    INF, LightSample, area_to_solid_angle, cylinder_intersect, cylinder_pdf, cylinder_sample,
-    disk_intersect, disk_pdf, disk_sample, make_sample, rect_intersect, rect_pdf, rect_sample,
+    cylinder_intersect, cylinder_pdf, cylinder_sample, disk_intersect, disk_pdf, disk_sample,
     sphere_intersect, sphere_pdf, sphere_sample,
 )
+from .light_sampling_base import INF, LightSample, area_to_solid_angle, make_sample
+from .spherical_rect import rect_intersect, rect_pdf, rect_sample
 from .sampling import power_heuristic, sample_uniform_sphere, sample_uniform_triangle
 
 RECT = wp.constant(0)

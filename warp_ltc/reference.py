@@ -19,7 +19,7 @@ from .emitters import (
     DOME, MESH, dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf,
     mesh_light_pdf, sample_one_light, upper_bound,
 )
-from .light_sampling import INF
+from .light_sampling_base import INF
 from .material import preview_eval, preview_pdf, preview_sample
 from .sampling import power_heuristic
 from .surface import SurfaceHit, spawn_origin, surface_hit, to_local, to_world

@@ -167,7 +167,7 @@ def shade_kernel(aniso: bool) -> wp.Kernel:
         return _KERNELS[aniso]
     ANISO = aniso
 
-    @wp.kernel(module="unique")
+    @wp.kernel(module="unique", enable_backward=False)
     def ltc_kernel(scene: SceneData, ltc: LtcData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
                    width: int, height: int, k: int, img: wp.array[wp.vec3]):
         pix = wp.tid()
