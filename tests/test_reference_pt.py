@@ -19,7 +19,7 @@ UP = np.array([0.0, 1.0, 0.0])
 
 
 def data_path(name):
-    return usd_scenes.default_scene_path().replace("default.usda", name)
+    return name if "/" in name else usd_scenes.default_scene_path().replace("default.usda", name)
 
 
 def render_direct(name, spp=SPP, device="cpu", **extra):
@@ -95,12 +95,33 @@ def test_sphere_light_matches_closed_form(device):
     assert_matches(img, stats["_variance_of_mean"], exp, floor)
 
 
+def cylinder_variant(tmp_path):
+    """lambert_rect.usda with its light replaced by a CylinderLight (no closed form needed:
+    the strategies below check its sampling density against BSDF sampling)."""
+    from pxr import Gf, Usd, UsdGeom, UsdLux
+
+    path = tmp_path / "cylinder.usda"
+    stage = Usd.Stage.Open(data_path("lambert_rect.usda"))
+    stage.RemovePrim("/World/Light")
+    cyl = UsdLux.CylinderLight.Define(stage, "/World/Cylinder")
+    cyl.CreateRadiusAttr(0.3)
+    cyl.CreateLengthAttr(2.0)
+    cyl.CreateIntensityAttr(10.0)
+    UsdGeom.Xformable(cyl).AddTranslateOp().Set(Gf.Vec3d(0, 1.5, 0))
+    stage.Export(str(path))
+    return str(path)
+
+
+@pytest.mark.parametrize("scene_name", ["default.usda", "mesh_light.usda", "dome_texture.usda", "cylinder"])
 @pytest.mark.parametrize("mode", [1, 2])
-def test_light_only_and_bsdf_only_agree_with_mis(mode):
-    """The three estimators of the same integral agree within their combined noise."""
-    _, ref, s0 = render_direct("default.usda", spp=64)
-    _, img, s1 = render_direct("default.usda", spp=64, mis_mode=mode)
+def test_light_only_and_bsdf_only_agree_with_mis(scene_name, mode, tmp_path):
+    """The three estimators of the same integral agree within their combined noise; each
+    light type's sampling density is thereby checked against BSDF sampling."""
+    name = cylinder_variant(tmp_path) if scene_name == "cylinder" else scene_name
+    _, ref, s0 = render_direct(name, spp=64)
+    _, img, s1 = render_direct(name, spp=64, mis_mode=mode)
     var = s0["_variance_of_mean"] + s1["_variance_of_mean"]
+    assert ref.max() > 0
     diff = (img - ref).sum() / np.sqrt(var.sum())
     assert abs(diff) < 4.0, f"strategy {mode} differs from MIS by {diff:.2f} sigma"
 

@@ -68,6 +68,7 @@ def _declare_planned():
 
 def _load_methods():
     from warp_ltc import methods as _ltc_methods  # noqa: F401  (registers pt, ltc...)
+    from warp_hair import methods as _hair_methods  # noqa: F401  (registers hair-pt)
 
     _declare_planned()
 

@@ -45,8 +45,11 @@ def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: 
     f = preview_eval(m, wo, wi)
     if f[0] + f[1] + f[2] <= 0.0:
         return wp.vec3(0.0, 0.0, 0.0)
-    t_max = wp.where(ls.dist >= INF, INF, ls.dist * (1.0 - 1.0e-5))
-    if wp.mesh_query_ray_anyhit(scene.mesh, spawn_origin(hit), ls.wi, t_max):
+    # The shadow ray starts at the offset origin, so measure the distance from there and
+    # stop short of the light's own surface (mesh lights are geometry in the BVH).
+    o = spawn_origin(hit)
+    t_max = wp.where(ls.dist >= INF, INF, (ls.dist - wp.dot(o - hit.p, ls.wi)) * (1.0 - 1.0e-4))
+    if wp.mesh_query_ray_anyhit(scene.mesh, o, ls.wi, t_max):
         return wp.vec3(0.0, 0.0, 0.0)
     pdf_l = light_select_pdf(scene, li) * ls.pdf
     w = float(1.0)

@@ -19,7 +19,7 @@ import torch
 from tqdm import tqdm
 
 from . import grid
-from .ltc_torch import triangular_discrimination
+from .ltc_torch import COS_MEDIAN_SLOPE, triangular_discrimination
 from .targets import magnitude_fresnel, stratified_lobe
 
 
@@ -32,11 +32,6 @@ def _minv(theta: torch.Tensor, minv0: torch.Tensor) -> torch.Tensor:
     a[:, 1, 1] = 1.0
     a[:, 2, 0], a[:, 2, 2] = theta[:, 2], torch.exp(theta[:, 3])
     return a @ minv0
-
-
-# Median of |x / z| for cosine-distributed directions: a cosine scaled by s has median lateral
-# slope s * COS_MEDIAN_SLOPE (robust to GGX's heavy tails, unlike the variance).
-COS_MEDIAN_SLOPE = 0.577
 
 
 def _init(dirs: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
@@ -109,7 +104,6 @@ def fit_cells(wo: np.ndarray, alpha: np.ndarray, side: int = 32, iters: int = 30
         loss0 = _objective(minv0, dirs, weight, p)
         worse = ~(loss <= loss0) | ~torch.isfinite(minv).all(-1).all(-1)
         minv[worse], loss[worse] = minv0[worse], loss0[worse]
-        minv[minv[:, 0, 0] < 0, 0, :] *= -1.0  # the cosine's x-flip ambiguity: keep a > 0
     return minv.double().cpu().numpy(), loss.cpu().numpy()
 
 
