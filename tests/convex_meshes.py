@@ -36,9 +36,10 @@ def ring_of_boxes():
 def star_prism(n=5, outer=1.0, inner=0.4, h=0.5):
     """A 2n-gon star extruded along z, caps fanned from the centre."""
     ang = np.pi * np.arange(2 * n) / n
-    ring = np.where(np.arange(2 * n) % 2 == 0, outer, inner)[:, None] * np.c_[np.cos(ang), np.sin(ang)]
-    m = 2 * n
-    p = np.concatenate([np.c_[ring, np.zeros(m)], np.c_[ring, np.full(m, h)], [[0, 0, 0], [0, 0, h]]])
+    radius = np.where(np.arange(2 * n) % 2 == 0, outer, inner)[:, None]
+    ring, m = radius * np.c_[np.cos(ang), np.sin(ang)], 2 * n
+    p = np.concatenate([np.c_[ring, np.zeros(m)], np.c_[ring, np.full(m, h)],
+                        [[0, 0, 0], [0, 0, h]]])
     tris = []
     for i in range(m):
         j = (i + 1) % m
@@ -56,11 +57,29 @@ def star_prism(n=5, outer=1.0, inner=0.4, h=0.5):
 
 def torus(R=1.0, r=0.4, nu=24, nv=12):
     """A curved non-convex solid: its inner half is saddle-shaped."""
-    U, V = np.meshgrid(2 * np.pi * np.arange(nu) / nu, 2 * np.pi * np.arange(nv) / nv, indexing="ij")
-    p = np.stack([(R + r * np.cos(V)) * np.cos(U), (R + r * np.cos(V)) * np.sin(U), r * np.sin(V)], -1)
+    U, V = np.meshgrid(2 * np.pi * np.arange(nu) / nu, 2 * np.pi * np.arange(nv) / nv,
+                       indexing="ij")
+    rho = R + r * np.cos(V)
+    p = np.stack([rho * np.cos(U), rho * np.sin(U), r * np.sin(V)], -1)
     idx = lambda i, j: (i % nu) * nv + j % nv
-    tris = [t for i in range(nu) for j in range(nv) for t in (
-        (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1)), (idx(i, j), idx(i + 1, j + 1), idx(i, j + 1)))]
+    tris = []
+    for i in range(nu):
+        for j in range(nv):
+            a, b, c, d = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
+            tris += [(a, b, c), (a, c, d)]
     # flat triangles between surface points may bulge past the true torus: keep a margin
     inside = lambda x: (np.hypot(x[:, 0], x[:, 1]) - R) ** 2 + x[:, 2] ** 2 < (1.05 * r) ** 2
     return p.reshape(-1, 3).astype(np.float32), np.array(tris, np.int32), inside
+
+
+def open_frustum():
+    """A triangular frustum without its small end, which opens downwards at z = 0: convex, a disk,
+    every two facets adjacent, yet seen from below its three sides face the point and ring the
+    opening (two loops)."""
+    ang = 2 * np.pi * np.arange(3) / 3
+    ring = np.c_[np.cos(ang), np.sin(ang)]
+    p = np.concatenate([np.c_[ring, np.zeros(3)], np.c_[ring / 2, np.ones(3)]])
+    p[:, 2] = 1 - p[:, 2]  # mirrored, so the winding below is reversed
+    tris = [(0, 2, 1)] + [t for i in range(3) for t in ((i, (i + 1) % 3, 3 + (i + 1) % 3),
+                                                        (i, 3 + (i + 1) % 3, 3 + i))]
+    return p.astype(np.float32), np.array(tris, np.int32)[:, ::-1].copy()

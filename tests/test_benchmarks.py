@@ -33,9 +33,11 @@ def test_quick_mode_writes_results_tables_and_stages(tmp_path):
     assert saved["device"] == "cpu" and saved["commit"] and saved["date"]
     rows = saved["scenes"]["lambert_rect.usda"]["rows"]
     assert [r["spp"] for r in rows if r["method"] == "pt"] == [1, 4]
-    assert all(np.isfinite(r["relmse"]) and r["seconds"] > 0 and "path_trace" in r["stages"] for r in rows)
+    assert all(np.isfinite(r["relmse"]) and r["seconds"] > 0 and r["stages"] for r in rows)
+    pt = [r for r in rows if r["method"] == "pt"]
+    assert all("path_trace" in r["stages"] for r in pt)
     # More samples, less error: the harness measures what it claims to.
-    assert rows[1]["relmse"] < rows[0]["relmse"]
+    assert pt[1]["relmse"] < pt[0]["relmse"]
     md = (tmp_path / "RESULTS.md").read_text()
     assert "harness-quick-cpu:begin" in md and "| pt | 4 |" in md
     assert record["scenes"]

@@ -2,13 +2,14 @@
 parts covering each triangle once; and, end to end, the parts' silhouette loops sum to the whole
 mesh's front triangles integrated one by one, with the identity and random LTCs."""
 
+import functools
 import time
 
 import numpy as np
 import pytest
 import warp as wp
 
-from convex_meshes import l_shape, ring_of_boxes, star_prism, torus
+from convex_meshes import l_shape, open_frustum, ring_of_boxes, star_prism, torus
 from test_silhouette import cube, uv_sphere
 from warp_ltc.convex_decomposition import convex_parts, default_tol, is_convex
 from warp_ltc.convex_part_checks import MeshTopology, loop_safe
@@ -20,6 +21,12 @@ wp.init()
 TOL = 1e-5  # |parts - triangles| / max(|triangles|, 1e-2), as in test_silhouette.py
 SOLIDS = {"L": l_shape, "ring": ring_of_boxes, "star": star_prism, "torus": torus}
 MAX_PARTS = {"L": 3, "ring": 7, "star": 6, "torus": 144}  # torus: at most T / 4 (576 triangles)
+
+
+@functools.cache
+def parts_of(name: str):
+    """Decomposed once per session: the torus takes seconds on one CPU thread."""
+    return convex_parts(*SOLIDS[name]()[:2])
 
 
 @wp.kernel
@@ -34,8 +41,8 @@ def evaluate(m: MeshEdges, x: wp.array[wp.vec3], minv: wp.array[wp.mat33], loop:
 
 def run(m: MeshEdges, x: np.ndarray, minv: np.ndarray, loop: bool) -> np.ndarray:
     out = wp.zeros(len(x), dtype=float)
-    wp.launch(evaluate, len(x), inputs=[m, wp.array(x, dtype=wp.vec3), wp.array(minv, dtype=wp.mat33),
-                                        int(loop), out])
+    x, minv = wp.array(x, dtype=wp.vec3), wp.array(minv, dtype=wp.mat33)
+    wp.launch(evaluate, len(x), inputs=[m, x, minv, int(loop), out])
     return out.numpy().astype(np.float64)
 
 
@@ -64,7 +71,7 @@ def test_01_convex_mesh_is_one_part(shape):
 @pytest.mark.parametrize("name", SOLIDS)
 def test_02_parts_are_convex_and_cover_once(name):
     p, t, _ = SOLIDS[name]()
-    parts = convex_parts(p, t)
+    parts = parts_of(name)
     topo, tol = MeshTopology(p, t), default_tol(p)
     assert not is_convex(p, t)
     assert np.array_equal(np.sort(np.concatenate([q.faces for q in parts])), np.arange(len(t)))
@@ -76,7 +83,7 @@ def test_02_parts_are_convex_and_cover_once(name):
 @pytest.mark.parametrize("name", SOLIDS)
 def test_03_few_parts(name):
     p, t, _ = SOLIDS[name]()
-    n = len(convex_parts(p, t))
+    n = len(parts_of(name))
     print(f"{name}: {len(t)} triangles -> {n} parts")
     assert 1 < n <= MAX_PARTS[name]
 
@@ -86,7 +93,8 @@ def test_04_parts_sum_to_front_triangles(name):
     p, t, inside = SOLIDS[name]()
     x, minv = outside_points(np.random.default_rng(41), p, inside, 4000)
     whole = run(build_mesh_edges(p, t), x, minv, loop=False)
-    parts = sum(run(build_mesh_edges(q.points, q.triangles), x, minv, loop=True) for q in convex_parts(p, t))
+    meshes = [build_mesh_edges(q.points, q.triangles) for q in parts_of(name)]
+    parts = sum(run(m, x, minv, loop=True) for m in meshes)
     err = np.abs(parts - whole) / np.maximum(np.abs(whole), 1e-2)
     print(f"{name}: max error {err.max():.2e} over {len(x)} points")
     assert np.sum(whole > 1e-2) > len(x) // 4 and err.max() <= TOL
@@ -108,7 +116,22 @@ def test_05_convex_open_patch_needs_the_loop_check():
     assert triangles > 1e-3 and abs(loop - triangles) > 0.25 * triangles  # one wall of two
 
 
-def test_06_deterministic_and_bounded():
+def test_06_open_ring_of_front_faces_is_refused():
+    """Front faces that ring an open side make two loops even when every two facets touch: the
+    check that no point sees the whole rim while some facet faces away refuses the patch."""
+    p, t = open_frustum()
+    topo, tol = MeshTopology(p, t), default_tol(p)
+    assert is_convex(p, t, tol) and not loop_safe(topo, np.arange(len(t)), tol)
+    m = build_mesh_edges(p, t)
+    x, minv = np.array([[0.0, 0.0, -3.0]], np.float32), np.eye(3, dtype=np.float32)[None]
+    loop, triangles = run(m, x, minv, loop=True)[0], run(m, x, minv, loop=False)[0]
+    assert triangles > 1e-3 and abs(loop - triangles) > 0.25 * triangles
+    parts = convex_parts(p, t)
+    whole = sum(run(build_mesh_edges(q.points, q.triangles), x, minv, loop=True)[0] for q in parts)
+    assert len(parts) > 1 and abs(whole - triangles) <= TOL * max(triangles, 1e-2)
+
+
+def test_07_deterministic_and_bounded():
     p, t, _ = ring_of_boxes()
     a, b = convex_parts(p, t), convex_parts(p, t)
     assert [q.faces.tolist() for q in a] == [q.faces.tolist() for q in b]
@@ -119,7 +142,7 @@ def test_06_deterministic_and_bounded():
 
 
 @pytest.mark.parametrize("name", SOLIDS)
-def test_07_cost_parts_vs_triangles(name):
+def test_08_cost_parts_vs_triangles(name):
     """Not a pass/fail figure: CPU time of the per-triangle fallback against the parts."""
     p, t, inside = SOLIDS[name]()
     x, minv = outside_points(np.random.default_rng(47), p, inside, 20_000)

@@ -17,7 +17,7 @@ from usd_scenes.scene import MaterialKind, Scene
 from .bsdf import HairMaterial, hair_material
 from .curves import CurveBVH, CurveGeometry, Segments, curves_to_segments
 
-DEFAULT_SPLIT_ASPECT = 2.0  # see curves.split_long_segments: fat diagonal boxes slow the BVH
+DEFAULT_SPLIT_ASPECT = 8.0  # curves.split_long_segments; 8 beat none, 4 and 2 in rays/s (CPU, 10k strands)
 
 
 @wp.struct

@@ -4,7 +4,7 @@ Depth: hair needs deep paths, so `hair-pt` traces max(opts.max_depth, 100) verti
 always passes --max-depth (default 8, tuned for the mesh PT), so only a larger value there
 raises it. `opts.extra["hair_max_depth"]` sets the depth exactly (any value >= 1, e.g. for
 shallow tests). Other `opts.extra` keys: "rr_start" (default 8), "split_aspect" (segment
-splitting, default 2; None keeps the tessellation as is), "samples_per_launch" (default 1).
+splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default 1).
 """
 
 from __future__ import annotations

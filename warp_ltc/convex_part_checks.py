@@ -5,7 +5,7 @@ an open side counts as facing away. Sum over parts = sum over front triangles ho
 part's front set is, for every x, empty or a disk bounded by one simple loop. Convexity (every
 vertex on or behind every face plane) is necessary but not enough for open parts: an L-prism's
 outer walls and caps are convex, yet from a corner two walls face x without touching (two loops).
-`loop_safe` proves the disk property with the polar dual (below); a closed convex part always has it.
+`loop_safe` proves the disk property with the polar dual (below); closed convex parts have it.
 
 Dual argument. Group coplanar triangles into facets g (plane n_g.y = c_g, unit n_g) and take a
 centre o strictly behind every plane. x faces g iff d_g.(x - o) > 1, with d_g = n_g / (c_g - n_g.o):
@@ -114,7 +114,7 @@ def facet_groups(topo: MeshTopology, faces: np.ndarray, tol: float) -> np.ndarra
     return components(len(faces), np.argwhere(same))[1]
 
 
-def _dual_edges(d: np.ndarray) -> set[tuple[int, int]]:
+def _dual_edges(d: np.ndarray) -> set[tuple[int, int]] | None:
     """Edges of conv(d) (index pairs), or None if some point is not a vertex of it."""
     k = len(d)
     if k <= 2:
@@ -123,8 +123,7 @@ def _dual_edges(d: np.ndarray) -> set[tuple[int, int]]:
     _, s, vt = np.linalg.svd(c)
     rank = int(np.sum(s > 1e-9 * s[0]))
     if rank == 1:
-        order = np.argsort(c @ vt[0])
-        return None if k > 2 else {(order[0], order[1])}
+        return None  # three or more collinear points: the middle ones are not vertices
     try:
         hull = ConvexHull(c @ vt[:rank].T)
     except QhullError:

@@ -1,0 +1,140 @@
+"""hair-pt benchmark on procedural hair (generated here, never committed): the head, lights,
+camera and hair material of usd_scenes/data/hair_small.usda with N strands in place of its own.
+
+  primary    camera-ray curve intersection rays/s per segment-split aspect (BVH quality)
+  frame      one W x H image at S spp, default depth (100): time, rays/s, path lengths
+  depth      frame time against max_depth (the marginal cost of deeper bounces)
+  e_share    E's share of L (luminance) at beta = 1, 5, 13, from the same paths as L
+
+Compilation and BVH builds are excluded from every time; times are medians of --reps.
+
+    python -m benchmarks.hair_pt --device cuda:0                      # 100k strands, 1024^2, 256 spp
+    python -m benchmarks.hair_pt --device cpu --strands 2000 --resolution 48 36 --spp 4 --reps 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import warp as wp
+
+import usd_scenes
+from usd_scenes.device import upload
+from warp_hair import pathtrace
+from warp_hair.curves import CurveBVH, CurveGeometry, curves_closest_hit, curves_to_segments
+from warp_hair.generate import hair_on_sphere
+from warp_hair.hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
+from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
+
+from .common import median_time, provenance, save
+
+LUM = np.array([0.2126, 0.7152, 0.0722])
+
+
+@wp.kernel
+def primary_kernel(g: CurveGeometry, cam: CameraData, width: int, height: int, hits: wp.array[wp.int32]):
+    pix = wp.tid()
+    d = camera_ray_dir(cam, float(pix % width) + 0.5, float(pix // width) + 0.5, width, height)
+    h = curves_closest_hit(g, cam.origin, d, 0.0, 1.0e30, -1, 0.0)
+    hits[pix] = wp.where(h.seg >= 0, 1, 0)
+
+
+def hair_scene(strands: int, style: str):
+    scene = usd_scenes.load(usd_scenes.default_scene_path().rsplit("/", 1)[0] + "/hair_small.usda")
+    c = hair_on_sphere(strands, style=style, points=8 if style == "straight" else 24, seed=0)
+    c.material = scene.curves[0].material
+    scene.curves = [c]
+    return scene
+
+
+def primary(scene, device, w, h, reps, aspects):
+    seg = curves_to_segments(scene.curves)
+    cam = camera_data(scene.camera, w, h)
+    rows = []
+    for a in aspects:
+        bvh = CurveBVH(seg, device, a)
+        hits = wp.zeros(w * h, dtype=wp.int32, device=device)
+        launch = lambda: wp.launch(primary_kernel, w * h, [bvh.geometry, cam, w, h, hits], device=device)  # noqa: E731
+        launch()
+        wp.synchronize_device(device)
+
+        def run():
+            t0 = time.perf_counter()
+            launch()
+            wp.synchronize_device(device)
+            return time.perf_counter() - t0
+
+        med, _ = median_time(run, reps)
+        rows.append({"split_aspect": a, "segments": len(bvh.segments.p0), "seconds": med,
+                     "rays_per_second": w * h / med, "hit_fraction": float(hits.numpy().mean())})
+        print(f"primary split {a}: {rows[-1]['segments']} segments, {rows[-1]['rays_per_second'] / 1e6:.2f} M rays/s", flush=True)
+    return rows
+
+
+def frame(dscene, hair, camera, w, h, spp, reps, **kw):
+    out = {}
+
+    def run():
+        img, st = pathtrace.render_hair_pt(dscene, hair, camera, w, h, spp=spp, **kw)
+        out.update(st, img=img)
+        return st["seconds"]
+
+    med, times = median_time(run, reps)
+    st = out
+    hist = np.asarray(st["path_length_histogram"])
+    cdf = np.cumsum(hist) / hist.sum()
+    hair = st["_hair_coverage"] > 0.5  # E's share where the camera sees hair, not the dome
+    return {"spp": spp, "resolution": [w, h], "seconds": med, "times": times, "rays": st["rays"],
+            "rays_per_second": st["rays"] / med, "samples_per_second": w * h * spp / med,
+            "mean_path_length": st["mean_path_length"], "p99_path_length": int(np.searchsorted(cdf, 0.99)),
+            "max_path_length": int(np.nonzero(hist)[0].max()), "rr_kills": st["rr_kills"],
+            "rejected_samples": st["rejected_samples"], "path_length_histogram": hist.tolist(),
+            "e_share": _share(st["_E"], st["img"]), "e_share_hair_pixels": _share(st["_E"][hair], st["img"][hair]),
+            "hair_pixels": int(hair.sum())}
+
+
+def _share(e, l):
+    return float((e @ LUM).sum() / max((l @ LUM).sum(), 1e-30))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--device", default=None)
+    ap.add_argument("--strands", type=int, default=100_000)
+    ap.add_argument("--style", choices=["straight", "curly"], default="straight")
+    ap.add_argument("--resolution", type=int, nargs=2, default=(1024, 1024))
+    ap.add_argument("--spp", type=int, default=256)
+    ap.add_argument("--aux-spp", type=int, default=16, help="spp of the depth and e_share runs")
+    ap.add_argument("--reps", type=int, default=3)
+    args = ap.parse_args()
+    device = str(wp.get_device(args.device))
+    w, h = args.resolution
+    scene = hair_scene(args.strands, args.style)
+    rec = {**provenance(device), "strands": args.strands, "style": args.style}
+    rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
+    dscene = upload(scene, device)
+    t0 = time.perf_counter()
+    hair = upload_hair(scene, device)
+    wp.synchronize_device(device)
+    rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, curve_bvh_seconds=time.perf_counter() - t0)
+    pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1)  # compile + warm-up
+    rec["frame"] = f = frame(dscene, hair, scene.camera, w, h, args.spp, args.reps)
+    print(f"frame {w}x{h} {args.spp} spp: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
+          f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']})", flush=True)
+    rec["depth"] = []
+    for k in (1, 2, 4, 8, 16, 32, 100):
+        r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, args.reps, max_depth=k)
+        rec["depth"].append({"max_depth": k, "seconds": r["seconds"], "rays_per_second": r["rays_per_second"]})
+        print(f"depth {k:3d}: {r['seconds'] * 1e3:9.2f} ms at {args.aux_spp} spp", flush=True)
+    rec["e_share"] = []
+    for beta in (1, 5, 13):
+        r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, 1, beta=beta)
+        rec["e_share"].append({"beta": beta, "spp": args.aux_spp, **{k: r[k] for k in ("e_share", "e_share_hair_pixels", "hair_pixels")}})
+        print(f"beta {beta:2d}: E / L = {r['e_share']:.4f} (image), {r['e_share_hair_pixels']:.4f} (hair pixels)", flush=True)
+    print("wrote", save(f"hair_pt_{device.replace(':', '')}", rec))
+
+
+if __name__ == "__main__":
+    main()

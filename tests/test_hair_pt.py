@@ -1,0 +1,113 @@
+"""hair-pt (warp_hair.pathtrace): one property per test, CPU, tiny images.
+
+The first render compiles warp_hair.pathtrace (~30 s on one CPU core); every later test
+reuses it, so the file stays well under a minute and a half from a cold kernel cache.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import usd_scenes
+from usd_scenes.render import RenderOptions, render_with_stats
+
+DATA = usd_scenes.default_scene_path().rsplit("/", 1)[0]
+RES = (32, 24)
+
+
+def _scene(name: str, width_scale: float = 1.0):
+    s = usd_scenes.load(f"{DATA}/{name}.usda")
+    for c in s.curves:  # thicker fibres: more hair pixels and more multiple scattering
+        c.widths = (c.widths * width_scale).astype(np.float32)
+    return s
+
+
+def _render(scene, spp=8, seed=0, beta=5, res=RES, **extra):
+    return render_with_stats(scene, "hair-pt", RenderOptions(spp=spp, seed=seed, device="cpu", resolution=res,
+                                                             beta=beta, extra=extra))
+
+
+@pytest.fixture(scope="module")
+def furnace():
+    return _scene("hair_furnace", width_scale=4.0)
+
+
+@pytest.fixture(scope="module")
+def small():
+    return _scene("hair_small", width_scale=3.0)
+
+
+def test01_furnace_hair_pixels_equal_dome(furnace):
+    """sigma_a = 0 fibres on a white Lambertian head under a dome of radiance 1: every pixel
+    converges to 1; on hair pixels the mean is 1 within 4 standard errors (and 3 %)."""
+    img, st = _render(furnace, spp=32)
+    hair = st["_hair_coverage"] > 0.5
+    assert hair.sum() >= 30
+    se = np.sqrt(st["_variance_of_mean"][hair, 1].sum()) / hair.sum()
+    mean = img[hair, 1].mean()
+    assert abs(mean - 1.0) < max(4 * se, 1e-3) and abs(mean - 1.0) < 0.03, (mean, se)
+    assert abs(img.mean() - 1.0) < 0.01
+
+
+def test02_furnace_paths_are_deep_and_never_rouletted(furnace):
+    """Throughput stays 1 in the furnace, so Russian roulette must never end a path, and the
+    default depth (100) lets some paths scatter more than 8 times."""
+    _, st = _render(furnace, spp=8)
+    hist = np.asarray(st["path_length_histogram"])
+    assert st["max_depth"] >= 100 and st["rr_kills"] == 0
+    assert hist.sum() == RES[0] * RES[1] * 8 and hist[9:].sum() > 0
+
+
+def test03_double_spp_halves_variance(furnace):
+    """Variance of the pixel mean, averaged over the image: 2x spp gives 1/2 (within 15 %)."""
+    _, a = _render(furnace, spp=16)
+    _, b = _render(furnace, spp=32, seed=1)
+    ratio = a["_variance_of_mean"].mean() / b["_variance_of_mean"].mean()
+    assert 1.7 < ratio < 2.3, ratio
+
+
+def test04_e_is_l_minus_l_prime_from_the_same_path(small):
+    """E and L' are accumulated separately in the kernel; L - L' - E is float rounding only."""
+    img, st = _render(small, spp=8, beta=1)
+    lp, e = st["_L_prime"], st["_E"]
+    assert np.all(e >= 0) and np.all(lp >= 0) and e.mean() > 1e-3
+    assert np.max(np.abs(img - lp - e) / (1e-3 + img)) < 1e-5
+
+
+def test05_beta_at_max_depth_leaves_no_e_and_beta_0_only_visible_emitters(small):
+    img, st = _render(small, spp=4, beta=100)
+    assert np.all(st["_E"] == 0.0) and np.array_equal(st["_L_prime"], img)
+    img0, st0 = _render(small, spp=4, beta=0)
+    assert np.array_equal(img0, img)  # beta only sorts contributions; the paths are the same
+    covered = st0["_hair_coverage"] == 1.0  # every camera ray hit a fibre: nothing seen directly
+    assert covered.sum() > 0 and np.all(st0["_L_prime"][covered] == 0.0)
+
+
+def test06_deterministic_with_a_seed(small):
+    a, _ = _render(small, spp=2, seed=7)
+    b, _ = _render(small, spp=2, seed=7)
+    c, _ = _render(small, spp=2, seed=8)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+def test07_no_nan_at_roughness_clamps_on_curly_hair():
+    s = _scene("hair_curly", width_scale=3.0)
+    for m in s.materials:
+        if m.hair:
+            m.hair.update(beta_m=0.0, beta_n=0.0, alpha=0.0)  # clamped to 0.01 by the BSDF
+    img, st = _render(s, spp=4)
+    assert st["rejected_samples"] == 0 and np.all(np.isfinite(img)) and img.mean() > 0
+
+
+def test08_cli_renders_the_bundled_scene(tmp_path, capsys):
+    import json
+
+    from usd_scenes.cli import main
+
+    out = tmp_path / "hair.exr"
+    rc = main([f"{DATA}/hair_small.usda", "-o", str(out), "--method", "hair-pt", "--resolution", "16", "12",
+               "--spp", "2", "--device", "cpu", "--json", "--no-preview"])
+    summary = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out.exists() and summary["method"] == "hair-pt" and summary["max_depth"] == 100
+    assert {"curve_bvh", "compile", "path_trace"} <= set(summary["stages"])

@@ -1,0 +1,131 @@
+"""Occluders for analytic visibility: convex parts (from the load-time convex decomposition)
+merged into one MeshEdges, a wp.Bvh over the parts' bounds, and per-part silhouette loops.
+
+All parts share one set of adjacency arrays, with per-part ranges, so that a kernel takes one
+struct however many parts there are; silhouette_next (silhouette.py) already works on the merged
+arrays since its CSR indices are global. Part p owns edges [edge_start[p], edge_start[p+1]) and
+vertices [vert_start[p], vert_start[p+1]).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .polygon import Polygon, polygon_add, polygon_empty, CAPACITY
+from .silhouette import MeshEdges, build_mesh_edges, silhouette_next, silhouette_start
+
+LOOP_OK = 0
+LOOP_EMPTY = 1  # no silhouette: the point is inside the part or on its surface facing away
+LOOP_OVERFLOW = 2  # more than polygon.CAPACITY silhouette vertices
+LOOP_BROKEN = 3  # the walk did not close (non-convex part, or the point on an edge's line)
+
+
+@wp.struct
+class OccluderData:
+    bvh: wp.uint64  # over part bounds; item index = part index
+    edges: MeshEdges  # all parts merged
+    edge_start: wp.array[int]  # num_parts + 1
+    vert_start: wp.array[int]  # num_parts + 1
+    lower: wp.array[wp.vec3]  # part bounds (the same as the BVH's)
+    upper: wp.array[wp.vec3]
+    num_parts: int
+
+
+@wp.struct
+class PartLoop:
+    poly: Polygon  # silhouette vertices minus the point, in front-face (positive) winding
+    status: int  # LOOP_*
+
+
+@wp.func
+def part_loop(occ: OccluderData, part: int, x: wp.vec3) -> PartLoop:
+    """The silhouette loop of convex part `part` seen from x (silhouette_loop on a range of
+    the merged arrays), with a status instead of a silently truncated loop."""
+    r = PartLoop()
+    r.poly = polygon_empty()
+    r.status = LOOP_EMPTY
+    m = occ.edges
+    e0 = occ.edge_start[part]
+    e1 = occ.edge_start[part + 1]
+    v0 = int(-1)
+    for e in range(e0, e1):
+        v0 = silhouette_start(m, e, x)
+        if v0 >= 0:
+            break
+    if v0 < 0:
+        return r
+    v = v0
+    for i in range(e1 - e0):
+        if r.poly.n == CAPACITY:
+            r.status = LOOP_OVERFLOW
+            return r
+        r.poly = polygon_add(r.poly, m.points[v] - x)
+        v = silhouette_next(m, v, x)
+        if v < 0:
+            r.status = LOOP_BROKEN
+            return r
+        if v == v0:
+            r.status = LOOP_OK
+            return r
+    r.status = LOOP_BROKEN
+    return r
+
+
+class Occluders:
+    """Host owner of the device arrays and the BVH (keep it alive while kernels use `data`)."""
+
+    def __init__(self, parts, device=None):
+        """parts: iterable of (points (V, 3), triangles (T, 3)) convex meshes, counter-clockwise
+        seen from outside. An empty list gives a valid structure that culls everything."""
+        parts = [(np.asarray(p, np.float32), np.asarray(t, np.int32)) for p, t in parts]
+        self.device = wp.get_device(device)
+        self.num_parts = len(parts)
+        pts, tris, ev, ef, vs, ve, fn, fo = [], [], [], [], [], [], [], []
+        e_start, v_start = [0], [0]
+        nv = ne = nve = nt = 0
+        for p, t in parts:
+            me = build_mesh_edges(p, t, device="cpu")
+            a = {k: getattr(me, k).numpy() for k in ("edge_verts", "edge_faces", "vert_edge_start", "vert_edges",
+                                                     "face_normal", "face_offset")}
+            pts.append(p)
+            tris.append(t + nv)
+            ev.append(a["edge_verts"] + nv)
+            faces = a["edge_faces"].copy()
+            faces[faces >= 0] += nt
+            ef.append(faces)
+            vs.append(a["vert_edge_start"][:-1] + nve)
+            ve.append(a["vert_edges"] + ne)
+            fn.append(a["face_normal"])
+            fo.append(a["face_offset"])
+            nv, ne, nt, nve = nv + len(p), ne + len(a["edge_verts"]), nt + len(t), nve + len(a["vert_edges"])
+            e_start.append(ne)
+            v_start.append(nv)
+        cat = lambda xs, shape, dt: np.concatenate(xs).astype(dt) if xs else np.zeros(shape, dt)
+        vs.append(np.array([nve]))
+        m = MeshEdges()
+        arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)
+        m.points = arr(cat(pts, (0, 3), np.float32), wp.vec3)
+        m.triangles = arr(cat(tris, (0, 3), np.int32), wp.vec3i)
+        m.face_normal = arr(cat(fn, (0, 3), np.float32), wp.vec3)
+        m.face_offset = arr(cat(fo, (0,), np.float32), float)
+        m.edge_verts = arr(cat(ev, (0, 2), np.int32), wp.vec2i)
+        m.edge_faces = arr(cat(ef, (0, 2), np.int32), wp.vec2i)
+        m.vert_edge_start = arr(cat(vs, (1,), np.int32), int)
+        m.vert_edges = arr(cat(ve, (0,), np.int32), int)
+        if parts:
+            lo = np.stack([p.min(0) for p, _ in parts]).astype(np.float32)
+            hi = np.stack([p.max(0) for p, _ in parts]).astype(np.float32)
+        else:  # wp.Bvh needs one item: a far-away empty box that nothing queries
+            lo = hi = np.full((1, 3), 3.0e38, np.float32)
+        self.lower, self.upper = arr(lo, wp.vec3), arr(hi, wp.vec3)
+        self.bvh = wp.Bvh(self.lower, self.upper)
+        d = OccluderData()
+        d.bvh = self.bvh.id
+        d.edges = m
+        d.edge_start = arr(np.array(e_start, np.int32), int)
+        d.vert_start = arr(np.array(v_start, np.int32), int)
+        d.lower, d.upper = self.lower, self.upper
+        d.num_parts = self.num_parts
+        self.data = d
+        self.edges = m  # keep the arrays referenced
