@@ -184,6 +184,7 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dic
     rng = np.random.default_rng(seed)
     wo, ax, ay, poly = random_configs(n, rng, aniso)
     t0 = time.perf_counter()
+    log(f"reference irradiance for {n} polygons")
     ref = reference(wo, ax, ay, poly, seed=seed)
     mag_exact = gt.magnitude(wo, ax, ay, n=1 << 15, seed=seed)[0]
     np.seterr(invalid="ignore", divide="ignore")  # empty polygons give 0 / 0, then are dropped
@@ -209,9 +210,21 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dic
     return res
 
 
-def lobe_l1_chunked(minv, wo, ax, ay, n=4096) -> np.ndarray:
-    return np.concatenate([gt.lobe_l1(minv[s:s + 128], wo[s:s + 128], ax[s:s + 128],
-                                      ay[s:s + 128], n=n, seed=s) for s in range(0, len(wo), 128)])
+def lobe_mag(wo, ax, ay) -> np.ndarray:
+    """Lobe integrals (float64 MC, 2^14 samples) for lobe_l1, computed once per point set."""
+    return np.concatenate([gt.magnitude(wo[s:s + 256], ax[s:s + 256], ay[s:s + 256], 1 << 14, s)[0]
+                           for s in range(0, len(wo), 256)])
+
+
+def lobe_l1_chunked(minv, wo, ax, ay, mag, n=2048) -> np.ndarray:
+    log(f"lobe L1 at {len(wo)} points")
+    return np.concatenate([gt.lobe_l1(minv[s:s + 256], wo[s:s + 256], ax[s:s + 256],
+                                      ay[s:s + 256], n=n, seed=s, mag=mag[s:s + 256])
+                           for s in range(0, len(wo), 256)])
+
+
+def log(msg: str) -> None:
+    print(time.strftime("%H:%M:%S"), msg, flush=True)
 
 
 def iso_lobe_maps(tabs: dict) -> dict:
@@ -222,9 +235,10 @@ def iso_lobe_maps(tabs: dict) -> dict:
     for where, v in pts.items():
         t, r = np.meshgrid(v, v, indexing="ij")
         wo, alpha = grid.view_dir(grid.cos_from_t(t.ravel())), np.maximum(r.ravel() ** 2, grid.ALPHA_MIN)
+        mag = lobe_mag(wo, alpha, alpha)
         for name, tab in tabs.items():
             m = tables.lookup_iso(tab, wo, alpha)[0].astype(np.float64)
-            out[(name, where)] = lobe_l1_chunked(m, wo, alpha, alpha).reshape(t.shape)
+            out[(name, where)] = lobe_l1_chunked(m, wo, alpha, alpha, mag).reshape(t.shape)
     return out
 
 
@@ -243,13 +257,15 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
         ax, ay = grid.aniso_alphas(rx, lam)
         wo = grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2)
         m = tables.lookup_aniso(tab, wo, ax, ay)[0].astype(np.float64)
-        out[("ours", where)] = lobe_l1_chunked(m, wo, ax, ay)
+        mag = lobe_mag(wo, ax, ay)
+        out[("ours", where)] = lobe_l1_chunked(m, wo, ax, ay, mag)
         if where != "centres":
             if where == "nodes":  # KT's own nodes: alpha, lambda, theta linear
                 ax = np.maximum(rx, 1e-4)
                 ay = np.maximum(rx * lam, 1e-4)
-                wo = grid.view_dir(np.cos(t * 0.9999 * np.pi / 2), ph * np.pi / 2)
-            out[("kt2022", where)] = lobe_l1_chunked(kt_minv(wo, ax, ay), wo, ax, ay)
+                wo = grid.view_dir(np.maximum(np.cos(t * 0.9999 * np.pi / 2), grid.COS_MIN), ph * np.pi / 2)
+                mag = lobe_mag(wo, ax, ay)
+            out[("kt2022", where)] = lobe_l1_chunked(kt_minv(wo, ax, ay), wo, ax, ay, mag)
     return out
 
 
@@ -280,7 +296,7 @@ def plots(iso_maps: dict, aniso_tab, out: Path) -> None:
             ax, ay = grid.aniso_alphas(rx.ravel(), np.full(rx.size, u[j]))
             wo = grid.view_dir(grid.cos_from_t(t.ravel()), np.full(rx.size, u[l] * np.pi / 2))
             m = tables.lookup_aniso(aniso_tab, wo, ax, ay)[0].astype(np.float64)
-            img = lobe_l1_chunked(m, wo, ax, ay).reshape(8, 8).T
+            img = lobe_l1_chunked(m, wo, ax, ay, lobe_mag(wo, ax, ay)).reshape(8, 8).T
             im = a.imshow(img, origin="lower", extent=[0, 1, 0, 1], vmin=0, vmax=0.6, cmap="magma")
             a.set(title=f"aniso L1, lambda={u[j]:.2f}, phi={u[l] * 90:.0f} deg",
                   xlabel="roughness_x", ylabel="sqrt(1 - cos theta)")

@@ -4,7 +4,7 @@ quadrature of the clamped cosines for cylinders."""
 
 import numpy as np
 import warp as wp
-from test_polygon import edge_integral_acos, form_factor_ref
+from benchmarks.polygon64 import edge_integral_acos, form_factor_ref
 
 from warp_ltc.light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
 from warp_ltc.polygon import polygon_form_factor

@@ -25,7 +25,7 @@ RES = (20, 20)
 PT_SPP = 256
 LTC_SPP = 64  # an 8 x 8 grid of camera rays per pixel, to box-filter like the PT
 UP = np.array([0.0, 1.0, 0.0])
-# benchmarks/ltc_tables.py irradiance, iso, 2000 random polygons (seed 3, 960 kept), measured 2026-12-13 on the refitted-before table: re-measure after a refit.
+# benchmarks/ltc_tables.py irradiance, iso, 2000 random polygons (seed 3, 960 kept), measured 2026-12-13:
 # |E_ltc - E| / E percentiles. The table fits the lobe without Fresnel, so it bounds F0 = 1.
 TABLE_ISO_P90 = 0.307
 TABLE_ISO_P99 = 1.27
@@ -253,3 +253,21 @@ def test_09_cli_json_reports_stages(tmp_path, capsys):
     assert rc == 0 and report["method"] == "ltc"
     assert {"ltc_tables", "ltc_light_data", "compile", "ltc_shade"} <= set(report["stages"])
     assert {"aniso_table", "shadows"} <= set(report["skipped"])
+
+
+def test_10_aniso_kernel_shades_iso_materials_like_the_iso_kernel():
+    """The aniso specialisation (run here with a stand-in table, so it is tested before the
+    real one lands) sends isotropic materials through the same iso lookup."""
+    from usd_scenes.device import upload
+    from warp_ltc import shade_data, tables
+
+    eye = np.tile(np.eye(3, dtype=np.float32), (8, 8, 8, 8, 1, 1))
+    ones = np.ones((8,) * 4, np.float32)
+    tabs = shade.LtcTables(tables.load_iso_table("cpu"), tables.aniso_table(eye, ones, 0 * ones, "cpu"))
+    scene = glossy_scene(0.3, 0.3, (1.0, 0.5, 0.04), diffuse=(0.2, 0.2, 0.2))
+    ds = upload(scene, "cpu")
+    ltc = shade_data.build(scene, ds)
+    a, sa = shade.render_ltc(ds, ltc, tabs, scene.camera, 16, 16, 1, aniso=True)
+    b, sb = shade.render_ltc(ds, ltc, tabs, scene.camera, 16, 16, 1, aniso=False)
+    assert sa["aniso_kernel"] and not sb["aniso_kernel"] and b.max() > 0
+    np.testing.assert_array_equal(a, b)

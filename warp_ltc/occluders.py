@@ -84,10 +84,17 @@ class Occluders:
         pts, tris, ev, ef, vs, ve, fn, fo = [], [], [], [], [], [], [], []
         e_start, v_start = [0], [0]
         nv = ne = nve = nt = 0
+        topo = {}  # adjacency depends on the triangles only: build it once per topology
         for p, t in parts:
-            me = build_mesh_edges(p, t, device="cpu")
-            a = {k: getattr(me, k).numpy() for k in ("edge_verts", "edge_faces", "vert_edge_start", "vert_edges",
-                                                     "face_normal", "face_offset")}
+            key = (len(p), t.tobytes())
+            if key not in topo:
+                me = build_mesh_edges(p, t, device="cpu")
+                topo[key] = {k: getattr(me, k).numpy() for k in ("edge_verts", "edge_faces", "vert_edge_start",
+                                                                 "vert_edges")}
+            a = dict(topo[key])
+            fa, fb, fc = p[t[:, 0]], p[t[:, 1]], p[t[:, 2]]
+            a["face_normal"] = np.cross(fb - fa, fc - fa)
+            a["face_offset"] = np.sum(a["face_normal"] * fa, 1)
             pts.append(p)
             tris.append(t + nv)
             ev.append(a["edge_verts"] + nv)

@@ -175,6 +175,17 @@ def clipped_loop_end(acc: ClippedLoop) -> float:
 
 
 @wp.func
+def direction(v: wp.vec3) -> wp.vec3:
+    """Unit vector along v. Only directions matter to the integral, and unit vertices keep the
+    cross products of tiny or huge polygons (sizes 1e-4 or 1e4 away) clear of float32
+    underflow and overflow; dividing by the largest component first keeps |v|^2 finite."""
+    m = wp.max(wp.max(wp.abs(v[0]), wp.abs(v[1])), wp.abs(v[2]))
+    if m == 0.0:
+        return v
+    return wp.normalize(v / m)
+
+
+@wp.func
 def ltc_evaluate(Minv: wp.mat33, p: Polygon) -> float:
     """Integral of the LTC distribution with inverse matrix Minv over polygon p: transform the
     vertices by Minv, clip at the horizon, apply Lambert's formula. Flip the sign if
@@ -182,9 +193,9 @@ def ltc_evaluate(Minv: wp.mat33, p: Polygon) -> float:
     acc = clipped_loop_begin()
     if p.n < 3:
         return 0.0
-    a = Minv * p.v[p.n - 1]
+    a = direction(Minv * p.v[p.n - 1])
     for i in range(p.n):
-        b = Minv * p.v[i]
+        b = direction(Minv * p.v[i])
         acc = clipped_loop_edge(acc, a, b)
         a = b
     return clipped_loop_end(acc)

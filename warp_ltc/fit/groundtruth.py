@@ -78,15 +78,18 @@ def magnitude(wo, ax, ay, n=65536, seed=0):
     return wgt.mean(-1), (wgt * s).mean(-1)
 
 
-def lobe_l1(minv, wo, ax, ay, n=8192, seed=0):
+def lobe_l1(minv, wo, ax, ay, n=8192, seed=0, mag=None):
     """int |q - p| over the sphere, q the LTC and p the normalised lobe, by MIS of both
-    samplers (the integrand |q - p| / ((q + p) / 2) is bounded by 2). One value per row."""
+    samplers (the integrand |q - p| / ((q + p) / 2) is bounded by 2). One value per row;
+    `mag` (the lobe integrals) is estimated with 4n samples unless given."""
     rng = np.random.default_rng(seed)
     ax, ay = np.reshape(ax, (-1, 1)), np.reshape(ay, (-1, 1))
     u = rng.random((4, len(wo), n // 2))
     wi, _, _ = sample_lobe(wo[:, None, :], ax, ay, u[0], u[1])
     wl = ltc_sample(minv, u[2], u[3])
-    mag = magnitude(wo, ax[:, 0], ay[:, 0], n=4 * n, seed=seed + 1)[0][:, None]
+    if mag is None:
+        mag = magnitude(wo, ax[:, 0], ay[:, 0], n=4 * n, seed=seed + 1)[0]
+    mag = np.reshape(mag, (-1, 1))
     w = np.concatenate([wi, wl], 1)
     p = lobe_pdf(wo[:, None, :], w, ax, ay)  # density of the first sampler
     f = lobe(wo[:, None, :], w, ax, ay) / mag  # normalised lobe

@@ -1,0 +1,381 @@
+"""Analytic visibility of a polygonal light (KT et al. 2021, "Fast Analytic Soft Shadows from
+Area Lights"): per shading point and light, the LTC and Lambert integrals over the light minus
+the union of the occluders' silhouettes.
+
+Steps, in shadowed_light_integral:
+1. Potential occluders: a BVH query with the box of the point and the light, then a finer test
+   of each part's box against the hull of the point and the light (the planes through the point
+   and each light edge, the light's far plane, the plane through the point facing the light).
+   No part survives -> the unshadowed integrals, and no visibility work at all.
+2. Each surviving part's silhouette loop (occluders.part_loop). The loop's cone is the
+   intersection of the half-spaces through the point and each silhouette edge.
+3. Gnomonic projection onto the plane w.d = 1, d inside the light's cone: great circles become
+   lines, so the light becomes a convex polygon and each occluder cone a set of half-planes. The
+   half-planes are projected, not the occluder's vertices, so occluders reaching behind the
+   point need no clipping and can never project to infinity; and they are only ever applied
+   inside the light, whose vertices all have w.d > 0. This also replaces clipping occluders to
+   the horizon (the paper's step): the light region is kept whole and clipped at the horizon by
+   ltc_evaluate after M^-1, exactly as the unshadowed `ltc` method does, so a shadowed light with
+   nothing in front of it integrates to the unshadowed value (no seams where culling changes).
+4. Set difference, as light - (union of occluders within the light):
+       visible = I(L) - sum_k I(U_k),  U_k = (O_k n L) \\ (O_1 u ... u O_{k-1})
+   U_k are disjoint convex pieces: O_k n L is the light clipped by O_k's half-planes, and
+   subtracting a convex O_j from a convex piece P gives the pieces P n out(e_t) n in(e_<t), one
+   per edge t of O_j (clip2d.split_piece). Occluders that overlap no earlier one (holes, bars
+   across the light, disjoint blockers) thus cost one piece each, whatever their number.
+5. Pieces are reprojected (the points d + u e1 + v e2 are directions) and integrated with the
+   streamed horizon-clipped loop of polygon.py, for Lambert (R) and the LTC (M^-1 R).
+
+Storage (per call, local): MAX_LINES occluder half-planes of MAX_OVERLAP overlapping occluders,
+MAX_PIECES pieces of clip2d.PIECE_VERTS vertices for one U_k. Exceeding any bound, a silhouette
+that overflows or does not close, an occluder reaching behind the light's far plane (its cone
+would over-occlude), or a light too wide to project sets a bit in `flags`: the caller must then
+use its fallback (e.g. shadow rays) for that pixel and light; the integrals are not to be used.
+"""
+
+import warp as wp
+
+from .clip2d import (
+    PIECE_VERTS, Piece, bounds_overlap, piece_add, piece_area, piece_bounds, piece_empty, split_piece,
+)
+from .occluders import LOOP_EMPTY, LOOP_OK, OccluderData, part_loop
+from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise, ltc_evaluate
+
+wp.set_module_options({"enable_backward": False})
+
+MAX_OVERLAP = 64  # occluders whose cone overlaps the light, per call
+MAX_LINES = 384  # their half-planes in all (64 hexagonal silhouettes)
+MAX_PIECES = 16  # convex pieces of one U_k
+EPS_SNAP = 1.0e-6  # side values within this x the light's radius on the plane count as on the line
+AREA_EPS = 1.0e-12  # pieces below this x radius^2 are dropped (slivers of no measurable integral)
+COS_MIN = 1.0e-3  # the light's vertices must make at least this cosine with the projection axis
+
+FLAG_PIECES = 1  # more than MAX_PIECES pieces, or a piece of more than PIECE_VERTS vertices
+FLAG_LOOP = 2  # a silhouette of more than polygon.CAPACITY vertices, or one that does not close
+FLAG_STRADDLE = 4  # an overlapping occluder has a vertex beyond the light's far plane
+FLAG_OCCLUDERS = 8  # more than MAX_OVERLAP overlapping occluders or MAX_LINES half-planes
+FLAG_AXIS = 16  # no projection axis with every light vertex at cosine > COS_MIN
+
+Lines = wp.types.matrix(shape=(MAX_LINES, 3), dtype=wp.float32)
+OverlapBounds = wp.types.matrix(shape=(MAX_OVERLAP, 4), dtype=wp.float32)
+LineStart = wp.types.vector(length=MAX_OVERLAP + 1, dtype=wp.int32)
+Pool = wp.types.matrix(shape=(MAX_PIECES * PIECE_VERTS, 2), dtype=wp.float32)
+PoolCounts = wp.types.vector(length=MAX_PIECES, dtype=wp.int32)
+
+
+@wp.struct
+class GnomonicFrame:
+    d: wp.vec3  # projection axis: the plane is w.d = 1
+    e1: wp.vec3  # plane coordinates (u, v) = (w.e1, w.e2) / w.d
+    e2: wp.vec3
+    cos_min: float  # min over light vertices of cos(w, d)
+
+
+@wp.struct
+class ShadowedIntegral:
+    e: wp.vec2  # (Lambert form factor, LTC integral) of the visible light
+    unshadowed: wp.vec2  # the same without occluders (for a ratio-estimator fallback)
+    flags: int  # FLAG_* bits; nonzero: use the caller's fallback, not e
+    tested: int  # parts the BVH returned
+    culled: int  # of those, rejected by the hull test
+    overlapping: int  # parts whose silhouette overlaps the light
+    pieces: int  # convex pieces integrated (the U_k)
+
+
+@wp.func
+def min_cos(light: Polygon, d: wp.vec3) -> float:
+    c = float(1.0)
+    for i in range(light.n):
+        c = wp.min(c, wp.dot(wp.normalize(light.v[i]), d))
+    return c
+
+
+@wp.func
+def gnomonic_frame(light: Polygon) -> GnomonicFrame:
+    """Axis: the normalised sum of the unit vertex directions; for thin wide lights, where that
+    can leave a vertex behind the plane, the sum of the unit inward edge normals, which has
+    d.v >= 0 for every vertex of any convex polygon."""
+    f = GnomonicFrame()
+    s = wp.vec3(0.0)
+    t = wp.vec3(0.0)
+    a = light.v[light.n - 1]
+    for i in range(light.n):
+        b = light.v[i]
+        s += wp.normalize(b)
+        n = cross_precise(b, a)
+        ln = wp.length(n)
+        if ln > 0.0:
+            t += n / ln
+        a = b
+    d = wp.normalize(s)
+    c = min_cos(light, d)
+    if c < 0.25 and wp.length(t) > 0.0:
+        d2 = wp.normalize(t)
+        c2 = min_cos(light, d2)
+        if c2 > c:
+            d = d2
+            c = c2
+    # t1 x t2 = d, branchless (Duff et al. 2017); (e1, e2) = (t2, t1) so that positively wound
+    # polygons (counter-clockwise seen from the point, looking along d) have positive area.
+    sign = wp.where(d[2] < 0.0, -1.0, 1.0)
+    q = -1.0 / (sign + d[2])
+    bq = d[0] * d[1] * q
+    f.d = d
+    f.e2 = wp.vec3(1.0 + sign * d[0] * d[0] * q, sign * bq, -sign * d[0])
+    f.e1 = wp.vec3(bq, sign + d[1] * d[1] * q, -d[1])
+    f.cos_min = c
+    return f
+
+
+@wp.func
+def gnomonic(f: GnomonicFrame, w: wp.vec3) -> wp.vec2:
+    wd = wp.dot(w, f.d)
+    return wp.vec2(wp.dot(w, f.e1) / wd, wp.dot(w, f.e2) / wd)
+
+
+@wp.func
+def reproject(f: GnomonicFrame, p: wp.vec2) -> wp.vec3:
+    return f.d + p[0] * f.e1 + p[1] * f.e2
+
+
+@wp.func
+def plane_line(f: GnomonicFrame, n: wp.vec3) -> wp.vec3:
+    """The half-space n.w >= 0 (a plane through the point) as a unit half-plane on w.d = 1.
+    A plane parallel to the projection plane is everything ((0, 0, 1)) or nothing ((0, 0, -1))
+    on the side w.d > 0."""
+    l = wp.vec3(wp.dot(n, f.e1), wp.dot(n, f.e2), wp.dot(n, f.d))
+    r = wp.sqrt(l[0] * l[0] + l[1] * l[1])
+    if r <= 1.0e-12 * wp.abs(l[2]) or r == 0.0:
+        return wp.vec3(0.0, 0.0, wp.where(l[2] >= 0.0, 1.0, -1.0))
+    return l / r
+
+
+@wp.func
+def piece_pair(f: GnomonicFrame, R: wp.mat33, minv: wp.mat33, p: Piece, spec: bool) -> wp.vec2:
+    """(Lambert, LTC) integrals of a reprojected piece, streamed (any number of vertices)."""
+    ad = clipped_loop_begin()
+    a_s = clipped_loop_begin()
+    a = reproject(f, p.v[p.n - 1])
+    for i in range(p.n):
+        b = reproject(f, p.v[i])
+        ad = clipped_loop_edge(ad, R * a, R * b)
+        if spec:
+            a_s = clipped_loop_edge(a_s, minv * a, minv * b)
+        a = b
+    return wp.vec2(clipped_loop_end(ad), wp.where(spec, clipped_loop_end(a_s), 0.0))
+
+
+@wp.func
+def box_outside(lo: wp.vec3, hi: wp.vec3, x: wp.vec3, n: wp.vec3, off: float) -> bool:
+    """The whole box has n.(p - x) < off."""
+    c = 0.5 * (lo + hi) - x
+    h = 0.5 * (hi - lo)
+    return wp.dot(n, c) + wp.dot(wp.vec3(wp.abs(n[0]), wp.abs(n[1]), wp.abs(n[2])), h) < off
+
+
+@wp.func
+def straddles(occ: OccluderData, part: int, x: wp.vec3, ell: wp.vec3, far: float) -> bool:
+    """Does the part reach beyond the light's far plane (ell.(p - x) = far)? Then its cone
+    also covers directions where it is behind the light, and would over-occlude."""
+    tol = 1.0e-5 * far + 1.0e-6 * wp.max(wp.max(wp.abs(x[0]), wp.abs(x[1])), wp.abs(x[2]))
+    if box_outside(occ.lower[part], occ.upper[part], x, ell, far + tol):
+        return False
+    for i in range(occ.vert_start[part], occ.vert_start[part + 1]):
+        if wp.dot(ell, occ.edges.points[i] - x) > far + tol:
+            return True
+    return False
+
+
+@wp.func
+def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon,
+                            spec: bool) -> ShadowedIntegral:
+    """Visible-light integrals at world point x. light: the light's convex polygon relative to
+    x in world axes, positively wound (light_shapes.py); R: world -> shading frame; minv: the
+    LTC's M^-1 times R. Returns e = (form factor, LTC integral) of the visible part; e[1] is 0
+    unless spec. Valid only where flags == 0."""
+    res = ShadowedIntegral()
+    res.e = wp.vec2(0.0)
+    res.unshadowed = wp.vec2(0.0)
+    res.flags = 0
+    res.tested = 0
+    res.culled = 0
+    res.overlapping = 0
+    res.pieces = 0
+    if light.n < 3:
+        return res
+    res.unshadowed[0] = ltc_evaluate(R, light)
+    if spec:
+        res.unshadowed[1] = ltc_evaluate(minv, light)
+    res.e = res.unshadowed
+
+    # Step 1: hull of x and the light. Inward edge planes through x, the far plane (Newell
+    # normal: exact for planar lights), and the box for the BVH.
+    planes = Vertices()
+    newell = wp.vec3(0.0)
+    lo = x
+    hi = x
+    a = light.v[light.n - 1]
+    for i in range(light.n):
+        b = light.v[i]
+        planes[i] = cross_precise(b, a)
+        newell += cross_precise(a, b)
+        lo = wp.min(lo, x + b)
+        hi = wp.max(hi, x + b)
+        a = b
+    f = gnomonic_frame(light)
+    ell = f.d
+    if wp.length(newell) > 0.0:
+        ell = -wp.normalize(newell)  # the winding's normal faces x: ell points away from it
+    far = float(0.0)
+    for i in range(light.n):
+        far = wp.max(far, wp.dot(ell, light.v[i]))
+
+    # The light on the plane, its scale, and the running state.
+    lp = piece_empty()
+    radius = float(0.0)
+    for i in range(light.n):
+        uv = gnomonic(f, light.v[i])
+        lp = piece_add(lp, uv)
+        radius = wp.max(radius, wp.length(uv))
+    eps = EPS_SNAP * radius
+    area_eps = AREA_EPS * radius * radius
+    lines = Lines()
+    bounds = OverlapBounds()
+    line_start = LineStart()
+    n_occ = int(0)
+    n_lines = int(0)
+    pool = Pool()
+    counts = PoolCounts()
+    occluded = wp.vec2(0.0)
+
+    query = wp.bvh_query_aabb(occ.bvh, lo, hi)
+    part = int(0)
+    while wp.bvh_query_next(query, part):
+        if part >= occ.num_parts:
+            continue
+        res.tested += 1
+        plo = occ.lower[part]
+        phi = occ.upper[part]
+        culled = box_outside(plo, phi, x, f.d, 0.0) or box_outside(plo, phi, x, -ell, -far)
+        for i in range(light.n):
+            if box_outside(plo, phi, x, planes[i], 0.0):
+                culled = True
+        if culled:
+            res.culled += 1
+            continue
+
+        # Step 2: the silhouette cone.
+        loop = part_loop(occ, part, x)
+        if loop.status == LOOP_EMPTY:
+            continue
+        if loop.status != LOOP_OK:
+            res.flags = res.flags | FLAG_LOOP
+            continue
+        if f.cos_min <= COS_MIN:
+            res.flags = res.flags | FLAG_AXIS
+            continue
+        if n_occ == MAX_OVERLAP or n_lines + loop.poly.n > MAX_LINES:
+            res.flags = res.flags | FLAG_OCCLUDERS
+            continue
+
+        # Step 3: its half-planes on the projection plane; O_k n L.
+        first = n_lines
+        p0 = lp
+        never = bool(False)
+        a = loop.poly.v[loop.poly.n - 1]
+        for i in range(loop.poly.n):
+            b = loop.poly.v[i]
+            l = plane_line(f, cross_precise(b, a))
+            a = b
+            if l[0] == 0.0 and l[1] == 0.0:
+                if l[2] < 0.0:
+                    never = True
+                continue  # all of the front side: no constraint
+            lines[n_lines] = l
+            n_lines += 1
+            p0 = split_piece(p0, l, eps).inside
+        if never or p0.n < 3 or piece_area(p0) <= area_eps:
+            n_lines = first
+            continue
+        if straddles(occ, part, x, ell, far):
+            res.flags = res.flags | FLAG_STRADDLE
+            n_lines = first
+            continue
+        if p0.lost != 0:
+            res.flags = res.flags | FLAG_PIECES
+        res.overlapping += 1
+        b0 = piece_bounds(p0)
+
+        # Step 4: U_k = (O_k n L) minus the earlier overlapping occluders.
+        for k in range(p0.n):
+            pool[k] = p0.v[k]
+        counts[0] = p0.n
+        n_pieces = int(1)
+        for j in range(n_occ):
+            bj = wp.vec4(bounds[j, 0], bounds[j, 1], bounds[j, 2], bounds[j, 3])
+            if not bounds_overlap(bj, b0):
+                continue
+            n0 = n_pieces
+            for i in range(n0):
+                p = piece_empty()
+                for k in range(counts[i]):
+                    p = piece_add(p, pool[i * PIECE_VERTS + k])
+                if not bounds_overlap(piece_bounds(p), bj):
+                    continue
+                counts[i] = 0  # slot i takes the first piece outside O_j, if any
+                rem = p
+                for t in range(line_start[j], line_start[j + 1]):
+                    sp = split_piece(rem, lines[t], eps)
+                    if sp.inside.lost != 0 or sp.outside.lost != 0:
+                        res.flags = res.flags | FLAG_PIECES
+                    out = sp.outside
+                    if out.n >= 3 and piece_area(out) > area_eps:
+                        slot = int(-1)
+                        if counts[i] == 0:
+                            slot = i
+                        elif n_pieces < MAX_PIECES:
+                            slot = n_pieces
+                            n_pieces += 1
+                        else:
+                            res.flags = res.flags | FLAG_PIECES
+                        if slot >= 0:
+                            for k in range(out.n):
+                                pool[slot * PIECE_VERTS + k] = out.v[k]
+                            counts[slot] = out.n
+                    rem = sp.inside
+                    if rem.n < 3:
+                        break
+                # what is left of rem lies inside O_j: already in an earlier U_j
+            kept = int(0)  # compact the emptied slots
+            for i in range(n_pieces):
+                if counts[i] > 0:
+                    if kept != i:
+                        for k in range(counts[i]):
+                            pool[kept * PIECE_VERTS + k] = pool[i * PIECE_VERTS + k]
+                        counts[kept] = counts[i]
+                    kept += 1
+            n_pieces = kept
+            if n_pieces == 0:
+                break
+
+        # Step 5: integrate U_k.
+        for i in range(n_pieces):
+            p = piece_empty()
+            for k in range(counts[i]):
+                p = piece_add(p, pool[i * PIECE_VERTS + k])
+            occluded += piece_pair(f, R, minv, p, spec)
+        res.pieces += n_pieces
+        bounds[n_occ, 0] = b0[0]
+        bounds[n_occ, 1] = b0[1]
+        bounds[n_occ, 2] = b0[2]
+        bounds[n_occ, 3] = b0[3]
+        line_start[n_occ] = first
+        line_start[n_occ + 1] = n_lines
+        n_occ += 1
+
+    if n_occ > 0:
+        # The light as the pieces see it (reprojected), so that a light covered by one
+        # occluder gives exactly 0; clamped as rounding may leave +-1e-7 of it.
+        full = piece_pair(f, R, minv, lp, spec)
+        res.e = wp.vec2(wp.clamp(full[0] - occluded[0], 0.0, full[0]), wp.clamp(full[1] - occluded[1], 0.0, full[1]))
+    return res
