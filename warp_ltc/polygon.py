@@ -176,13 +176,14 @@ def clipped_loop_end(acc: ClippedLoop) -> float:
 
 @wp.func
 def direction(v: wp.vec3) -> wp.vec3:
-    """Unit vector along v. Only directions matter to the integral, and unit vertices keep the
-    cross products of tiny or huge polygons (sizes 1e-4 or 1e4 away) clear of float32
-    underflow and overflow; dividing by the largest component first keeps |v|^2 finite."""
+    """v scaled by a power of two into [1, 2) (largest component). Only directions matter to
+    the integral; the scaling is exact, so it costs no precision, and it keeps the cross
+    products of tiny or huge polygons (1e-4 across, or 1e4 away) clear of float32 underflow
+    and overflow."""
     m = wp.max(wp.max(wp.abs(v[0]), wp.abs(v[1])), wp.abs(v[2]))
     if m == 0.0:
         return v
-    return wp.normalize(v / m)
+    return v * wp.pow(2.0, -wp.floor(wp.log2(m)))
 
 
 @wp.func

@@ -59,6 +59,8 @@ FLAG_AXIS = 16  # no projection axis with every light vertex at cosine > COS_MIN
 Lines = wp.types.matrix(shape=(MAX_LINES, 3), dtype=wp.float32)
 OverlapBounds = wp.types.matrix(shape=(MAX_OVERLAP, 4), dtype=wp.float32)
 LineStart = wp.types.vector(length=MAX_OVERLAP + 1, dtype=wp.int32)
+OverlapIndex = wp.types.vector(length=MAX_OVERLAP, dtype=wp.int32)
+OverlapArea = wp.types.vector(length=MAX_OVERLAP, dtype=wp.float32)
 Pool = wp.types.matrix(shape=(MAX_PIECES * PIECE_VERTS, 2), dtype=wp.float32)
 PoolCounts = wp.types.vector(length=MAX_PIECES, dtype=wp.int32)
 
@@ -242,6 +244,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     lines = Lines()
     bounds = OverlapBounds()
     line_start = LineStart()
+    area = OverlapArea()
     n_occ = int(0)
     n_lines = int(0)
     pool = Pool()
@@ -303,15 +306,43 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
             continue
         if p0.lost != 0:
             res.flags = res.flags | FLAG_PIECES
-        res.overlapping += 1
         b0 = piece_bounds(p0)
+        bounds[n_occ, 0] = b0[0]
+        bounds[n_occ, 1] = b0[1]
+        bounds[n_occ, 2] = b0[2]
+        bounds[n_occ, 3] = b0[3]
+        area[n_occ] = piece_area(p0)
+        line_start[n_occ] = first
+        line_start[n_occ + 1] = n_lines
+        n_occ += 1
+    res.overlapping = n_occ
 
-        # Step 4: U_k = (O_k n L) minus the earlier overlapping occluders.
+    # Step 4, largest O_k n L first: an occluder inside an earlier, larger one then leaves
+    # nothing, and one overlapping it a few pieces, instead of splitting the larger one around
+    # it (insertion sort; n_occ <= MAX_OVERLAP).
+    order = OverlapIndex()
+    for k in range(n_occ):
+        order[k] = k
+        j = k
+        while j > 0 and area[order[j - 1]] < area[order[j]]:
+            tmp = order[j - 1]
+            order[j - 1] = order[j]
+            order[j] = tmp
+            j -= 1
+    for rank in range(n_occ):
+        ok = order[rank]
+        p0 = lp
+        for t in range(line_start[ok], line_start[ok + 1]):
+            p0 = split_piece(p0, lines[t], eps).inside
+        b0 = wp.vec4(bounds[ok, 0], bounds[ok, 1], bounds[ok, 2], bounds[ok, 3])
+
+        # U_k = (O_k n L) minus the occluders before it.
         for k in range(p0.n):
             pool[k] = p0.v[k]
         counts[0] = p0.n
         n_pieces = int(1)
-        for j in range(n_occ):
+        for jr in range(rank):
+            j = order[jr]
             bj = wp.vec4(bounds[j, 0], bounds[j, 1], bounds[j, 2], bounds[j, 3])
             if not bounds_overlap(bj, b0):
                 continue
@@ -365,13 +396,6 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
                 p = piece_add(p, pool[i * PIECE_VERTS + k])
             occluded += piece_pair(f, R, minv, p, spec)
         res.pieces += n_pieces
-        bounds[n_occ, 0] = b0[0]
-        bounds[n_occ, 1] = b0[1]
-        bounds[n_occ, 2] = b0[2]
-        bounds[n_occ, 3] = b0[3]
-        line_start[n_occ] = first
-        line_start[n_occ + 1] = n_lines
-        n_occ += 1
 
     if n_occ > 0:
         # The light as the pieces see it (reprojected), so that a light covered by one

@@ -1,0 +1,143 @@
+"""Online loop of hair-neural (KT et al. 2023): trace to depth beta, let sigma carry the rest.
+
+Per iteration (one sample per pixel):
+  1. trace_fn(beta, None, seed, i): beta-truncated paths for all pixels -> L', hit features.
+  2. pick the training pixels anew (stratified jitter: distinct pixels, even coverage).
+  3. trace_fn(beta, pixels, train_seed, i): full paths for those pixels -> E = L - L' of the
+     same path (and their own hit features).
+  4. one training step on (features, E) of the training records whose primary hit is hair.
+  5. sigma = network(features) for every primary hair hit of step 1; pixel += L' + sigma.
+
+Training pixels do not count E twice: every pixel, training or not, gets L' + sigma with L'
+from step 1. The full-path samples of step 3 reach the image only through the network, never
+directly, so E is counted exactly once (as sigma) and every pixel has the same estimator:
+E[pixel] = E[L'] + sigma, whose only bias is the network's error. Using the full L at training
+pixels instead would be unbiased there but would mix two estimators, leave a random 1.6 % of
+pixels with E's heavy-tailed noise each frame, and tie the image to the training choice. The
+price is tracing the training pixels' first beta bounces twice (1.6 % more short paths).
+Step 3 uses a different seed so its paths are independent of step 1's.
+
+trace_fn contract (what hair-pt provides; see TraceBatch):
+  trace_fn(beta: int, pixels: wp.array[wp.int32] | None, seed: int, sample: int) -> TraceBatch
+  - pixels None: every pixel p = y * width + x (row 0 on top), paths cut after depth beta.
+    Must fill radiance (L', depth <= beta), features, hair. residual may be None.
+  - pixels given (m distinct indices): full paths for those pixels only, m records in order,
+    with radiance = L' and residual = E (depth > beta) split from the same path.
+  - RNG: rand_init(seed, pixel * spp + sample) as in DESIGN, so (seed, sample) fixes a batch.
+  - Arrays live on the trainer's device and stay valid until the next call (they may be
+    reused buffers). Non-hair records may hold anything finite in features.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+import torch
+import warp as wp
+
+from .trainer import HitFeatures, OnlineTrainer, vec3_view
+
+TRAIN_FRACTION = 0.016
+TRAIN_SEED_SALT = 0x2545F491  # keeps step 3's random stream apart from step 1's
+
+
+@dataclass
+class TraceBatch:
+    radiance: wp.array  # wp.vec3: L' (depth <= beta)
+    features: HitFeatures  # primary hit of each record
+    hair: wp.array  # wp.int32: 1 where the camera ray's first hit is a fibre
+    residual: wp.array | None = None  # wp.vec3: E = L - L' (full paths only)
+
+
+class TraceFn(Protocol):
+    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int) -> TraceBatch: ...
+
+
+@wp.kernel
+def training_pixels_kernel(n: int, seed: int, sample: int, out: wp.array[wp.int32]):
+    """Stratified jitter over the pixel index: record i lands in [i n / m, (i + 1) n / m)."""
+    i = wp.tid()
+    m = out.shape[0]
+    rng = wp.rand_init(seed, sample * m + i)
+    u = wp.float64(wp.randf(rng))  # float64: i * n overflows int32 and float32 blurs strata
+    p = int((wp.float64(i) + u) * (wp.float64(n) / wp.float64(m)))
+    out[i] = wp.min(p, n - 1)
+
+
+def training_count(n_pixels: int, batch: int, fraction: float = TRAIN_FRACTION) -> int:
+    """About `fraction` of the pixels, at most one batch, at least one record."""
+    return max(1, min(batch, n_pixels, int(round(fraction * n_pixels))))
+
+
+def render_hair_neural(
+    trace_fn: TraceFn, trainer: OnlineTrainer, width: int, height: int, spp: int, beta: int,
+    seed: int = 0, train_fraction: float = TRAIN_FRACTION,
+    warmup: tuple[HitFeatures, wp.array] | None = None, warmup_steps: int | None = None,
+    profile: bool = False, on_iteration: Callable[[int, TraceBatch, wp.array], None] | None = None,
+) -> tuple[np.ndarray, dict]:
+    """Render `spp` iterations; returns the (H, W, 3) mean and stats ("seconds", "losses",
+    "nonfinite_targets", "train_records", "rejected_samples", "_sigma", "_L_prime", and with
+    profile=True "stage_seconds" per stage, which synchronises after each stage)."""
+    dev = trainer.device
+    n = width * height
+    m = training_count(n, trainer.batch, train_fraction)
+    wdev = wp.device_from_torch(dev)
+    pixels = wp.empty(m, dtype=wp.int32, device=wdev)
+    sigma = wp.zeros(n, dtype=wp.vec3, device=wdev)
+    acc = torch.zeros(n, 3, dtype=torch.float64, device=dev)
+    acc_lp = torch.zeros_like(acc)
+    acc_sig = torch.zeros_like(acc)
+    rejected = torch.zeros((), dtype=torch.int64, device=dev)
+    stages = {"trace": 0.0, "train_trace": 0.0, "train": 0.0, "infer": 0.0, "accumulate": 0.0}
+    clock = [time.perf_counter()]
+
+    def lap(name: str) -> None:
+        if profile:
+            wp.synchronize_device(wdev)
+            now = time.perf_counter()
+            stages[name] += now - clock[0]
+            clock[0] = now
+
+    t0 = time.perf_counter()
+    warm_losses = trainer.warmup(warmup, warmup_steps) if warmup is not None else None
+    lap("train")
+    losses = []
+    train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
+    for i in range(spp):
+        tb = trace_fn(beta, None, seed, i)
+        lap("trace")
+        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pixels])
+        tr = trace_fn(beta, pixels, train_seed, i)
+        lap("train_trace")
+        losses.append(trainer.step(tr.features, tr.residual, tr.hair))
+        lap("train")
+        trainer.infer(tb.features, sigma, tb.hair)
+        lap("infer")
+        lp, sg = vec3_view(tb.radiance), vec3_view(sigma)
+        ok = torch.isfinite(lp).all(1, keepdim=True)  # a non-finite L' sample is rejected, as in hair-pt
+        rejected += (~ok).sum()
+        lp = torch.where(ok, lp, torch.zeros_like(lp))
+        acc_lp += lp
+        acc_sig += sg
+        acc += lp + sg
+        lap("accumulate")
+        if on_iteration is not None:
+            on_iteration(i, tr, pixels)
+    wp.synchronize_device(wdev)
+    seconds = time.perf_counter() - t0
+    shape = (height, width, 3)
+    mean = lambda a: (a / spp).reshape(shape).float().cpu().numpy()  # noqa: E731
+    stats = {
+        "seconds": seconds, "spp": spp, "beta": int(beta), "train_records": m,
+        "losses": torch.stack(losses).cpu().tolist() if losses else [],
+        "warmup_losses": warm_losses.cpu().tolist() if warm_losses is not None else [],
+        "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),
+        "encoding_backend": trainer.backend,
+        "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
+    }
+    if profile:
+        stats["stage_seconds"] = stages
+    return mean(acc), stats
