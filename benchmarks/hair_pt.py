@@ -41,10 +41,12 @@ def primary_kernel(g: CurveGeometry, cam: CameraData, width: int, height: int, h
     hits[pix] = wp.where(h.seg >= 0, 1, 0)
 
 
-def hair_scene(strands: int, style: str):
+def hair_scene(strands: int, style: str, melanin=None):
     scene = usd_scenes.load(usd_scenes.default_scene_path().rsplit("/", 1)[0] + "/hair_small.usda")
     c = hair_on_sphere(strands, style=style, points=8 if style == "straight" else 24, seed=0)
     c.material = scene.curves[0].material
+    if melanin is not None:  # e.g. 0.05 0.05 for blond hair, where high orders dominate
+        scene.materials[c.material].hair.update(eumelanin=melanin[0], pheomelanin=melanin[1], sigma_a=None)
     scene.curves = [c]
     return scene
 
@@ -108,11 +110,13 @@ def main():
     ap.add_argument("--spp", type=int, default=256)
     ap.add_argument("--aux-spp", type=int, default=16, help="spp of the depth and e_share runs")
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--melanin", type=float, nargs=2, metavar=("EU", "PHEO"), default=None,
+                    help="override the hair's melanin concentrations (default: hair_small's 0.3 0.2)")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
-    scene = hair_scene(args.strands, args.style)
-    rec = {**provenance(device), "strands": args.strands, "style": args.style}
+    scene = hair_scene(args.strands, args.style, args.melanin)
+    rec = {**provenance(device), "strands": args.strands, "style": args.style, "melanin": args.melanin}
     rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     dscene = upload(scene, device)
     t0 = time.perf_counter()

@@ -94,6 +94,7 @@ def write_report(record: dict, results_md: Path | None = None, plots: Path | Non
     for scene, block in record["scenes"].items():
         ref = block["reference"]
         lines.append(f"Reference: PT {ref['settings']['spp']} spp at {ref['resolution'][0]}x{ref['resolution'][1]}.")
+        lines += [f"- {s['method']} skipped: {s['reason']}" for s in ref.get("skipped_methods", [])]
         lines += scene_tables(scene, block["rows"])
     lines += [f"![{p.stem}](plots/{p.name})" for p in figs if p.parent == HERE / "plots"]
     lines.append(f"<!-- {tag}:end -->")

@@ -22,7 +22,7 @@ import warp as wp
 
 import usd_scenes
 from usd_scenes.device import upload
-from usd_scenes.render import METHODS, RenderOptions, _load_methods, image_size
+from usd_scenes.render import METHODS, MethodUnavailable, RenderOptions, _load_methods, image_size
 
 from .common import provenance, save
 from .metrics import all_errors
@@ -30,7 +30,7 @@ from .references import reference
 from .report import write_report
 
 STOCHASTIC = {"pt", "hair-pt", "hair-neural"}  # methods whose error falls with spp
-BUNDLED = ["default.usda", "lambert_rect.usda", "shadow_box.usda", "mesh_light.usda"]
+BUNDLED = ["default.usda", "unoccluded.usda", "lambert_rect.usda", "shadow_box.usda", "mesh_light.usda"]
 
 
 def peak_memory(device: str) -> int | None:
@@ -61,12 +61,17 @@ def bench_scene(path, methods, budgets, args, device):
     res = tuple(args.resolution) if args.resolution else image_size(scene, RenderOptions())
     ref, ref_info = reference(path, res, args.ref_spp, args.max_depth, device)
     dscene = upload(scene, device)
-    rows = []
+    rows, skipped = [], []
     for name in methods:
         m = METHODS[name]
         for spp in (budgets if name in STOCHASTIC else budgets[-1:]):
             opts = RenderOptions(spp=spp, max_depth=args.max_depth, device=device, resolution=res)
-            img, stats, med, times, warm = time_method(m.fn, scene, dscene, opts, args.reps)
+            try:
+                img, stats, med, times, warm = time_method(m.fn, scene, dscene, opts, args.reps)
+            except MethodUnavailable as e:  # e.g. an aniso scene before its table exists
+                print(f"{Path(path).name:18s} {name:11s} skipped: {e}", flush=True)
+                skipped.append({"scene": Path(path).name, "method": name, "reason": str(e)})
+                break
             row = {"scene": Path(path).name, "method": name, "spp": spp, "seconds": med, "times": times,
                    "warmup_seconds": warm, "peak_memory_bytes": peak_memory(device),
                    "stages": stats.get("stages", {}), "skipped": stats.get("skipped", {}),
@@ -74,7 +79,7 @@ def bench_scene(path, methods, budgets, args, device):
             rows.append(row)
             print(f"{row['scene']:18s} {name:11s} spp {spp:5d}: {med*1e3:9.2f} ms  relMSE {row['relmse']:.3e}  "
                   f"bias {row['bias']:.2e}", flush=True)
-    return rows, {**ref_info, "resolution": list(res)}
+    return rows, {**ref_info, "resolution": list(res), "skipped_methods": skipped}
 
 
 def parse_args(argv=None):

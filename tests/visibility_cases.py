@@ -162,8 +162,10 @@ def segment_blocked(x, y, tris):
 
 def mc_occluded(configs, m, rng, batch=256):
     """Per configuration: the occluded part of the form factor (mean of A cos cos' / (pi r^2)
-    over uniform light points that some triangle hides) and that mean's variance."""
-    mean, var = np.zeros(len(configs)), np.zeros(len(configs))
+    over uniform light points that some triangle hides), that mean's sample variance, and the
+    mean of the squared weight over all points (hidden or not), from which the variance that a
+    predicted occluded fraction implies follows (see predicted_variance)."""
+    mean, var, w2 = np.zeros(len(configs)), np.zeros(len(configs)), np.zeros(len(configs))
     for b0 in range(0, len(configs), batch):
         cb = configs[b0:b0 + batch]
         B = len(cb)
@@ -183,7 +185,17 @@ def mc_occluded(configs, m, rng, batch=256):
         r2 = np.sum(d * d, -1)
         cos_x = np.maximum(np.einsum("bmk,bk->bm", d, n), 0) / np.sqrt(r2)
         cos_l = np.maximum(-np.einsum("bmk,bk->bm", d, ln), 0) / np.sqrt(r2)
-        w = area[:, None] * cos_x * cos_l / (np.pi * r2) * segment_blocked(x, y, tris)
-        mean[b0:b0 + B] = w.mean(1)
-        var[b0:b0 + B] = w.var(1, ddof=1) / m
-    return mean, var
+        w = area[:, None] * cos_x * cos_l / (np.pi * r2)
+        wb = w * segment_blocked(x, y, tris)
+        mean[b0:b0 + B] = wb.mean(1)
+        var[b0:b0 + B] = wb.var(1, ddof=1) / m
+        w2[b0:b0 + B] = np.mean(w * w, 1)
+    return mean, var, w2
+
+
+def predicted_variance(occluded, unshadowed, w2, m):
+    """Variance of the m-sample occluded estimate if the analytic occluded part is right and
+    hiding is independent of the weight. The sample variance is 0 whenever no sample hits a
+    small occluder, so tests use the larger of the two."""
+    frac = np.clip(occluded / np.maximum(unshadowed, 1e-30), 0, 1)
+    return np.maximum(w2 * frac - occluded ** 2, 0) / m

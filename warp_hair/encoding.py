@@ -29,7 +29,7 @@ ONE_BLOB_BINS = 4
 
 def default_backend(device: torch.device) -> str:
     """The faster backend per benchmarks/neural_encoding.py (see its docstring for figures)."""
-    return "warp" if device.type == "cuda" else "torch"
+    return "warp"
 
 
 def one_blob(v: torch.Tensor, bins: int = ONE_BLOB_BINS) -> torch.Tensor:
@@ -75,6 +75,7 @@ class _WarpHashGrid(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, pos01, table, res, dense):
+        wp.init()  # device_from_torch needs the runtime; a no-op once it is up
         pos01 = pos01.clamp(0.0, 1.0).contiguous()
         out = torch.empty(pos01.shape[0], table.shape[0] * table.shape[2], device=pos01.device, dtype=table.dtype)
         dev = wp.device_from_torch(pos01.device)

@@ -23,6 +23,8 @@ import warp as wp
 
 PRIME_Y = 2654435761
 PRIME_Z = 805459861
+_PY = wp.constant(wp.uint32(PRIME_Y))
+_PZ = wp.constant(wp.uint32(PRIME_Z))
 
 
 @dataclass(frozen=True)
@@ -57,7 +59,7 @@ def grid_index(i: int, j: int, k: int, res: int, dense: int, mask: wp.uint32) ->
     if dense != 0:
         v = res + 1
         return i + v * (j + v * k)
-    h = wp.uint32(i) ^ (wp.uint32(j) * wp.uint32(PRIME_Y)) ^ (wp.uint32(k) * wp.uint32(PRIME_Z))
+    h = wp.uint32(i) ^ (wp.uint32(j) * _PY) ^ (wp.uint32(k) * _PZ)
     return int(h & mask)
 
 

@@ -72,6 +72,25 @@ def part_loop(occ: OccluderData, part: int, x: wp.vec3) -> PartLoop:
     return r
 
 
+@wp.func
+def inside_part(occ: OccluderData, part: int, x: wp.vec3) -> bool:
+    """x strictly inside the part, by more than 1e-5 of its size: every light is hidden. (On
+    the surface, as a receiver is on its own mesh, the part hides nothing above the horizon.)"""
+    m = occ.edges
+    tol = 1.0e-5 * wp.length(occ.upper[part] - occ.lower[part])
+    e0 = occ.edge_start[part]
+    e1 = occ.edge_start[part + 1]
+    for e in range(e0, e1):  # every face of a closed mesh borders an edge of the part
+        for s in range(2):
+            fi = m.edge_faces[e][s]
+            if fi < 0:
+                return False
+            nf = m.face_normal[fi]
+            if wp.dot(nf, x) - m.face_offset[fi] > -tol * wp.length(nf):
+                return False
+    return True
+
+
 class Occluders:
     """Host owner of the device arrays and the BVH (keep it alive while kernels use `data`)."""
 

@@ -38,7 +38,7 @@ import warp as wp
 from .clip2d import (
     PIECE_VERTS, Piece, bounds_overlap, piece_add, piece_area, piece_bounds, piece_empty, split_piece,
 )
-from .occluders import LOOP_EMPTY, LOOP_OK, OccluderData, part_loop
+from .occluders import LOOP_EMPTY, LOOP_OK, OccluderData, inside_part, part_loop
 from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise, ltc_evaluate
 
 wp.set_module_options({"enable_backward": False})
@@ -270,6 +270,10 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
         # Step 2: the silhouette cone.
         loop = part_loop(occ, part, x)
         if loop.status == LOOP_EMPTY:
+            if inside_part(occ, part, x):
+                res.e = wp.vec2(0.0)
+                res.flags = 0
+                return res
             continue
         if loop.status != LOOP_OK:
             res.flags = res.flags | FLAG_LOOP
