@@ -121,11 +121,17 @@ def grid_offsets(n, spacing=8.0):
     return np.stack([i % k, (i // k) % k, i // (k * k)], 1) * spacing
 
 
-def evaluate(configs, minv=None, device="cpu", offsets=None):
-    """Analytic results for configurations: dict of numpy arrays."""
+def spread(configs):
+    """The configurations moved to their grid cells. Evaluate and Monte Carlo the moved ones:
+    both then see the same float32 geometry (far from the origin it rounds differently)."""
+    return [cf.shifted(o) for cf, o in zip(configs, grid_offsets(len(configs)))]
+
+
+def evaluate(configs, minv=None, device="cpu"):
+    """Analytic results for configurations (in one BVH: spread them first if there are
+    several): dict of numpy arrays."""
     n = len(configs)
-    offsets = grid_offsets(n) if offsets is None else offsets
-    cs = [cf.shifted(o) for cf, o in zip(configs, offsets)]
+    cs = configs
     occ = Occluders([pt for cf in cs for pt in cf.parts], device=device)
     arr = lambda v, dt: wp.array(np.asarray(v, np.float32), dtype=dt, device=device)
     minv = np.tile(np.eye(3), (n, 1, 1)) if minv is None else minv

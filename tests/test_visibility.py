@@ -1,0 +1,132 @@
+"""warp_ltc.visibility: the analytic visible form factor of a rectangle light behind convex
+occluders matches an independent float64 Monte Carlo estimate (tests/visibility_cases.py) within
+its noise, for random and degenerate configurations; no NaN; flagged (fallback) cases counted.
+
+Statistics: z = (analytic occluded part - MC occluded part) / sigma, sigma^2 = the larger of the
+sample variance and the variance the analytic value predicts (the sample variance is 0 when no
+ray hits a small occluder) plus the integrator's own error, 1e-5 max(FF, 0.01) (test_polygon.py).
+"""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from visibility_cases import (
+    Config, box, evaluate, mc_occluded, predicted_variance, random_config, spread,
+)
+from warp_ltc.visibility import FLAG_STRADDLE
+
+wp.init()
+
+
+def zscores(configs, r, m, rng):
+    occ = r["unshadowed"][:, 0] - r["e"][:, 0]
+    mean, var, w2 = mc_occluded(configs, m, rng)
+    var = np.maximum(var, predicted_variance(occ, r["unshadowed"][:, 0], w2, m))
+    var += (1e-5 * np.maximum(r["unshadowed"][:, 0], 1e-2)) ** 2
+    return (occ - mean) / np.sqrt(var), occ, mean
+
+
+def rect_config(parts, x=(0, 0, 0), n=(0, 0, 1)):
+    """A 1 x 1 rectangle at z = 2 above the point, emitting downwards."""
+    return Config(np.array(x, float), np.array(n, float), np.array([0, 0, 2.0]), np.array([0.5, 0, 0]),
+                  np.array([0, 0.5, 0]), parts)
+
+
+def single(cf, m=65536, seed=0):
+    r = evaluate([cf])
+    z, occ, mean = zscores([cf], r, m, np.random.default_rng(seed))
+    return r, z[0], occ[0], mean[0]
+
+
+def test_01_random_configurations_match_monte_carlo():
+    rng = np.random.default_rng(2021)
+    configs = spread([random_config(rng) for _ in range(10000)])
+    r = evaluate(configs)
+    assert not np.isnan(r["e"]).any() and not np.isnan(r["unshadowed"]).any()
+    flags = r["flags"]
+    ok = flags == 0
+    print(f"flags: {np.bincount(flags)} (bit 4 = straddles the light plane); overlapping occluders "
+          f"{r['stats'][:, 2].sum()}, pieces {r['stats'][:, 3].sum()}")
+    assert np.all((flags == 0) | (flags == FLAG_STRADDLE)), "only the straddling fallback is expected here"
+    assert ok.sum() >= 8500
+    z, occ, mean = zscores([c for c, k in zip(configs, ok) if k], {k: v[ok] for k, v in r.items()}, 128, rng)
+    agg = z.sum() / np.sqrt(len(z))
+    print(f"aggregate z {agg:.2f}, mean z^2 {np.mean(z * z):.3f}, max |z| {np.abs(z).max():.2f}, "
+          f"occluded in {np.mean(occ > 0):.2f} of configurations")
+    assert abs(agg) < 4.0
+    assert np.mean(z * z) < 1.2
+    assert np.abs(z).max() < 6.0
+    assert np.mean(occ > 0) > 0.5  # the configurations do exercise occlusion
+
+
+def test_02_few_configurations_many_rays():
+    rng = np.random.default_rng(7)
+    configs = spread([random_config(rng) for _ in range(48)])
+    r = evaluate(configs)
+    keep = r["flags"] == 0
+    z, occ, mean = zscores([c for c, k in zip(configs, keep) if k], {k: v[keep] for k, v in r.items()}, 16384, rng)
+    print(f"max |z| {np.abs(z).max():.2f}, max |error| {np.abs(occ - mean).max():.2e}")
+    assert np.abs(z).max() < 4.5
+
+
+def test_03_shared_edge():
+    """Two boxes sharing a face, seen across the light: their silhouettes share an edge."""
+    r, z, occ, mean = single(rect_config([box([-0.15, 0, 1], [0.15, 0.2, 0.1]), box([0.15, 0, 1], [0.15, 0.2, 0.1])]))
+    assert r["flags"][0] == 0 and r["stats"][0, 2] == 2
+    assert abs(z) < 4.0 and occ > 0
+
+
+def test_04_occluder_touching_the_light():
+    """A box whose top face lies in the light's plane, over part of the light."""
+    r, z, occ, mean = single(rect_config([box([0.4, 0.4, 1.8], [0.3, 0.3, 0.2])]))
+    assert r["flags"][0] == 0 and abs(z) < 4.0 and occ > 0
+
+
+def test_05_occluder_behind_the_point_or_the_light():
+    """Behind the point, and beyond the light: culled, the unshadowed value bit for bit."""
+    r, z, occ, mean = single(rect_config([box([0, 0, -1], [0.5, 0.5, 0.2]), box([0, 0, 3], [2, 2, 0.2])]))
+    assert r["flags"][0] == 0 and r["stats"][0, 2] == 0
+    assert r["e"][0, 0] == r["unshadowed"][0, 0] and mean == 0.0
+
+
+def test_06_nested_occluders():
+    """A small box in front of a larger one, and one inside another: both orders."""
+    for parts in ([box([0.1, 0, 1.2], [0.3, 0.3, 0.1]), box([0.1, 0, 0.8], [0.05, 0.05, 0.05])],
+                  [box([0.1, 0, 0.8], [0.05, 0.05, 0.05]), box([0.1, 0, 1.2], [0.3, 0.3, 0.1])],
+                  [box([0.2, 0.1, 1], [0.3, 0.2, 0.2]), box([0.2, 0.1, 1], [0.1, 0.1, 0.1])]):
+        r, z, occ, mean = single(rect_config(parts))
+        assert r["flags"][0] == 0 and abs(z) < 4.0 and occ > 0
+
+
+def test_07_hole_inside_the_light():
+    r, z, occ, mean = single(rect_config([box([0.05, -0.1, 1], [0.05, 0.08, 0.05])]))
+    assert r["flags"][0] == 0 and r["stats"][0, 3] == 1 and abs(z) < 4.0
+
+
+def test_08_full_umbra():
+    """An occluder bigger than the light: exactly nothing visible."""
+    r, z, occ, mean = single(rect_config([box([0, 0, 1], [1, 1, 0.1])]), m=4096)
+    assert r["flags"][0] == 0 and r["e"][0, 0] == 0.0 and r["unshadowed"][0, 0] > 0.1
+
+
+def test_09_sixty_four_occluders():
+    """An 8 x 8 grid of small cubes between the point and the light, tilted."""
+    rng = np.random.default_rng(3)
+    parts = [box([-0.35 + 0.1 * i, -0.35 + 0.1 * j, 1.0 + 0.05 * rng.random()], [0.03, 0.03, 0.03])
+             for i in range(8) for j in range(8)]
+    r, z, occ, mean = single(rect_config(parts, n=(0.2, 0.1, 1)))
+    print(f"stats {r['stats'][0]}, flags {r['flags'][0]}, z {z:.2f}")
+    assert r["flags"][0] == 0 and r["stats"][0, 2] == 64 and abs(z) < 4.0
+
+
+def test_10_straddling_occluder_is_flagged():
+    """A box reaching through the light's plane cannot be one cone: flagged, not guessed."""
+    r = evaluate([rect_config([box([0.2, 0, 2], [0.2, 0.2, 0.3])])])
+    assert r["flags"][0] == FLAG_STRADDLE
+
+
+def test_11_identity_ltc_is_the_form_factor():
+    rng = np.random.default_rng(11)
+    r = evaluate(spread([random_config(rng) for _ in range(200)]))
+    np.testing.assert_array_equal(r["e"][:, 0], r["e"][:, 1])
