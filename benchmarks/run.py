@@ -116,6 +116,7 @@ def seconds_to_spp(path, seconds, args, device):
 def main(argv=None):
     args = parse_args(argv)
     _load_methods()
+    from .peers import methods as _peers  # noqa: F401  (Mitsuba peers; registers nothing without it)
     device = str(wp.get_device(args.device))
     available = [n for n, m in METHODS.items() if m.fn is not None]
     methods = args.methods or available

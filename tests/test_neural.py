@@ -102,7 +102,7 @@ def test_05_warp_backend_matches_torch_forward_and_backward():
     y_t, y_w = g_t(x), g_w(x)
     (y_t * upstream).sum().backward()
     (y_w * upstream).sum().backward()
-    assert float((y_t - y_w).abs().max()) < 1e-5
+    assert float((y_t - y_w).detach().abs().max()) < 1e-5
     assert float((g_t.table.grad - g_w.table.grad).abs().max()) < 1e-4 * float(g_t.table.grad.abs().max())
 
 
@@ -131,8 +131,9 @@ def test_07_interop_is_zero_copy_cuda():
     _check_shared("cuda:0")
 
 
-def test_08_learns_smooth_field_tenfold_within_300_steps():
-    """Bound: 300 Adam steps of 2048 records; the held-out loss must fall at least 10x."""
+def test_08_learns_smooth_field_tenfold_within_60_steps():
+    """Bound: 60 Adam steps of 2048 records; the held-out loss must fall at least 10x
+    (measured: 0.270 -> 0.0071 after 50 steps, 38x)."""
     tr = OnlineTrainer(BOUNDS, seed=0, batch=2048)
     p, w, t, e = synthetic_records(4096, seed=99)  # held out
     held = features(p, w, t)
@@ -143,7 +144,7 @@ def test_08_learns_smooth_field_tenfold_within_300_steps():
         return float(relative_l2(wp.to_torch(out), e))
 
     before = held_loss()
-    for k in range(300):
+    for k in range(60):
         p_k, w_k, t_k, e_k = synthetic_records(2048, seed=k)
         tr.step(features(p_k, w_k, t_k), as_warp(e_k)[0])
     after = held_loss()

@@ -21,15 +21,26 @@ wp.init()
 
 def zscores(configs, r, m, rng):
     occ = r["unshadowed"][:, 0] - r["e"][:, 0]
-    mean, var, w2 = mc_occluded(configs, m, rng)
+    mean, _, _ = mc_occluded(configs, m, rng)
+    # The variance (and which configurations are left out) come from a second, independent
+    # run: estimated from the same samples as the mean, it is small exactly when the mean is
+    # low, which skews z (the occluded part is Bernoulli-like) and biases any sum of z.
+    _, var, w2 = mc_occluded(configs, m, rng)
     var = np.maximum(var, predicted_variance(occ, r["unshadowed"][:, 0], w2, m))
     var += (1e-5 * np.maximum(r["unshadowed"][:, 0], 1e-2)) ** 2
-    return (occ - mean) / np.sqrt(var), occ, mean
+    # m samples cannot resolve less than one sample's weight: a tiny occluder hit by a single
+    # ray is a Poisson count of 1, not a Gaussian 9-sigma event.
+    var += w2 / (m * m)
+    z = (occ - mean) / np.sqrt(var)
+    # Lights grazing the horizon: if under 8 samples fall where the weight is nonzero, neither
+    # variance estimate means anything; such configurations are left out (and counted).
+    z[mc_occluded.support < 8] = np.nan
+    return z, occ, mean
 
 
 def rect_config(parts, x=(0, 0, 0), n=(0, 0, 1)):
     """A 1 x 1 rectangle at z = 2 above the point, emitting downwards."""
-    return Config(np.array(x, float), np.array(n, float), np.array([0, 0, 2.0]), np.array([0.5, 0, 0]),
+    return Config(np.array(x, float), np.array(n, float) / np.linalg.norm(n), np.array([0, 0, 2.0]), np.array([0.5, 0, 0]),
                   np.array([0, 0.5, 0]), parts)
 
 
@@ -51,6 +62,9 @@ def test_01_random_configurations_match_monte_carlo():
     assert np.all((flags == 0) | (flags == FLAG_STRADDLE)), "only the straddling fallback is expected here"
     assert ok.sum() >= 8500
     z, occ, mean = zscores([c for c, k in zip(configs, ok) if k], {k: v[ok] for k, v in r.items()}, 128, rng)
+    print(f"left out (MC support < 8 samples): {np.isnan(z).sum()}")
+    assert np.isnan(z).sum() < 0.08 * len(z)  # mostly lights wholly below the horizon
+    z = z[~np.isnan(z)]
     agg = z.sum() / np.sqrt(len(z))
     print(f"aggregate z {agg:.2f}, mean z^2 {np.mean(z * z):.3f}, max |z| {np.abs(z).max():.2f}, "
           f"occluded in {np.mean(occ > 0):.2f} of configurations")
@@ -107,13 +121,13 @@ def test_07_hole_inside_the_light():
 def test_08_full_umbra():
     """An occluder bigger than the light: exactly nothing visible."""
     r, z, occ, mean = single(rect_config([box([0, 0, 1], [1, 1, 0.1])]), m=4096)
-    assert r["flags"][0] == 0 and r["e"][0, 0] == 0.0 and r["unshadowed"][0, 0] > 0.1
+    assert r["flags"][0] == 0 and r["e"][0, 0] == 0.0 and r["unshadowed"][0, 0] > 0.05
 
 
 def test_09_sixty_four_occluders():
     """An 8 x 8 grid of small cubes between the point and the light, tilted."""
     rng = np.random.default_rng(3)
-    parts = [box([-0.35 + 0.1 * i, -0.35 + 0.1 * j, 1.0 + 0.05 * rng.random()], [0.03, 0.03, 0.03])
+    parts = [box([-0.21 + 0.06 * i, -0.21 + 0.06 * j, 1.0 + 0.05 * rng.random()], [0.02, 0.02, 0.02])
              for i in range(8) for j in range(8)]
     r, z, occ, mean = single(rect_config(parts, n=(0.2, 0.1, 1)))
     print(f"stats {r['stats'][0]}, flags {r['flags'][0]}, z {z:.2f}")

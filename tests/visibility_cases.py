@@ -172,6 +172,7 @@ def mc_occluded(configs, m, rng, batch=256):
     mean of the squared weight over all points (hidden or not), from which the variance that a
     predicted occluded fraction implies follows (see predicted_variance)."""
     mean, var, w2 = np.zeros(len(configs)), np.zeros(len(configs)), np.zeros(len(configs))
+    support = np.zeros(len(configs), int)
     for b0 in range(0, len(configs), batch):
         cb = configs[b0:b0 + batch]
         B = len(cb)
@@ -196,6 +197,8 @@ def mc_occluded(configs, m, rng, batch=256):
         mean[b0:b0 + B] = wb.mean(1)
         var[b0:b0 + B] = wb.var(1, ddof=1) / m
         w2[b0:b0 + B] = np.mean(w * w, 1)
+        support[b0:b0 + B] = np.sum(w > 0, 1)
+    mc_occluded.support = support  # samples with nonzero weight, per configuration
     return mean, var, w2
 
 

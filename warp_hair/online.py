@@ -30,6 +30,7 @@ trace_fn contract (what hair-pt provides; see TraceBatch):
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 from typing import Callable, Protocol
@@ -81,10 +82,20 @@ def render_hair_neural(
     """Render `spp` iterations; returns the (H, W, 3) mean and stats ("seconds", "losses",
     "nonfinite_targets", "train_records", "rejected_samples", "_sigma", "_L_prime", and with
     profile=True "stage_seconds" per stage, which synchronises after each stage)."""
+    wdev = wp.device_from_torch(trainer.device)
+    # One stream for both: Warp's launches (trace_fn, the pixel picker) go on torch's current
+    # stream, so torch reads what Warp wrote in order, with no synchronisation in the loop.
+    with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
+        img, stats = _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction,
+                           warmup, warmup_steps, profile, on_iteration)
+    return img, stats
+
+
+def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction, warmup, warmup_steps,
+          profile, on_iteration):
     dev = trainer.device
     n = width * height
     m = training_count(n, trainer.batch, train_fraction)
-    wdev = wp.device_from_torch(dev)
     pixels = wp.empty(m, dtype=wp.int32, device=wdev)
     sigma = wp.zeros(n, dtype=wp.vec3, device=wdev)
     acc = torch.zeros(n, 3, dtype=torch.float64, device=dev)
@@ -111,6 +122,8 @@ def render_hair_neural(
         lap("trace")
         wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pixels])
         tr = trace_fn(beta, pixels, train_seed, i)
+        if tr.residual is None:
+            raise ValueError("trace_fn(beta, pixels, ...) must return residual E for the training pixels")
         lap("train_trace")
         losses.append(trainer.step(tr.features, tr.residual, tr.hair))
         lap("train")

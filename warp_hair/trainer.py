@@ -3,6 +3,9 @@
 Every array crosses with wp.to_torch (a view of the same memory, CPU or CUDA), so a step or an
 inference is a handful of device launches and never a host copy. The loss of a step comes back
 as a 0-d device tensor: float(loss) is the caller's choice of when to synchronise.
+On CUDA, launch the Warp kernels that fill the inputs on torch's current stream
+(`with wp.ScopedStream(wp.stream_from_torch(device))`, as render_hair_neural does), or
+synchronise first: Warp's own stream is not ordered with torch's.
 
 Non-finite records (a target E or an input with NaN/Inf in any component) are dropped, not
 clamped: they get weight 0 in the loss, so the loss and its gradient equal those of the finite
