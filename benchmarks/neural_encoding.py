@@ -5,7 +5,9 @@ trainer step / inference per backend. Decides warp_hair.encoding.default_backend
     python -m benchmarks.neural_encoding --device cuda:0 --json out.json
 
 Times are medians over --repeats after --warmup untimed runs, synchronised on the device.
-No tqdm or Pillow needed. Results measured so far are in the report of issue 8 / RESULTS.md.
+No tqdm or Pillow needed. --selftest checks zero-copy and torch/Warp agreement on the device;
+--driver W H SPP times render_hair_neural against a synthetic tracer (network share only).
+Figures so far: warp_hair.encoding.default_backend's docstring.
 """
 
 from __future__ import annotations

@@ -91,8 +91,15 @@ def main(argv=None):
     args = ap.parse_args(argv)
     device = str(wp.get_device(args.device))
     n = 100_000 if args.quick else args.queries
-    report = {**provenance(device), "polygons": stress_polygons(n, min(n, 1_000_000), args.seed, device)}
-    print(report["polygons"])
+    from .stress_more import stress_hair, stress_scenes, stress_tables
+
+    report = {**provenance(device), "polygons": stress_polygons(n, min(n, 1_000_000), args.seed, device),
+              "hair_bsdf": stress_hair(n, args.seed, device), "ltc_tables": stress_tables(min(n, 1_000_000), args.seed, device)}
+    if not args.quick:
+        report["scenes"] = stress_scenes(device)
+    for k in ("polygons", "hair_bsdf", "ltc_tables", "scenes"):
+        if k in report:
+            print(k, report[k])
     if not args.quick:
         save(f"stress_{device.replace(':', '')}", report)
     return report

@@ -28,7 +28,11 @@ ONE_BLOB_BINS = 4
 
 
 def default_backend(device: torch.device) -> str:
-    """The faster backend per benchmarks/neural_encoding.py (see its docstring for figures)."""
+    """The faster backend per benchmarks/neural_encoding.py. CPU, 2026-12-13, AMD EPYC, one
+    torch thread, 16384 records: forward 117 ms (torch) vs 23 ms (warp), forward + backward
+    443 vs 58 ms, full trainer step 588 vs 100 ms. CUDA is not measured yet (no GPU machine
+    came); "warp" there too is a presumption (one launch per pass instead of ~100 small torch
+    kernels), to be confirmed with `--device cuda:0`."""
     return "warp"
 
 

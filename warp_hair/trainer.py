@@ -7,6 +7,9 @@ On CUDA, launch the Warp kernels that fill the inputs on torch's current stream
 (`with wp.ScopedStream(wp.stream_from_torch(device))`, as render_hair_neural does), or
 synchronise first: Warp's own stream is not ordered with torch's.
 
+Determinism: the same seed gives bit-identical weights on CPU (tested). On CUDA the Warp
+backward's float atomics sum in no fixed order, so weights agree only to rounding there.
+
 Non-finite records (a target E or an input with NaN/Inf in any component) are dropped, not
 clamped: they get weight 0 in the loss, so the loss and its gradient equal those of the finite
 records alone, and they are counted on the device (`nonfinite` reads the count, one sync).

@@ -1,0 +1,16 @@
+"""The small version of benchmarks.stress: 1e5 queries per section, fixed seed."""
+
+from benchmarks.stress import main
+
+
+def test_stress_quick_has_no_nan_and_bounded_errors():
+    r = main(["--quick", "--device", "cpu"])
+    poly = r["polygons"]
+    assert poly["nan_or_inf"] == 0
+    # float32 against float64 on the same inputs, errors relative above FF = 0.01.
+    assert poly["p99_scaled_error"] < 1e-4 and poly["p99_9_scaled_error"] < 1e-3
+    # Whole-hemisphere flips need a transformed edge within float32 rounding of the shading
+    # point (near-singular M^-1); measured 1 in 1e5 with this seed.
+    assert poly["count_error_over_0.1"] <= 5
+    assert r["hair_bsdf"]["bad_results"] == 0
+    assert r["ltc_tables"]["non_finite"] == 0 and r["ltc_tables"]["singular"] == 0
