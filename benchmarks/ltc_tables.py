@@ -319,7 +319,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "plots")
     args = ap.parse_args()
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     iso_tabs = {"ours": tables.load_iso_table(), "heitz2016": heitz_table()}
     aniso_tab = None if args.skip_aniso else tables.load_aniso_table()
     report = {"date": time.strftime("%Y-%m-%d %H:%M")}

@@ -76,7 +76,7 @@ def main():
     ap.add_argument("--resolution", type=int, nargs=2, default=None, help="default 1920 1080 on CUDA, 96 54 on CPU")
     ap.add_argument("--reps", type=int, default=None)
     args = ap.parse_args()
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     device = str(wp.get_device(args.device))
     cuda = device.startswith("cuda")
     w, h = args.resolution or ((1920, 1080) if cuda else (96, 54))

@@ -109,7 +109,7 @@ def main() -> None:
     from warp_hair.trainer import HitFeatures, OnlineTrainer
 
     torch.set_num_threads(args.threads)
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     wp.init()
     dev = torch.device(wp.device_to_torch(args.device))
     sync = (lambda: torch.cuda.synchronize(dev)) if dev.type == "cuda" else (lambda: None)

@@ -66,3 +66,13 @@ def test_bad_input_exits_nonzero_with_one_line_error(argv, needle, capsys, tmp_p
     assert main(argv + ["-o", str(tmp_path / "o.exr"), "--spp", "1"]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
+
+
+def test_json_stdout_is_pure_json_in_a_fresh_process(tmp_path):
+    """Warp prints a banner when it starts; --json must keep stdout parseable anyway."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "usd_scenes.cli", RECT, "-o", str(tmp_path / "j.exr"), "--method", "pt",
+                          "--spp", "1", "--resolution", "8", "8", "--json"], capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout)["method"] == "pt"

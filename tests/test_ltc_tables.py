@@ -11,7 +11,7 @@ from warp_ltc import tables
 from warp_ltc.fit import grid
 from warp_ltc.fit import groundtruth as gt
 
-wp.config.quiet = True
+wp.config.log_level = wp.LOG_WARNING
 HAS_ANISO = (tables.DATA / "ltc_aniso.npz").exists()
 needs_aniso = pytest.mark.skipif(not HAS_ANISO, reason="ltc_aniso.npz not fitted yet")
 

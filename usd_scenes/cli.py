@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     import warp as wp
 
-    wp.config.quiet = True  # keep stdout clean for --json; Warp's banner is not an error
+    wp.config.log_level = wp.LOG_WARNING  # keep stdout clean for --json; Warp's banner is not an error
     from . import default_scene_path, load
     from .errors import SceneError
     from .film import write_exr, write_png

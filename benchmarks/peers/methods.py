@@ -67,5 +67,7 @@ if mi is not None:
         return _render(scene, opts, opts.max_depth)
 
     # Their error falls with spp: let the harness sweep budgets for them as for `pt`.
-    if "benchmarks.run" in sys.modules:
-        sys.modules["benchmarks.run"].STOCHASTIC.update({"mitsuba-direct", "mitsuba-path"})
+    # benchmarks.run is `__main__` under `python -m benchmarks.run`.
+    for _mod in (sys.modules.get("benchmarks.run"), sys.modules.get("__main__")):
+        if isinstance(getattr(_mod, "STOCHASTIC", None), set):
+            _mod.STOCHASTIC.update({"mitsuba-direct", "mitsuba-path"})

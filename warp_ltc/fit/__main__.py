@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> None:
     import torch
     import warp as wp
 
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     torch.manual_seed(args.seed)
     start = time.perf_counter()
     if args.table == "iso":
