@@ -29,7 +29,6 @@ from .metrics import all_errors
 from .references import reference
 from .report import write_report
 
-STOCHASTIC = {"pt", "hair-pt", "hair-neural"}  # methods whose error falls with spp
 BUNDLED = ["default.usda", "unoccluded.usda", "lambert_rect.usda", "shadow_box.usda", "mesh_light.usda"]
 
 
@@ -64,7 +63,7 @@ def bench_scene(path, methods, budgets, args, device):
     rows, skipped = [], []
     for name in methods:
         m = METHODS[name]
-        for spp in (budgets if name in STOCHASTIC else budgets[-1:]):
+        for spp in budgets:  # analytic methods: spp = camera rays per pixel (antialiasing)
             opts = RenderOptions(spp=spp, max_depth=args.max_depth, device=device, resolution=res)
             try:
                 img, stats, med, times, warm = time_method(m.fn, scene, dscene, opts, args.reps)
