@@ -7,7 +7,6 @@ variant. Compilation and BVH build are excluded; each figure is the median of re
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import warp as wp

@@ -13,58 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import warp as wp
 
+from .device_lights import dome_arrays, light_record, scene_radius
+from .device_types import LightData, MaterialData, SceneData  # noqa: F401  (kernels import them from here)
 from .scene import LightKind, MaterialKind, Scene
-
-
-@wp.struct
-class MaterialData:
-    kind: int
-    diffuse: wp.vec3
-    f0: wp.vec3
-    alpha_x: float
-    alpha_y: float
-
-
-@wp.struct
-class LightData:
-    kind: int
-    radiance: wp.vec3
-    center: wp.vec3
-    ax: wp.vec3  # rect: half extent along local X; others: unit local X
-    ay: wp.vec3  # rect: half extent along local Y; others: unit local Y
-    n: wp.vec3  # unit emission direction (local -Z) for rect and disk; unit local Z otherwise
-    radius: float
-    half_length: float
-    area: float
-    two_sided: int
-    tri_start: int  # MESH: range into SceneData.emit_tris / emit_cdf
-    tri_count: int
-
-
-@wp.struct
-class SceneData:
-    mesh: wp.uint64
-    points: wp.array(dtype=wp.vec3)
-    indices: wp.array(dtype=wp.int32)
-    tri_material: wp.array(dtype=wp.int32)
-    tri_light: wp.array(dtype=wp.int32)
-    corner_normals: wp.array(dtype=wp.vec3)
-    corner_tangents: wp.array(dtype=wp.vec3)
-    materials: wp.array(dtype=MaterialData)
-    lights: wp.array(dtype=LightData)
-    light_cdf: wp.array(dtype=float)  # num_lights + 1 entries, light selection by power
-    num_lights: int
-    emit_tris: wp.array(dtype=wp.int32)
-    emit_cdf: wp.array(dtype=float)  # per mesh light: cumulative area share, last entry 1
-    dome: int  # index of the DomeLight, or -1
-    dome_to_local: wp.mat33  # world direction -> dome-local direction
-    dome_w: int
-    dome_h: int
-    dome_texels: wp.array(dtype=wp.vec3)
-    dome_marginal: wp.array(dtype=float)  # dome_h + 1
-    dome_conditional: wp.array(dtype=float)  # dome_h * (dome_w + 1)
-    ray_eps: float  # offset for spawned rays, relative to the scene's extent
-    scene_radius: float
 
 
 @dataclass
@@ -143,73 +94,6 @@ def _material_records(scene: Scene) -> list:
     return out
 
 
-def _luminance(c) -> float:
-    return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
-
-
-def _light_record(light, scene: Scene, tri_offsets, points, tris, emit_tris, emit_cdf):
-    """One LightData plus its power, used to pick lights in proportion to what they emit."""
-    r = LightData()
-    m = np.asarray(light.xform, np.float64)
-    rot, c = m[:3, :3], m[:3, 3]
-    x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
-    r.kind = int(light.kind)
-    r.radiance = wp.vec3(*light.radiance)
-    r.center = wp.vec3(*c)
-    r.ax, r.ay, r.n = wp.vec3(*x), wp.vec3(*y), wp.vec3(*z)
-    r.radius = float(light.radius)
-    r.half_length = 0.5 * float(light.length)
-    r.two_sided = int(light.two_sided)
-    r.tri_start = r.tri_count = 0
-    k = light.kind
-    if k == LightKind.RECT:
-        r.ax, r.ay = wp.vec3(*(x * 0.5 * light.width)), wp.vec3(*(y * 0.5 * light.height))
-        r.n = wp.vec3(*(-z))
-        area = light.width * light.height
-    elif k == LightKind.DISK:
-        r.n = wp.vec3(*(-z))
-        area = np.pi * light.radius**2
-    elif k == LightKind.SPHERE:
-        area = 4.0 * np.pi * light.radius**2
-    elif k == LightKind.CYLINDER:
-        area = 2.0 * np.pi * light.radius * light.length
-    elif k == LightKind.MESH:
-        first = tri_offsets[light.mesh]
-        ids = first + np.arange(len(scene.meshes[light.mesh].triangles))
-        p = points[tris[ids]]
-        a = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-        area = float(a.sum())
-        r.tri_start, r.tri_count = len(emit_tris), len(ids)
-        emit_tris.extend(ids.tolist())
-        emit_cdf.extend((np.cumsum(a) / max(area, 1e-30)).tolist())
-    else:  # DOME: power over the scene's bounding disc, to weigh it against area lights
-        area = np.pi * _scene_radius(scene) ** 2
-        if light.texture is not None:
-            r.radiance = wp.vec3(1.0, 1.0, 1.0)  # the texture carries the radiance
-    r.area = float(area)
-    lum = _luminance(light.radiance) if light.texture is None else float(np.mean(light.texture @ [0.2126, 0.7152, 0.0722]))
-    sides = 2.0 if (light.two_sided or k in (LightKind.SPHERE, LightKind.CYLINDER)) else 1.0
-    return r, max(lum, 0.0) * area * (4.0 if k == LightKind.DOME else sides)
-
-
-def _scene_radius(scene: Scene) -> float:
-    lo, hi = scene.bounds()
-    return max(0.5 * float(np.linalg.norm(np.asarray(hi, np.float64) - lo)), 1e-6)
-
-
-def _dome_arrays(light):
-    """Texels and the piecewise-constant 2D distribution (rows weighted by sin(theta))."""
-    tex = np.asarray(light.texture, np.float64) * np.asarray(light.radiance, np.float64)
-    h, w, _ = tex.shape
-    theta = (np.arange(h) + 0.5) / h * np.pi
-    weight = (tex @ [0.2126, 0.7152, 0.0722]) * np.sin(theta)[:, None] + 1e-12
-    row_sum = weight.sum(1)
-    cond = np.concatenate([np.zeros((h, 1)), np.cumsum(weight, 1) / row_sum[:, None]], 1)
-    marg = np.concatenate([[0.0], np.cumsum(row_sum) / row_sum.sum()])
-    cond[:, -1], marg[-1] = 1.0, 1.0
-    return tex.reshape(-1, 3), marg, cond.reshape(-1), w, h
-
-
 def upload(scene: Scene, device: str | None = None) -> DeviceScene:
     """Build the BVH and flat arrays for `scene` on `device` ("cpu", "cuda:0", ...)."""
     device = str(wp.get_device(device))
@@ -217,7 +101,7 @@ def upload(scene: Scene, device: str | None = None) -> DeviceScene:
     emit_tris, emit_cdf, records, power = [], [], [], []
     dome = -1
     for i, light in enumerate(scene.lights):
-        rec, pw = _light_record(light, scene, offsets, pts, tris, emit_tris, emit_cdf)
+        rec, pw = light_record(light, scene, offsets, pts, tris, emit_tris, emit_cdf)
         records.append(rec)
         power.append(pw)
         if light.kind == LightKind.DOME:
@@ -245,11 +129,11 @@ def upload(scene: Scene, device: str | None = None) -> DeviceScene:
         light = scene.lights[dome]
         d.dome_to_local = wp.mat33(np.asarray(light.xform, np.float32)[:3, :3].T)
         if light.texture is not None:
-            texels, marg, cond, d.dome_w, d.dome_h = _dome_arrays(light)
+            texels, marg, cond, d.dome_w, d.dome_h = dome_arrays(light)
     d.dome_texels = arr(np.asarray(texels, np.float32).reshape(-1, 3), wp.vec3)
     d.dome_marginal = arr(np.asarray(marg, np.float32), float)
     d.dome_conditional = arr(np.asarray(cond, np.float32), float)
-    radius = _scene_radius(scene)
+    radius = scene_radius(scene)
     d.scene_radius = radius
     d.ray_eps = 1.0e-6 * radius
     has_aniso = any(m.anisotropic for m in scene.materials if m.kind == MaterialKind.PREVIEW)

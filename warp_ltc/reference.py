@@ -16,7 +16,7 @@ import warp as wp
 from usd_scenes.device import DeviceScene, SceneData
 from .camera import CameraData, camera_data, camera_ray_dir
 from .emitters import (
-    DOME, MESH, dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf,
+    dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf,
     mesh_light_pdf, sample_one_light, upper_bound,
 )
 from .light_sampling_base import INF
