@@ -128,13 +128,15 @@ def _fan(p: np.ndarray) -> np.ndarray:
     return tri
 
 
-def reference(wo, ax, ay, poly, n_log2=12, seed=0) -> np.ndarray:
+def reference(wo, ax, ay, poly, n_log2=11, seed=0) -> np.ndarray:
     """int over the polygon (above the horizon) of the GGX lobe, float64 MIS estimate."""
     pa = qmc.Sobol(3, seed=seed).random_base2(n_log2)
     pb = qmc.Sobol(2, seed=seed + 1).random_base2(n_log2)
     rng = np.random.default_rng(seed + 2)
     out = np.zeros(len(wo))
     for i in range(len(wo)):
+        if i % 2000 == 0:
+            log(f"  polygon {i}")
         p = clip_z(poly[i])
         if len(p) < 3:
             continue
@@ -186,7 +188,7 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dic
     t0 = time.perf_counter()
     log(f"reference irradiance for {n} polygons")
     ref = reference(wo, ax, ay, poly, seed=seed)
-    mag_exact = gt.magnitude(wo, ax, ay, n=1 << 15, seed=seed)[0]
+    mag_exact = lobe_mag(wo, ax, ay)
     np.seterr(invalid="ignore", divide="ignore")  # empty polygons give 0 / 0, then are dropped
     k = min(300, n)  # reference noise: a second, independent estimate of a subset
     ref2 = reference(wo[:k], ax[:k], ay[:k], poly[:k], seed=seed + 100)
@@ -270,13 +272,7 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
 
 
 # ---- report ----------------------------------------------------------------------------------
-def plots(iso_maps: dict, aniso_tab, out: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out.mkdir(parents=True, exist_ok=True)
+def _iso_plot(plt, iso_maps: dict, out: Path) -> None:
     fig, axs = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
     ours, heitz = iso_maps[("ours", "nodes")], iso_maps[("heitz2016", "nodes")]
     for a, img, title in ((axs[0], ours, "ours"), (axs[1], heitz, "Heitz 2016")):
@@ -288,6 +284,17 @@ def plots(iso_maps: dict, aniso_tab, out: Path) -> None:
     axs[2].set(title="ours - Heitz (blue: ours better)", xlabel="roughness")
     fig.colorbar(im, ax=axs[2])
     fig.savefig(out / "ltc_iso_lobe_l1.png", dpi=110)
+
+
+def plots(iso_maps: dict | None, aniso_tab, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    if iso_maps is not None:
+        _iso_plot(plt, iso_maps, out)
     if aniso_tab is not None:
         u = np.arange(8) / 7
         fig, axs = plt.subplots(1, 4, figsize=(16, 4), constrained_layout=True)
@@ -316,6 +323,7 @@ def main() -> None:
     ap.add_argument("--polygons", type=int, default=10000)
     ap.add_argument("--lobe-random", type=int, default=2000)
     ap.add_argument("--skip-aniso", action="store_true")
+    ap.add_argument("--skip-iso", action="store_true")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "plots")
     args = ap.parse_args()
@@ -324,16 +332,19 @@ def main() -> None:
     aniso_tab = None if args.skip_aniso else tables.load_aniso_table()
     report = {"date": time.strftime("%Y-%m-%d %H:%M")}
     t0 = time.perf_counter()
-    iso_maps = iso_lobe_maps(iso_tabs)
-    report["iso_lobe_l1"] = summary(iso_maps)
-    report["iso_irradiance"] = irradiance(args.polygons, False, iso_tabs, None, args.seed)
+    iso_maps = None
+    if not args.skip_iso:
+        iso_maps = iso_lobe_maps(iso_tabs)
+        report["iso_lobe_l1"] = summary(iso_maps)
+        report["iso_irradiance"] = irradiance(args.polygons, False, iso_tabs, None, args.seed)
     if aniso_tab is not None:
         report["aniso_lobe_l1"] = summary(aniso_lobe_errors(aniso_tab, args.lobe_random, args.seed))
         report["aniso_irradiance"] = irradiance(args.polygons, True, {}, aniso_tab, args.seed + 1)
     plots(iso_maps, aniso_tab, args.out)
     report["seconds"] = time.perf_counter() - t0
     text = json.dumps(report, indent=1)
-    (args.out / "ltc_tables.json").write_text(text)
+    name = "ltc_tables" + ("_iso" if args.skip_aniso else "") + ("_aniso" if args.skip_iso else "")
+    (args.out / f"{name}.json").write_text(text)
     print(text)
 
 

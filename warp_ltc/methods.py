@@ -34,3 +34,11 @@ def render_ltc_method(scene, dscene, opts: RenderOptions):
     from . import shade
 
     return shade.render_scene(scene, dscene, opts)
+
+
+@register("ltc-shadow", "analytic LTC direct lighting with analytic soft shadows (KT et al. 2021); "
+          "--visibility rays:N for the ratio estimator with N shadow rays")
+def render_ltc_shadow_method(scene, dscene, opts: RenderOptions):
+    from . import shadow
+
+    return shadow.render_scene(scene, dscene, opts)

@@ -24,17 +24,15 @@ import warp as wp
 
 from usd_scenes.device import DeviceScene, LightData, MaterialData, SceneData
 from usd_scenes.scene import LightKind
-from .camera import CameraData, camera_data, camera_ray_dir
 from .emitters import CYLINDER, DISK, DOME, MESH, RECT, SPHERE, dome_radiance, emission_along_ray
 from .light_sampling import INF
 from .light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
-from .material import has_specular
 from .polygon import Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, ltc_evaluate, polygon_empty
 from .shade_data import LtcData, LtcScene, MeshLight
 from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
-from .surface import SurfaceHit, surface_hit, to_local
+from .surface import SurfaceHit
 from . import shade_data, tables
-from .tables import AnisoTable, IsoTable, LtcLobe
+from .tables import AnisoTable, LtcLobe
 
 DISK_VERTS = wp.constant(24)  # disk / sphere: <= 7.5e-4 of max(FF, 0.01) beyond 0.3 radii of the rim
 CYL_CHORDS = wp.constant(11)  # cylinder: 2 x 11 + 2 = 24 vertices, 4.6e-4
@@ -115,32 +113,53 @@ def light_faces_point(light: LightData, c: wp.vec3) -> bool:
 
 
 @wp.func
+def light_above(light: LightData, b: wp.vec4, hit: SurfaceHit) -> bool:
+    """False for the dome (no polygon), lights wholly below the horizon (bounding sphere) and
+    one-sided lights seen from behind: those get no work at all."""
+    if light.kind == DOME or wp.dot(wp.vec3(b[0], b[1], b[2]) - hit.p, hit.ns) < -b[3]:
+        return False
+    return light_faces_point(light, light.center - hit.p)
+
+
+@wp.func
+def unshadowed_pair(ltc: LtcData, li: int, light: LightData, R: wp.mat33, minv: wp.mat33, x: wp.vec3,
+                    spec: bool) -> wp.vec2:
+    """(form factor, LTC integral) of light li seen from x, without occluders."""
+    e = wp.vec2(0.0)
+    if light.kind == MESH:
+        e = mesh_light_pair(R, minv, ltc.mesh_lights[ltc.mesh_slot[li]], x)
+    else:
+        poly = light_polygon(light, light.center - x)
+        e[0] = ltc_evaluate(R, poly)
+        if spec:
+            e[1] = ltc_evaluate(minv, poly)
+    return e
+
+
+@wp.func
+def light_colour(light: LightData, m: MaterialData, f_spec: wp.vec3, e: wp.vec2, spec: bool) -> wp.vec3:
+    col = m.diffuse * e[0]
+    if spec:
+        col += f_spec * e[1]
+    return wp.cw_mul(light.radiance, col)
+
+
+@wp.func
+def specular_scale(m: MaterialData, lobe: LtcLobe) -> wp.vec3:
+    return m.f0 * lobe.magnitude + (wp.vec3(1.0) - m.f0) * lobe.fresnel
+
+
+@wp.func
 def shade_hit(scene: SceneData, ltc: LtcData, hit: SurfaceHit, m: MaterialData, lobe: LtcLobe, spec: bool) -> wp.vec3:
     """Reflected radiance at a camera hit, summed over the lights; lobe is the LTC for wo."""
     R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
     minv = lobe.minv * R
-    f_spec = m.f0 * lobe.magnitude + (wp.vec3(1.0) - m.f0) * lobe.fresnel
+    f_spec = specular_scale(m, lobe)
     out = wp.vec3(0.0)
     for li in range(scene.num_lights):
         light = scene.lights[li]
-        b = ltc.bound[li]
-        if light.kind == DOME or wp.dot(wp.vec3(b[0], b[1], b[2]) - hit.p, hit.ns) < -b[3]:
-            continue  # the dome is no polygon; the light is wholly below the horizon
-        c = light.center - hit.p
-        if not light_faces_point(light, c):
-            continue
-        e = wp.vec2(0.0)
-        if light.kind == MESH:
-            e = mesh_light_pair(R, minv, ltc.mesh_lights[ltc.mesh_slot[li]], hit.p)
-        else:
-            poly = light_polygon(light, c)
-            e[0] = ltc_evaluate(R, poly)
-            if spec:
-                e[1] = ltc_evaluate(minv, poly)
-        col = m.diffuse * e[0]
-        if spec:
-            col += f_spec * e[1]
-        out += wp.cw_mul(light.radiance, col)
+        if light_above(light, ltc.bound[li], hit):
+            out += light_colour(light, m, f_spec, unshadowed_pair(ltc, li, light, R, minv, hit.p, spec), spec)
     return out
 
 
@@ -158,50 +177,12 @@ def camera_emission(scene: SceneData, o: wp.vec3, d: wp.vec3, hit: bool, t: floa
     return L
 
 
-_KERNELS: dict[bool, wp.Kernel] = {}
-
-
 def shade_kernel(aniso: bool) -> wp.Kernel:
-    """The LTC kernel; aniso=False compiles no anisotropic lookup at all."""
-    if aniso in _KERNELS:
-        return _KERNELS[aniso]
-    ANISO = aniso
+    """The unshadowed LTC kernel; aniso=False compiles no anisotropic lookup at all. It is the
+    shared camera-ray kernel of shadow.py with visibility off."""
+    from .shadow import VIS_NONE, shading_kernel
 
-    @wp.kernel(module="unique", enable_backward=False)
-    def ltc_kernel(scene: SceneData, ltc: LtcData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
-                   width: int, height: int, k: int, img: wp.array[wp.vec3]):
-        pix = wp.tid()
-        total = wp.vec3(0.0)
-        for s in range(k * k):
-            x = float(pix % width) + (float(s % k) + 0.5) / float(k)
-            y = float(pix // width) + (float(s // k) + 0.5) / float(k)
-            d = camera_ray_dir(cam, x, y, width, height)
-            cos_f = wp.dot(d, cam.forward)
-            o = cam.origin + (cam.near / cos_f) * d
-            q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
-            total += camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
-            if not q.result:
-                continue
-            hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
-            wo = to_local(hit, -d)
-            if wo[2] <= 0.0:
-                continue  # viewed from below its shading hemisphere: the BSDF is zero
-            m = scene.materials[scene.tri_material[q.face]]
-            spec = has_specular(m)
-            lobe = LtcLobe()
-            if spec:
-                if wp.static(ANISO):
-                    if wp.abs(m.alpha_x - m.alpha_y) > 1.0e-6 * wp.max(m.alpha_x, m.alpha_y):
-                        lobe = tables.ltc_aniso_lookup(atab, wo, m.alpha_x, m.alpha_y)
-                    else:
-                        lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
-                else:
-                    lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
-            total += shade_hit(scene, ltc, hit, m, lobe, spec)
-        img[pix] = total / float(k * k)
-
-    _KERNELS[aniso] = ltc_kernel
-    return ltc_kernel
+    return shading_kernel(aniso, VIS_NONE)
 
 
 # --- host ------------------------------------------------------------------------------------
@@ -245,20 +226,16 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
                spp: int = 1, aniso: bool | None = None) -> tuple[np.ndarray, dict]:
     """Shade a width x height image; returns ((H, W, 3) float32, stats). aniso defaults to
     dscene.has_aniso; pass True to force the anisotropic kernel (tabs must hold its table)."""
+    from .shadow import VIS_NONE, launch_shading
+
     aniso = dscene.has_aniso if aniso is None else aniso
     k = samples_grid(spp)
-    kernel = shade_kernel(aniso)
-    img = wp.empty(width * height, dtype=wp.vec3, device=dscene.device)
-    t0 = time.perf_counter()
-    wp.launch(kernel, dim=width * height, device=dscene.device, inputs=[
-        dscene.data, ltc.data, camera_data(camera, width, height), tabs.iso, tabs.aniso, width, height, k, img])
-    wp.synchronize_device(dscene.device)
-    seconds = time.perf_counter() - t0
+    img, _, seconds = launch_shading(dscene, ltc, None, tabs, camera, width, height, k, aniso, VIS_NONE)
     n_lights = int(dscene.stats["lights"]) - int(dscene.data.dome >= 0)
     evals = width * height * k * k * n_lights
     stats = {"seconds": seconds, "camera_rays": width * height * k * k, "light_pixel_evaluations": evals,
              "evaluations_per_second": evals / max(seconds, 1e-12), "aniso_kernel": aniso, **ltc.stats}
-    return img.numpy().reshape(height, width, 3), stats
+    return img, stats
 
 
 def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False) -> tuple[np.ndarray, dict]:

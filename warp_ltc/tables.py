@@ -136,6 +136,10 @@ def ltc_aniso_canonical(tab: AnisoTable, rx: float, lam: float, t: float, u_phi:
                 wp.lerp(_aniso_corner(tab, i + 1, j, k, l, f), _aniso_corner(tab, i + 1, j + 1, k, l, f), fj), fi)
     a = wp.lerp(wp.lerp(_amp_corner(tab, i, j, k, l, f), _amp_corner(tab, i, j + 1, k, l, f), fj),
                 wp.lerp(_amp_corner(tab, i + 1, j, k, l, f), _amp_corner(tab, i + 1, j + 1, k, l, f), fj), fi)
+    # Between very different degenerate cells (alpha_y ~ 0 at grazing) the blend of two
+    # positive-determinant matrices can flip orientation; use the nearest node there.
+    if not (wp.determinant(m) > 1.0e-9 * wp.ddot(m, m) * wp.sqrt(wp.ddot(m, m))):
+        m = tab.minv[i + int(fi + 0.5), j + int(fj + 0.5), k + int(fk + 0.5), l + int(fl + 0.5)]
     out = LtcLobe()
     out.minv = m
     out.magnitude = a[0]

@@ -1,0 +1,352 @@
+"""`--method ltc-shadow`: LTC direct lighting with analytic soft shadows (KT et al. 2021), and
+the camera-ray kernel it shares with `ltc` (visibility off: shade.shade_kernel).
+
+Per camera hit and light above its horizon (shade.light_above):
+1. Cull: a BVH query with the box of the point and the light's bounding sphere. Parts wholly on
+   or below the point's geometric tangent plane cannot block a ray that leaves above it (the
+   path tracer drops such rays too), so they do not count. No part left: the `ltc` integrals,
+   bit for bit, and no visibility work ("skipped" pairs).
+2. Otherwise visibility.shadowed_light_integral from the point lifted by its ray offset (as the
+   path tracer's shadow rays start), for the light's polygon: analytic lights as in `ltc`,
+   convex mesh lights by their silhouette loop, other mesh lights front triangle by triangle.
+3. Where it flags (flags != 0), or everywhere with visibility "rays:N": the ratio estimator of
+   Heitz et al. 2018, the unshadowed LTC integrals x the visible fraction estimated with shadow
+   rays, per lobe (weights cos/pdf for Lambert, GGX x cos/pdf for the specular lobe). It is
+   consistent (bias O(1/N)); with no usable sample the fraction is 1.
+Fresnel, magnitude and radiance are applied as in `ltc`. Per-pixel counters (C_*) are summed
+into the stats: nothing that leaves the analytic path goes uncounted.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import warp as wp
+
+from usd_scenes.device import DeviceScene, LightData, MaterialData, SceneData
+from .camera import CameraData, camera_data, camera_ray_dir
+from .emitters import MESH, sample_one_light
+from .ggx import ggx_eval
+from .light_sampling import INF
+from .material import has_specular
+from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, OccluderData, PartLoop
+from .polygon import CAPACITY, Polygon, polygon_add, polygon_empty, polygon_triangle
+from .shade import (
+    camera_emission, light_above, light_colour, light_polygon, shade_hit, specular_scale, unshadowed_pair,
+)
+from .shade_data import LtcData, LtcScene
+from .shadow_data import ShadowData, ShadowScene
+from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
+from .surface import SurfaceHit, spawn_origin, surface_hit, to_local
+from .tables import AnisoTable, IsoTable, LtcLobe
+from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside, shadowed_light_integral
+from . import tables
+
+VIS_NONE, VIS_SHADOWS = 0, 1  # kernel specialisations (wp.static)
+# Per-pixel counters, summed over its camera rays and lights.
+C_PAIRS, C_SKIPPED, C_ANALYTIC, C_FALLBACK, C_TESTED, C_CULLED, C_OVERLAP, C_PIECES, C_RAYS, C_FLAGS = range(10)
+COUNTER_NAMES = ("pairs", "skipped_no_occluder", "analytic", "fallback", "parts_tested", "parts_culled",
+                 "parts_overlapping", "pieces", "shadow_rays", "flags_or")
+Counters = wp.types.vector(length=10, dtype=wp.int32)
+
+
+@wp.struct
+class LightShade:
+    e: wp.vec2  # (form factor, LTC integral) of the visible light
+    c: Counters
+
+
+@wp.func
+def reaches(occ: OccluderData, x: wp.vec3, ng: wp.vec3, eps: float, b: wp.vec4) -> bool:
+    """Some part's box meets the box of x and the light's bounding sphere, above x's plane."""
+    r = wp.vec3(b[3])
+    c = wp.vec3(b[0], b[1], b[2])
+    query = wp.bvh_query_aabb(occ.bvh, wp.min(x, c - r), wp.max(x, c + r))
+    part = int(0)
+    while wp.bvh_query_next(query, part):
+        if part < occ.num_parts and not box_outside(occ.lower[part], occ.upper[part], x, ng, eps):
+            return True
+    return False
+
+
+@wp.func
+def mesh_loop(m: MeshEdges, x: wp.vec3) -> PartLoop:
+    """A convex mesh light's silhouette as a Polygon, with a status rather than a cut loop."""
+    r = PartLoop()
+    r.poly = polygon_empty()
+    r.status = LOOP_EMPTY
+    v0 = silhouette_first(m, x)
+    if v0 < 0:
+        return r
+    v = v0
+    for i in range(m.edge_verts.shape[0]):
+        if r.poly.n == CAPACITY:
+            r.status = LOOP_OVERFLOW
+            return r
+        r.poly = polygon_add(r.poly, m.points[v] - x)
+        v = silhouette_next(m, v, x)
+        if v == v0:
+            r.status = LOOP_OK
+            return r
+        if v < 0:
+            break
+    r.status = LOOP_BROKEN
+    return r
+
+
+@wp.func
+def add_integral(a: ShadowedIntegral, b: ShadowedIntegral) -> ShadowedIntegral:
+    s = a
+    s.e = a.e + b.e
+    s.flags = a.flags | b.flags
+    s.tested = a.tested + b.tested
+    s.culled = a.culled + b.culled
+    s.overlapping = a.overlapping + b.overlapping
+    s.pieces = a.pieces + b.pieces
+    return s
+
+
+@wp.func
+def light_visible(occ: OccluderData, ltc: LtcData, li: int, light: LightData, x: wp.vec3, R: wp.mat33,
+                  minv: wp.mat33, spec: bool) -> ShadowedIntegral:
+    """shadowed_light_integral for any light kind, seen from x."""
+    if light.kind != MESH:
+        return shadowed_light_integral(occ, x, R, minv, light_polygon(light, light.center - x), spec)
+    ml = ltc.mesh_lights[ltc.mesh_slot[li]]
+    m = ml.edges
+    if ml.convex != 0:
+        loop = mesh_loop(m, x)
+        if loop.status == LOOP_OK:
+            return shadowed_light_integral(occ, x, R, minv, loop.poly, spec)
+        s = shadowed_light_integral(occ, x, R, minv, polygon_empty(), spec)  # all zero
+        if loop.status != LOOP_EMPTY:
+            s.flags = FLAG_LOOP
+        return s
+    s = shadowed_light_integral(occ, x, R, minv, polygon_empty(), spec)
+    for f in range(m.triangles.shape[0]):
+        t = m.triangles[f]
+        a = m.points[t[0]] - x
+        b = m.points[t[1]] - x
+        c = m.points[t[2]] - x
+        if faces_point(m, f, x):
+            s = add_integral(s, shadowed_light_integral(occ, x, R, minv, polygon_triangle(a, b, c), spec))
+        elif ml.two_sided != 0 and wp.dot(m.face_normal[f], x) < m.face_offset[f]:
+            s = add_integral(s, shadowed_light_integral(occ, x, R, minv, polygon_triangle(a, c, b), spec))
+    return s
+
+
+@wp.func
+def ray_ratio(scene: SceneData, li: int, hit: SurfaceHit, wo: wp.vec3, m: MaterialData, spec: bool, n: int,
+              seed: int, key: int) -> wp.vec3:
+    """(Lambert ratio, specular ratio, rays traced): the visible fraction of each lobe's
+    light integral from n light samples and shadow rays, as the path tracer traces them."""
+    rng = wp.rand_init(seed, key)
+    num = wp.vec2(0.0)
+    den = wp.vec2(0.0)
+    o = spawn_origin(hit)
+    rays = int(0)
+    for j in range(n):
+        ls = sample_one_light(scene, li, hit.p, wp.randf(rng), wp.randf(rng), wp.randf(rng))
+        if ls.pdf <= 0.0 or wp.dot(ls.wi, hit.ng) <= 0.0:
+            continue
+        wi = to_local(hit, ls.wi)
+        if wi[2] <= 0.0:
+            continue
+        w = wp.vec2(wi[2] / ls.pdf, 0.0)
+        if spec:
+            w[1] = ggx_eval(wo, wi, m.alpha_x, m.alpha_y) * wi[2] / ls.pdf
+        t_max = wp.where(ls.dist >= INF, INF, (ls.dist - wp.dot(o - hit.p, ls.wi)) * (1.0 - 1.0e-4))
+        rays += 1
+        den += w
+        if not wp.mesh_query_ray_anyhit(scene.mesh, o, ls.wi, t_max):
+            num += w
+    return wp.vec3(wp.where(den[0] > 0.0, num[0] / den[0], 1.0), wp.where(den[1] > 0.0, num[1] / den[1], 1.0),
+                   float(rays))
+
+
+@wp.func
+def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: SurfaceHit, R: wp.mat33,
+                minv: wp.mat33, m: MaterialData, wo: wp.vec3, spec: bool, key: int) -> LightShade:
+    """Visible (form factor, LTC integral) of light li at the hit: steps 1-3 of the module doc."""
+    out = LightShade()
+    out.c = Counters()
+    out.c[C_PAIRS] = 1
+    light = scene.lights[li]
+    e0 = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+    out.e = e0
+    occ = shd.sets[shd.light_set[li]]
+    x = spawn_origin(hit)
+    if shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
+        out.c[C_SKIPPED] = 1
+        return out
+    n_rays = shd.rays
+    if n_rays == 0:
+        s = light_visible(occ, ltc, li, light, x, R, minv, spec)
+        out.c[C_TESTED] = s.tested
+        out.c[C_CULLED] = s.culled
+        out.c[C_OVERLAP] = s.overlapping
+        out.c[C_PIECES] = s.pieces
+        if s.flags == 0:
+            out.c[C_ANALYTIC] = 1
+            out.e = s.e
+            return out
+        out.c[C_FALLBACK] = 1
+        out.c[C_FLAGS] = s.flags
+        n_rays = shd.fallback_rays
+    r = ray_ratio(scene, li, hit, wo, m, spec, n_rays, shd.seed, key)
+    out.e = wp.vec2(e0[0] * r[0], e0[1] * r[1])
+    out.c[C_RAYS] = int(r[2])
+    return out
+
+
+_KERNELS: dict[tuple[bool, int], wp.Kernel] = {}
+
+
+def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
+    """The camera-ray kernel: aniso=False compiles no anisotropic lookup; VIS_NONE compiles no
+    visibility at all (`ltc`), VIS_SHADOWS the shadowed path of shade_light."""
+    key = (bool(aniso), int(visibility))
+    if key in _KERNELS:
+        return _KERNELS[key]
+    ANISO, VIS = key
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
+                width: int, height: int, k: int, img: wp.array[wp.vec3], counts: wp.array[Counters]):
+        pix = wp.tid()
+        total = wp.vec3(0.0)
+        cnt = Counters()
+        for s in range(k * k):
+            x = float(pix % width) + (float(s % k) + 0.5) / float(k)
+            y = float(pix // width) + (float(s // k) + 0.5) / float(k)
+            d = camera_ray_dir(cam, x, y, width, height)
+            cos_f = wp.dot(d, cam.forward)
+            o = cam.origin + (cam.near / cos_f) * d
+            q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
+            total += camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
+            if not q.result:
+                continue
+            hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
+            wo = to_local(hit, -d)
+            if wo[2] <= 0.0:
+                continue  # viewed from below its shading hemisphere: the BSDF is zero
+            m = scene.materials[scene.tri_material[q.face]]
+            spec = has_specular(m)
+            lobe = LtcLobe()
+            if spec:
+                if wp.static(ANISO):
+                    if wp.abs(m.alpha_x - m.alpha_y) > 1.0e-6 * wp.max(m.alpha_x, m.alpha_y):
+                        lobe = tables.ltc_aniso_lookup(atab, wo, m.alpha_x, m.alpha_y)
+                    else:
+                        lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
+                else:
+                    lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
+            if wp.static(VIS == VIS_NONE):
+                total += shade_hit(scene, ltc, hit, m, lobe, spec)
+            else:
+                R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
+                minv = lobe.minv * R
+                f_spec = specular_scale(m, lobe)
+                out = wp.vec3(0.0)  # summed as shade_hit sums, so unoccluded pixels equal `ltc`'s
+                for li in range(scene.num_lights):
+                    light = scene.lights[li]
+                    if light_above(light, ltc.bound[li], hit):
+                        r = shade_light(scene, ltc, shd, li, hit, R, minv, m, wo, spec,
+                                        (pix * k * k + s) * scene.num_lights + li)
+                        out += light_colour(light, m, f_spec, r.e, spec)
+                        fl = cnt[C_FLAGS] | r.c[C_FLAGS]
+                        cnt += r.c
+                        cnt[C_FLAGS] = fl  # flags are or-ed, the rest summed
+                total += out
+        img[pix] = total / float(k * k)
+        if wp.static(VIS != VIS_NONE):
+            counts[pix] = cnt
+
+    _KERNELS[key] = shading
+    return shading
+
+
+# --- host ------------------------------------------------------------------------------------
+
+
+def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
+                   k: int, aniso: bool, visibility: int) -> tuple[np.ndarray, np.ndarray | None, float]:
+    """One launch; returns the (H, W, 3) image, the (H, W, 10) counters (None without
+    visibility) and the kernel's wall time in seconds."""
+    dev = dscene.device
+    n = width * height
+    img = wp.empty(n, dtype=wp.vec3, device=dev)
+    counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
+    data = shd.data if shd is not None else ShadowData()
+    t0 = time.perf_counter()
+    wp.launch(shading_kernel(aniso, visibility), dim=n, device=dev, inputs=[
+        dscene.data, ltc.data, data, camera_data(camera, width, height), tabs.iso, tabs.aniso, width, height, k,
+        img, counts])
+    wp.synchronize_device(dev)
+    seconds = time.perf_counter() - t0
+    c = counts.numpy().reshape(height, width, -1) if visibility != VIS_NONE else None
+    return img.numpy().reshape(height, width, 3), c, seconds
+
+
+def parse_visibility(value) -> int:
+    """RenderOptions.extra["visibility"]: "analytic" -> 0, "rays:N" -> N (N >= 1)."""
+    v = str(value or "analytic")
+    if v == "analytic":
+        return 0
+    if v.startswith("rays:") and v[5:].isdigit() and int(v[5:]) >= 1:
+        return int(v[5:])
+    raise ValueError(f"--visibility must be 'analytic' or 'rays:N' with N >= 1, got {v!r}")
+
+
+def summarise(counts: np.ndarray) -> dict:
+    """Counter totals, plus the pixels where some pair took the shadow-ray fallback."""
+    tot = counts.reshape(-1, counts.shape[-1]).astype(np.int64).sum(0)
+    s = {name: int(tot[i]) for i, name in enumerate(COUNTER_NAMES) if name != "flags_or"}
+    s["flags_or"] = int(np.bitwise_or.reduce(counts[..., C_FLAGS].ravel())) if counts.size else 0
+    s["fallback_pixels"] = int(np.count_nonzero(counts[..., C_FALLBACK]))
+    return s
+
+
+def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
+    """The registered `ltc-shadow` method. opts.extra: visibility ("analytic" | "rays:N"),
+    fallback_rays (default 64), cull (default True; False: no BVH and no per-light skip),
+    decompose (default True; False: per-triangle occluder parts)."""
+    from usd_scenes.render import image_size
+    from . import shade, shade_data, shadow_data
+
+    rays = parse_visibility(opts.extra.get("visibility"))
+    stages, skipped = {}, {}
+    t = time.perf_counter()
+    tabs = shade.load_tables(dscene.device, dscene.has_aniso, scene.source)
+    stages["ltc_tables"] = time.perf_counter() - t
+    t = time.perf_counter()
+    ltc = shade_data.build(scene, dscene, force_triangles=opts.extra.get("mesh_triangles", False))
+    stages["ltc_light_data"] = time.perf_counter() - t
+    t = time.perf_counter()
+    shd = shadow_data.build(scene, dscene.device, rays=rays, fallback_rays=int(opts.extra.get("fallback_rays", 64)),
+                            cull=bool(opts.extra.get("cull", True)), seed=opts.seed,
+                            decompose=bool(opts.extra.get("decompose", True)))
+    stages["occluders"] = time.perf_counter() - t
+    t = time.perf_counter()
+    wp.load_module(shading_kernel(dscene.has_aniso, VIS_SHADOWS).module, device=dscene.device)
+    stages["compile"] = time.perf_counter() - t
+    w, h = image_size(scene, opts)
+    k = shade.samples_grid(opts.spp)
+    img, counts, seconds = launch_shading(dscene, ltc, shd, tabs, scene.camera, w, h, k, dscene.has_aniso, VIS_SHADOWS)
+    stages["shade_visibility"] = seconds
+    c = summarise(counts)
+    if shd.stats["occluder_parts"] == 0:
+        skipped["visibility"] = "no occluders in the scene"
+    elif c["skipped_no_occluder"]:
+        skipped["visibility"] = f"{c['skipped_no_occluder']} of {c['pairs']} point-light pairs: no occluder reaches the light"
+    if not dscene.has_aniso:
+        skipped["aniso_table"] = "every material is isotropic"
+    if dscene.data.dome >= 0:
+        skipped["dome_lighting"] = "LTC integrates polygonal lights; the dome is seen by the camera but lights nothing"
+    if not scene.curves:
+        skipped["hair"] = "no curves in the scene"
+    stats = {"seconds": seconds, "camera_rays": w * h * k * k, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
+             "aniso_kernel": dscene.has_aniso, **ltc.stats, **shd.stats, **c, "stages": stages, "skipped": skipped,
+             "_counts": counts}
+    return img, stats
