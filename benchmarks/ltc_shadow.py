@@ -33,7 +33,7 @@ from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 from warp_ltc.emitters import emission_along_ray
 
 from .common import median_time, provenance, save
-from .metrics import all_errors
+from .metrics import all_errors, bias, mse, rel_mse
 
 DOWN = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # local -Z -> world -Y
 
@@ -41,7 +41,7 @@ DOWN = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # local -Z -> world -Y
 @wp.kernel(enable_backward=False)
 def edge_kernel(scene: SceneData, cam: CameraData, mesh_of: wp.array[int], width: int, height: int, k: int,
                 edge: wp.array[int]):
-    """1 where a k x k grid of rays in the pixel sees more than one mesh (or mesh and light)."""
+    """1 where a k x k grid of rays in the pixel sees more than one facet (or a facet and a light)."""
     pix = wp.tid()
     first = int(-3)
     for s in range(k * k):
@@ -61,7 +61,13 @@ def edge_kernel(scene: SceneData, cam: CameraData, mesh_of: wp.array[int], width
 def interior_mask(s, w, h, k=8) -> np.ndarray:
     """(H, W) True away from geometric edges (dilated by a pixel): there a stratified pixel
     grid and the PT's box filter differ by the grid's aliasing, which is no shading error."""
-    mesh_of = np.repeat(np.arange(len(s.scene.meshes)), [len(m.triangles) for m in s.scene.meshes]).astype(np.int32)
+    facets = []  # per triangle: its plane (rounded), so that a box's faces count as different surfaces
+    for i, m in enumerate(s.scene.meshes):
+        p = m.points.astype(np.float64)[m.triangles]
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        facets.append(np.column_stack([np.full(len(n), i), np.round(n, 3), np.round(np.sum(n * p[:, 0], 1), 3)]))
+    mesh_of = np.unique(np.concatenate(facets), axis=0, return_inverse=True)[1].ravel().astype(np.int32)
     edge = wp.zeros(w * h, dtype=int, device=s.dscene.device)
     wp.launch(edge_kernel, w * h, device=s.dscene.device, inputs=[
         s.dscene.data, camera_data(s.scene.camera, w, h), wp.array(mesh_of, dtype=int, device=s.dscene.device), w, h, k,
@@ -146,7 +152,7 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
     e_ltc, e_pt = all_errors(img, ref), all_errors(pt, ref)
     for e, x in ((e_ltc, img), (e_pt, pt)):
         e["mse_corrected"] = e["mse"] - noise
-        e["interior"] = all_errors(x[inner], ref[inner])
+        e["interior"] = {"mse": mse(x[inner], ref[inner]), "relmse": rel_mse(x[inner], ref[inner]), "bias": bias(x[inner], ref[inner])}
         e["interior"]["mse_corrected"] = e["interior"]["mse"] - noise_in
     c = shadow.summarise(counts)
     return {"scene": name, "resolution": [w, h], "ltc_grid": k, "ltc_shadow_seconds": t_ltc, "pt_spp": spp,

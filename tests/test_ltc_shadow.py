@@ -219,3 +219,14 @@ def test_08_cli_visibility_flag_and_json(tmp_path, capsys):
     assert {"occluders", "compile", "shade_visibility"} <= set(report["stages"])
     assert main([data_path("shadow_box.usda"), "-o", str(out), "--method", "ltc-shadow", "--device", "cpu",
                  "--visibility", "rays:x"]) != 0
+
+
+def test_09_mesh_light_shadowed_by_a_box():
+    """A convex mesh light (silhouette as the light polygon), never shadowed by itself."""
+    scene = usd_scenes.load(data_path("mesh_light.usda"))
+    scene.meshes.append(box_mesh("/occ", (-0.3, 0.2, -0.3), (0.2, 0.4, 0.2), material=0))
+    img, stats = render(scene, "ltc-shadow", LTC_SPP // 4)
+    ref, pstats = render(scene, "pt", PT_SPP)
+    mask = unblocked_floor(scene, [(m.points.min(0), m.points.max(0)) for m in scene.meshes[1:]])
+    assert stats["occluder_sets"] == 2 and stats["fallback"] == 0 and stats["analytic"] > 0
+    assert_within(img, ref, pstats["_variance_of_mean"], mask)

@@ -5,10 +5,19 @@ always passes --max-depth (default 8, tuned for the mesh PT), so only a larger v
 raises it. `opts.extra["hair_max_depth"]` sets the depth exactly (any value >= 1, e.g. for
 shallow tests). Other `opts.extra` keys: "rr_start" (default 8), "split_aspect" (segment
 splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default 1).
+
+hair-neural and hair-nrc (torch, imported only when they run) take opts.beta and these
+`opts.extra` keys: "batch" (training records per step, default 16384), "train_fraction"
+(default 0.016), "warmup_records" (paths aimed at points on the curves before the first frame,
+default 4 batches; 0 skips the warm-up), "warmup_steps" (default 16), "lr", "backend"
+("warp" or "torch" hash grid), "profile" (default True: per-stage times, one sync per stage),
+"train_vertices" (hair-nrc, default 4). With beta >= the path depth E is identically 0, so
+both run hair-pt itself (same seed, same image) and say so in stats["reduces_to"].
 """
 
 from __future__ import annotations
 
+import importlib.util
 import time
 
 import warp as wp
@@ -46,3 +55,86 @@ def render_hair_pt_method(scene, dscene, opts: RenderOptions):
     stages["path_trace"] = stats["seconds"]
     stats.update(stages=stages, skipped=skipped, segments=hair.segments, strands=hair.strands)
     return img, stats
+
+
+NO_TORCH = "" if importlib.util.find_spec("torch") else "not available: it needs torch (pip install torch)"
+
+
+def _learned(scene, dscene, opts: RenderOptions, mode: int):
+    """hair-neural (mode 0) and hair-nrc (mode 1): shared setup, warm-up, then their loop."""
+    import torch
+
+    from . import neural_trace as nt
+    from . import pathtrace
+    from .hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
+    from .trainer import OnlineTrainer
+
+    depth = hair_depth(opts)
+    if opts.beta >= depth:
+        img, stats = render_hair_pt_method(scene, dscene, opts)
+        stats["reduces_to"] = f"hair-pt (beta {opts.beta} >= depth {depth}: E = 0, no network)"
+        return img, stats
+    if not scene.curves:
+        raise ValueError(f"{scene.source}: hair-neural / hair-nrc need curves; the scene has none (use pt)")
+    ex = opts.extra
+    stages = {}
+    t0 = time.perf_counter()
+    hair = upload_hair(scene, dscene.device, ex.get("split_aspect", DEFAULT_SPLIT_ASPECT))
+    wp.synchronize_device(dscene.device)
+    stages["curve_bvh"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    wp.load_module(pathtrace, device=dscene.device)
+    wp.load_module(nt, device=dscene.device)
+    stages["compile"] = time.perf_counter() - t0
+    w, h = image_size(scene, opts)
+    tracer = nt.HairTracer(dscene, hair, scene.camera, w, h, opts.spp, depth,
+                           int(ex.get("rr_start", pathtrace.RR_START)), mode)
+    kw = {k: ex[k] for k in ("lr", "backend") if k in ex}
+    trainer = OnlineTrainer(nt.curve_bounds(hair, scene if mode == 1 else None), dscene.device, seed=opts.seed,
+                            batch=int(ex.get("batch", 16384)), **kw)
+    t0 = time.perf_counter()
+    n_warm = int(ex.get("warmup_records", 4 * trainer.batch))
+    warm_losses = []
+    if n_warm > 0:
+        rec = nt.warmup_records(tracer, n_warm, opts.beta if mode == 0 else 0, opts.seed)
+        feats, targets = nt.compact(rec)
+        if len(feats):
+            warm_losses = trainer.warmup((feats, targets), int(ex.get("warmup_steps", 16))).cpu().tolist()
+    wp.synchronize_device(dscene.device)
+    stages["warmup"] = time.perf_counter() - t0
+    frac = float(ex.get("train_fraction", 0.016))
+    prof = bool(ex.get("profile", True))
+    if mode == 0:
+        from .online import render_hair_neural
+
+        img, st = render_hair_neural(tracer, trainer, w, h, opts.spp, opts.beta, seed=opts.seed,
+                                     train_fraction=frac, profile=prof)
+    else:
+        from .nrc import TRAIN_VERTICES, render_hair_nrc
+
+        img, st = render_hair_nrc(tracer, trainer, opts.spp, opts.beta, seed=opts.seed, train_fraction=frac,
+                                  train_vertices=int(ex.get("train_vertices", TRAIN_VERTICES)), profile=prof)
+    st["warmup_losses"] = warm_losses
+    st["warmup_records"] = n_warm
+    stages["frames"] = st["seconds"]
+    if "stage_seconds" in st:
+        s = st["stage_seconds"]
+        total = max(sum(s.values()), 1e-12)
+        stages.update(path_trace=s["trace"] + s["train_trace"], training=s["train"], inference=s["infer"])
+        st["stage_shares"] = {"path_tracing": (s["trace"] + s["train_trace"]) / total, "training": s["train"] / total,
+                              "inference": s["infer"] / total, "accumulate": s["accumulate"] / total}
+    st.update(stages=stages, skipped={}, segments=hair.segments, strands=hair.strands, max_depth=depth,
+              paths_traced=tracer.rays_launched, torch_threads=torch.get_num_threads())
+    return img, st
+
+
+@register("hair-neural", "hair path tracing to depth beta plus an online-trained MLP for E at the primary hit "
+          "(KT et al. 2023)", missing=NO_TORCH)
+def render_hair_neural_method(scene, dscene, opts: RenderOptions):
+    return _learned(scene, dscene, opts, 0)
+
+
+@register("hair-nrc", "baseline: neural radiance cache queried where a beta-truncated hair path ends",
+          missing=NO_TORCH)
+def render_hair_nrc_method(scene, dscene, opts: RenderOptions):
+    return _learned(scene, dscene, opts, 1)

@@ -49,6 +49,7 @@ class PathParams:
     max_depth: int
     beta: int  # contributions of depth <= beta go to L', the rest to E
     rr_start: int  # first vertex index at which Russian roulette may end the path
+    record: int  # bounce whose hit fills PathResult.x1/w1/t1/thr1/kind1 (0: the primary hit)
 
 
 @wp.struct
@@ -59,6 +60,15 @@ class PathResult:
     rays: int  # closest-hit + shadow queries
     first: int  # HIT_MISS, HIT_MESH or HIT_HAIR for the camera ray
     rr_killed: int  # 1 when Russian roulette ended the path
+    # The hit found at bounce prm.record (bounce 0: the camera ray's hit x1), for the learned
+    # methods: hair-neural queries sigma(x1, w1, t1); NRC (record = beta) queries its cache there
+    # and weights it by thr1. On a fibre x1 is the axis point and t1 the unit tangent; on a mesh
+    # x1 is the surface point and t1 the shading normal. Untouched (zeros) when not reached.
+    x1: wp.vec3
+    w1: wp.vec3  # -d: towards the previous vertex (the camera at bounce 0)
+    t1: wp.vec3
+    thr1: wp.vec3  # path throughput arriving at that hit (1 at bounce 0)
+    kind1: int  # HIT_MISS, HIT_MESH or HIT_HAIR (HIT_MISS also when the path ended earlier)
 
 
 @wp.func
@@ -140,6 +150,13 @@ def trace_path(scene: SceneData, hair: HairData, prm: PathParams, o_in: wp.vec3,
             t_hit = ch.t
         if bounce == 0:
             r.first = kind
+        if bounce == prm.record:
+            r.kind1 = kind
+            r.w1 = -d
+            r.thr1 = thr
+            if kind == HIT_HAIR:
+                r.x1 = ch.axis
+                r.t1 = ch.tangent
         r = add_at_depth(r, wp.cw_mul(thr, emission_along_ray(scene, o, d, t_hit, pdf_prev, use_mis)), bounce, prm.beta)
         if kind == HIT_MISS:
             if scene.dome >= 0:
@@ -150,6 +167,9 @@ def trace_path(scene: SceneData, hair: HairData, prm: PathParams, o_in: wp.vec3,
             break
         if kind == HIT_MESH:
             hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
+            if bounce == prm.record:
+                r.x1 = hit.p
+                r.t1 = hit.ns
             li = scene.tri_light[q.face]
             if li >= 0 and (hit.front == 1 or scene.lights[li].two_sided != 0):
                 w = float(1.0)

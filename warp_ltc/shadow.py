@@ -343,7 +343,11 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     if not dscene.has_aniso:
         skipped["aniso_table"] = "every material is isotropic"
     if dscene.data.dome >= 0:
+        import warnings
+
         skipped["dome_lighting"] = "LTC integrates polygonal lights; the dome is seen by the camera but lights nothing"
+        warnings.warn(f"{scene.source}: --method ltc-shadow does not light surfaces with the DomeLight; use pt",
+                      stacklevel=2)
     if not scene.curves:
         skipped["hair"] = "no curves in the scene"
     stats = {"seconds": seconds, "camera_rays": w * h * k * k, "visibility": "analytic" if rays == 0 else f"rays:{rays}",

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from .fit.grid import ALPHA_MIN, ANISO_N, ISO_N
+from .fit.grid import ALPHA_MIN, ANISO_N, COS_MIN, ISO_N
 
 DATA = Path(__file__).resolve().parent / "data"
 
@@ -60,8 +60,22 @@ def _roughness(alpha: float) -> float:
 
 
 @wp.func
-def _t_of(cos_theta: float) -> float:
-    return wp.sqrt(1.0 - _unit(cos_theta))
+def _first_node(v: float, v0: float, u1: float) -> float:
+    """Table coordinate of v on an axis whose first node was fitted at the clamp value v0
+    rather than 0: linear from v0 to the second node u1, so every node maps onto itself."""
+    if v0 < u1 and v < u1:
+        return wp.max(v - v0, 0.0) / (u1 - v0) * u1
+    return v
+
+
+@wp.func
+def _t_of(cos_theta: float, n: int) -> float:
+    """sqrt(1 - cos) as a coordinate; the last row was fitted at COS_MIN, so stretch onto it."""
+    t = wp.sqrt(1.0 - wp.max(_unit(cos_theta), COS_MIN))
+    last = float(n - 2) / float(n - 1)
+    if t > last:
+        return last + (t - last) / (wp.sqrt(1.0 - COS_MIN) - last) * (1.0 - last)
+    return t
 
 
 @wp.func
@@ -81,8 +95,9 @@ def _safe_dir(wo: wp.vec3) -> wp.vec3:
 @wp.func
 def ltc_iso_view(tab: IsoTable, cos_theta: float, alpha: float) -> LtcLobe:
     """Bilinear iso lookup; minv is in the view frame (view in the xz-plane towards +x)."""
-    t, ft = _cell(_t_of(cos_theta), tab.minv.shape[0])
-    r, fr = _cell(_roughness(alpha), tab.minv.shape[1])
+    n = tab.minv.shape[0]
+    t, ft = _cell(_t_of(cos_theta, n), n)
+    r, fr = _cell(_first_node(_roughness(alpha), wp.sqrt(ALPHA_MIN), 1.0 / float(n - 1)), n)
     m = wp.lerp(wp.lerp(tab.minv[t, r], tab.minv[t, r + 1], fr),
                 wp.lerp(tab.minv[t + 1, r], tab.minv[t + 1, r + 1], fr), ft)
     a = wp.lerp(wp.lerp(tab.amp[t, r], tab.amp[t, r + 1], fr),
@@ -172,7 +187,11 @@ def ltc_aniso_lookup(tab: AnisoTable, wo: wp.vec3, alpha_x: float, alpha_y: floa
         s = wp.mat33(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0) * s
     wc = s * w
     u_phi = wp.atan2(wc[1], wc[0]) / (0.5 * wp.pi)
-    out = ltc_aniso_canonical(tab, wp.sqrt(ax), wp.sqrt(ay / ax), _t_of(wc[2]), u_phi)
+    n = tab.minv.shape[0]
+    u1 = 1.0 / float(n - 1)
+    rx = _first_node(wp.sqrt(ax), wp.sqrt(ALPHA_MIN), u1)
+    lam = _first_node(wp.sqrt(ay / ax), wp.min(wp.sqrt(ALPHA_MIN / ax), 1.0), u1)
+    out = ltc_aniso_canonical(tab, rx, lam, _t_of(wc[2], n), u_phi)
     out.minv = wp.transpose(s) * out.minv * s
     return out
 

@@ -1,0 +1,103 @@
+"""Neural-Radiance-Caching-style baseline for hair (`--method hair-nrc`), the comparison of
+KT et al. 2023: the same encoding and MLP as hair-neural, but used as a radiance cache
+queried at the END of a short path and trained on radiance at EVERY path vertex.
+
+Estimator, with the depth convention of pathtrace.py: a path cut at beta gives L' (depth
+<= beta) and ends on the vertex x_{beta+1} reached by its last ray, with throughput thr.
+The cache c(x, w, t) predicts the radiance the scene scatters from x towards w (depth >=
+that vertex's, divided by the throughput arriving there), so
+    pixel = L' + thr * c(x_{beta+1}, -d, t)
+and thr * c plays the part of E. hair-neural instead asks for E itself at the primary hit
+x1. Both are biased only by the network's error, and both reduce to hair-pt at beta >= depth.
+On a fibre t is the tangent; on a mesh the cache gets the shading normal in that slot.
+
+Training (each iteration, like hair-neural's loop): a fresh stratified pixel subset traces
+full paths; vertex j of a path (bounce j) gives the record (x, w, t) -> E_j / thr_j, where
+E_j is the path's contributions of depth > j. We take the first `train_vertices` vertices of
+each path (default 4), tracing the same path once per vertex (same RNG, so the same path,
+split at a different depth): simple, and the cost is visible in the "train_trace" stage.
+The pixel count is cut so that pixels * vertices fits one training batch.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+import warp as wp
+
+from .neural_trace import HairTracer
+from .online import TRAIN_FRACTION, TRAIN_SEED_SALT, training_count, training_pixels_kernel
+from .trainer import OnlineTrainer, vec3_view
+
+TRAIN_VERTICES = 4
+
+
+def render_hair_nrc(tracer: HairTracer, trainer: OnlineTrainer, spp: int, beta: int, seed: int = 0,
+                    train_fraction: float = TRAIN_FRACTION, train_vertices: int = TRAIN_VERTICES,
+                    profile: bool = False) -> tuple[np.ndarray, dict]:
+    """tracer must be built with mode=1 (MODE_NRC). Returns the (H, W, 3) mean and stats with
+    the keys of render_hair_neural ("_sigma" is thr * cache)."""
+    wdev = wp.get_device(tracer.device)
+    if wdev.is_cuda:  # Warp's launches on torch's stream: ordered with the torch ops, no syncs
+        with wp.ScopedStream(wp.stream_from_torch(trainer.device)):
+            return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile)
+    return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile)
+
+
+def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile):
+    n = tracer.width * tracer.height
+    m = training_count(n, max(1, trainer.batch // k), train_fraction)
+    pixels = wp.empty(m, dtype=wp.int32, device=wdev)
+    cache = wp.zeros(n, dtype=wp.vec3, device=wdev)
+    acc = torch.zeros(n, 3, dtype=torch.float64, device=trainer.device)
+    acc_lp, acc_sig = torch.zeros_like(acc), torch.zeros_like(acc)
+    rejected = torch.zeros((), dtype=torch.int64, device=trainer.device)
+    stages = {"trace": 0.0, "train_trace": 0.0, "train": 0.0, "infer": 0.0, "accumulate": 0.0}
+    clock = [time.perf_counter()]
+
+    def lap(name: str) -> None:
+        if profile:
+            wp.synchronize_device(wdev)
+            now = time.perf_counter()
+            stages[name] += now - clock[0]
+            clock[0] = now
+
+    cut = tracer.params(min(beta, tracer.max_depth), beta, beta)  # record the vertex the short path ends on
+    full = tracer.params(tracer.max_depth, 0, -1)  # record = beta = j for copy j (trace_records_kernel)
+    train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
+    losses = []
+    t0 = time.perf_counter()
+    for i in range(spp):
+        tb = tracer.launch(cut, None, seed, i)
+        lap("trace")
+        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pixels])
+        tr = tracer.launch(full, pixels, train_seed, i, copies=k)
+        lap("train_trace")
+        losses.append(trainer.step(tr.features(), tr.residual, tr.mask))
+        lap("train")
+        trainer.infer(tb.features(), cache, tb.mask)
+        lap("infer")
+        lp = vec3_view(tb.radiance)
+        sg = vec3_view(tb.weight) * vec3_view(cache)
+        ok = torch.isfinite(lp).all(1, keepdim=True) & torch.isfinite(sg).all(1, keepdim=True)
+        rejected += (~ok).sum()
+        lp, sg = (torch.where(ok, x, torch.zeros_like(x)) for x in (lp, sg))
+        acc_lp += lp
+        acc_sig += sg
+        acc += lp + sg
+        lap("accumulate")
+    wp.synchronize_device(wdev)
+    seconds = time.perf_counter() - t0
+    shape = (tracer.height, tracer.width, 3)
+    mean = lambda a: (a / spp).reshape(shape).float().cpu().numpy()  # noqa: E731
+    stats = {
+        "seconds": seconds, "spp": spp, "beta": int(beta), "train_records": m * k, "train_pixels": m,
+        "train_vertices": k, "losses": torch.stack(losses).cpu().tolist() if losses else [],
+        "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),
+        "encoding_backend": trainer.backend, "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
+    }
+    if profile:
+        stats["stage_seconds"] = stages
+    return mean(acc), stats
