@@ -29,11 +29,41 @@ MIN_SHARE = 1e-3
 
 
 # ---- published tables, for comparison only ----------------------------------------------
-def heitz_table() -> tables.IsoTable:
+class HeitzTable:
     """Heitz's ltc_1 (a, b, c, d) is Minv = [[a, 0, c], [0, 1, 0], [b, 0, d]] in our row-major
-    order (the transpose of the shader's reading; checked by check_conventions)."""
-    d = np.load(REF / "heitz2016_ggx_ltc.npz")
-    return tables.iso_table(d["ltc_1"][..., [0, 2, 1, 3]], d["ltc_2"][..., 0], d["ltc_2"][..., 1])
+    order (the transpose of the README's reading: lobe L1 0.066 vs 1.34 at 64 random points).
+    Looked up as his shader does: bilinear at (sqrt(1 - cos), roughness) * 63, then turned to
+    the view azimuth like ltc_iso_lookup."""
+
+    def __init__(self):
+        d = np.load(REF / "heitz2016_ggx_ltc.npz")
+        self.coef = d["ltc_1"][..., [0, 2, 1, 3]].astype(np.float64)
+        self.amp = d["ltc_2"][..., :2].astype(np.float64)
+
+    def lookup(self, wo: np.ndarray, alpha: np.ndarray):
+        u = np.stack([np.sqrt(1 - np.clip(wo[:, 2], 0, 1)), np.sqrt(alpha)], -1) * 63
+        i0 = np.minimum(u.astype(int), 62)
+        f = u - i0
+        coef, amp = 0.0, 0.0
+        for c in np.ndindex(2, 2):
+            w = np.prod(np.where(np.array(c), f, 1 - f), -1)[:, None]
+            coef = coef + w * self.coef[i0[:, 0] + c[0], i0[:, 1] + c[1]]
+            amp = amp + w * self.amp[i0[:, 0] + c[0], i0[:, 1] + c[1]]
+        m = np.zeros((len(wo), 3, 3))
+        m[:, [0, 0, 2, 2], [0, 2, 0, 2]] = coef
+        m[:, 1, 1] = 1.0
+        phi = np.arctan2(wo[:, 1], wo[:, 0])
+        r = np.zeros_like(m)
+        r[:, 0, 0], r[:, 0, 1], r[:, 1, 0], r[:, 1, 1], r[:, 2, 2] = (np.cos(phi), -np.sin(phi),
+                                                                      np.sin(phi), np.cos(phi), 1)
+        return r @ m @ np.swapaxes(r, 1, 2), amp[:, 0], amp[:, 1]
+
+
+def lookup_iso(tab, wo, alpha):
+    """Ours through the Warp lookup, Heitz's through HeitzTable."""
+    if isinstance(tab, HeitzTable):
+        return tab.lookup(wo, alpha)
+    return tables.lookup_iso(tab, wo, alpha)
 
 
 def kt_minv(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
@@ -202,7 +232,7 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dic
         cands["kt2022"] = (kt_minv(wo, ax, ay), None)
     else:
         for name, tab in iso_tabs.items():
-            m, mag, _ = tables.lookup_iso(tab, wo, ax)
+            m, mag, _ = lookup_iso(tab, wo, ax)
             cands[name] = (m, mag)
     for name, (m, mag) in cands.items():
         e = ltc_energy(m.astype(np.float64), poly)
@@ -239,7 +269,7 @@ def iso_lobe_maps(tabs: dict) -> dict:
         wo, alpha = grid.view_dir(grid.cos_from_t(t.ravel())), np.maximum(r.ravel() ** 2, grid.ALPHA_MIN)
         mag = lobe_mag(wo, alpha, alpha)
         for name, tab in tabs.items():
-            m = tables.lookup_iso(tab, wo, alpha)[0].astype(np.float64)
+            m = lookup_iso(tab, wo, alpha)[0].astype(np.float64)
             out[(name, where)] = lobe_l1_chunked(m, wo, alpha, alpha, mag).reshape(t.shape)
     return out
 
@@ -328,7 +358,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "plots")
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
-    iso_tabs = {"ours": tables.load_iso_table(), "heitz2016": heitz_table()}
+    iso_tabs = {"ours": tables.load_iso_table(), "heitz2016": HeitzTable()}
     aniso_tab = None if args.skip_aniso else tables.load_aniso_table()
     report = {"date": time.strftime("%Y-%m-%d %H:%M")}
     t0 = time.perf_counter()

@@ -173,3 +173,18 @@ def test_09_aniso_magnitude_matches_float64(aniso):
     mag64, fres64 = gt.magnitude(wo[idx], ax[idx], ay[idx], n=1 << 17)
     np.testing.assert_allclose(mag, mag64, rtol=5e-3, atol=1e-4)
     np.testing.assert_allclose(fres, fres64, atol=2e-3)
+
+
+@needs_aniso
+def test_10_aniso_refit_matches_shipped(aniso):
+    # As test_01 for three interior 4D cells: SW fit with 400 instead of 576 samples, then the
+    # polish with 576 instead of 1024; closer to the shipped LTC than half its L1 to GGX.
+    from warp_ltc.fit.anisotropic import fit_cells, polish
+
+    idx = tuple(np.array([[4, 4, 3, 3], [6, 5, 2, 5], [3, 6, 4, 2]]).T)
+    wo, ax, ay = (a[idx] for a in grid.aniso_grid())
+    m, _ = fit_cells(wo, ax, ay, samples=400, progress=False)
+    m, _, _ = polish(wo, ax, ay, m, side=24, progress=False)
+    shipped = tables.read_table("aniso")["minv"][idx].astype(np.float64)
+    fit_error = gt.lobe_l1(shipped, wo, ax, ay)
+    assert (ltc_l1(m, shipped) < 0.5 * fit_error).all()

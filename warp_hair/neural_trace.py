@@ -185,6 +185,7 @@ def warmup_records(tracer: HairTracer, count: int, beta: int, seed: int = 0) -> 
         tracer.dscene.data, tracer.hair.data, tracer.cam, tracer.params(tracer.max_depth, beta, 0), pts,
         (seed ^ WARMUP_SALT) & 0x7FFFFFFF, tracer.mode,
     ], outputs=out.outputs())
+    wp.synchronize_device(tracer.device)  # torch reads these next, on its own stream (setup, once)
     return out
 
 

@@ -1,0 +1,192 @@
+"""hair-neural against hair-pt and the NRC baseline: time against error on the bundled hair
+scenes (hair_small: straight, hair_curly), relMSE / MSE / bias against a converged hair-pt
+reference cached in benchmarks/cache (a .npy keyed by scene bytes, hair-pt code and
+settings, as benchmarks/references.py keys the PT references).
+
+  curves     time (warm-up + frames; compile, BVH and upload excluded) and errors per spp for
+             hair-pt, hair-neural at beta = 1, 5, 13 and hair-nrc at beta = 1
+  speedup    hair-neural's equal-error speed-up over hair-pt (hair-pt time to reach the same
+             relMSE, log-log interpolated, slope -1 outside the measured range)
+  bias       relMSE floor of each learned method at its largest spp against hair-pt's noise
+             at 1024 spp (relMSE of the curve extrapolated with slope -1)
+  breakdown  path tracing / training / inference shares of frame time (one profiled run)
+
+Needs torch (CUDA build on a GPU), numpy and warp only: no tqdm, Pillow or OpenEXR.
+
+    python -m benchmarks.hair_neural --device cuda:0
+    python -m benchmarks.hair_neural --device cpu --resolution 24 24 --ref-spp 256 --pt-spp 4 16 64 \\
+        --neural-spp 8 32 --reps 1 --batch 1024 --warmup-records 4096 --train-fraction 0.25
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import warp as wp
+
+import usd_scenes
+from usd_scenes.render import RenderOptions, render_with_stats
+
+from .common import median_time, provenance, save
+from .metrics import bias, mse, rel_mse
+from .references import CACHE, scene_digest
+from .report import pt_time_for
+
+ROOT = Path(__file__).resolve().parent.parent
+HAIR_PT_CODE = ["usd_scenes", "warp_ltc", *(f"warp_hair/{m}.py" for m in
+                ("bsdf", "curves", "pathtrace", "hair_device", "lobes", "tessellate", "methods"))]
+
+
+def code_version() -> str:
+    h = hashlib.sha256()
+    for item in HAIR_PT_CODE:
+        p = ROOT / item
+        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+            h.update(f.relative_to(ROOT).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def reference(path: str, scene, resolution, spp: int, device: str, seed: int = 12345) -> tuple[np.ndarray, dict]:
+    settings = {"method": "hair-pt", "resolution": list(resolution), "spp": spp, "seed": seed}
+    key = hashlib.sha256(json.dumps([scene_digest(path), code_version(), settings], sort_keys=True).encode()).hexdigest()[:20]
+    npy, meta = CACHE / f"{Path(path).stem}-hairpt-{key}.npy", CACHE / f"{Path(path).stem}-hairpt-{key}.json"
+    if npy.exists() and meta.exists():
+        return np.load(npy), json.loads(meta.read_text())
+    img, st = render_with_stats(scene, "hair-pt", RenderOptions(spp=spp, seed=seed, device=device,
+                                                                resolution=tuple(resolution), beta=100))
+    CACHE.mkdir(exist_ok=True)
+    np.save(npy, img)
+    info = {"key": key, "scene": path, "settings": settings, "device": st["device"],
+            "seconds": st["stages"]["path_trace"], "code_version": code_version()}
+    meta.write_text(json.dumps(info, indent=2))
+    return img, info
+
+
+def run(scene, method: str, spp: int, beta: int, device: str, res, extra: dict, reps: int, ref: np.ndarray) -> dict:
+    """Median time of `reps` renders (same seed) and the errors of the last image."""
+    out = {}
+
+    def once():
+        img, st = render_with_stats(scene, method, RenderOptions(spp=spp, seed=0, device=device, resolution=tuple(res),
+                                                                 beta=beta, extra={**extra, "profile": False}))
+        out.update(img=img, st=st)
+        if method == "hair-pt":
+            return st["stages"]["path_trace"]
+        return st["stages"]["warmup"] + st["stages"]["frames"]
+
+    med, times = median_time(once, reps)
+    img, st = out["img"], out["st"]
+    row = {"method": method, "beta": beta, "spp": spp, "seconds": med, "times": times,
+           "relmse": rel_mse(img, ref), "mse": mse(img, ref), "bias": bias(img, ref)}
+    if method != "hair-pt":
+        row.update(warmup_seconds=st["stages"]["warmup"], nonfinite_targets=st["nonfinite_targets"],
+                   train_records=st["train_records"], final_loss=st["losses"][-1] if st["losses"] else None)
+    return row
+
+
+def speedups(rows: list) -> list:
+    pt = [{**r, "method": "pt"} for r in rows if r["method"] == "hair-pt"]
+    out = []
+    for r in rows:
+        if r["method"] == "hair-pt":
+            continue
+        t_pt = pt_time_for(pt, max(r["relmse"], 1e-30))
+        out.append({"method": r["method"], "beta": r["beta"], "spp": r["spp"], "seconds": r["seconds"],
+                    "relmse": r["relmse"], "hair_pt_seconds_equal_error": t_pt, "speedup": t_pt / r["seconds"]})
+    return out
+
+
+def plot(name: str, rows: list, device: str) -> Path | None:
+    """Time-vs-relMSE curves per method (log-log); skipped where matplotlib is missing."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for key in sorted({(r["method"], r["beta"]) for r in rows}):
+        pts = sorted((r["seconds"], r["relmse"]) for r in rows if (r["method"], r["beta"]) == key)
+        label = key[0] if key[0] == "hair-pt" else f"{key[0]} beta={key[1]}"
+        ax.loglog(*zip(*pts), "o-", label=label)
+    ax.set(xlabel="time (s)", ylabel="relMSE vs converged hair-pt", title=f"{name} ({device})")
+    ax.legend(fontsize=8)
+    out = Path(__file__).parent / "plots" / f"hair_neural_{name}_{device.replace(':', '')}.png"
+    out.parent.mkdir(exist_ok=True)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--device", default=None)
+    ap.add_argument("--scenes", nargs="+", default=["hair_small", "hair_curly"])
+    ap.add_argument("--resolution", type=int, nargs=2, default=(512, 512))
+    ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--pt-spp", type=int, nargs="+", default=[4, 16, 64, 256])
+    ap.add_argument("--neural-spp", type=int, nargs="+", default=[4, 16, 64])
+    ap.add_argument("--betas", type=int, nargs="+", default=[1, 5, 13])
+    ap.add_argument("--nrc-betas", type=int, nargs="+", default=[1])
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--batch", type=int, default=16384)
+    ap.add_argument("--warmup-records", type=int, default=None, help="default: 4 batches")
+    ap.add_argument("--train-fraction", type=float, default=0.016)
+    args = ap.parse_args()
+    device = str(wp.get_device(args.device))
+    res = args.resolution
+    extra = {"batch": args.batch, "train_fraction": args.train_fraction}
+    if args.warmup_records is not None:
+        extra["warmup_records"] = args.warmup_records
+    rec = {**provenance(device), "resolution": list(res), "ref_spp": args.ref_spp, "extra": extra, "scenes": {}}
+    try:
+        import torch
+
+        rec["torch"] = torch.__version__
+    except ImportError:
+        raise SystemExit("hair_neural benchmark: needs torch")
+    data = usd_scenes.default_scene_path().rsplit("/", 1)[0]
+    for name in args.scenes:
+        path = f"{data}/{name}.usda"
+        scene = usd_scenes.load(path)
+        ref, info = reference(path, scene, res, args.ref_spp, device)
+        print(f"{name}: reference {args.ref_spp} spp ({info['seconds']:.1f} s when rendered)", flush=True)
+        for m in ("hair-pt", "hair-neural", "hair-nrc"):  # compile outside every timing
+            render_with_stats(scene, m, RenderOptions(spp=1, device=device, resolution=(8, 8), beta=1, extra={**extra, "warmup_records": 64}))
+        rows = [run(scene, "hair-pt", s, 100, device, res, extra, args.reps, ref) for s in args.pt_spp]
+        for beta in args.betas:
+            rows += [run(scene, "hair-neural", s, beta, device, res, extra, args.reps, ref) for s in args.neural_spp]
+        for beta in args.nrc_betas:
+            rows += [run(scene, "hair-nrc", s, beta, device, res, extra, args.reps, ref) for s in args.neural_spp]
+        for r in rows:
+            print(f"  {r['method']:11s} beta {r['beta']:3d} spp {r['spp']:5d}: {r['seconds'] * 1e3:9.1f} ms  "
+                  f"relMSE {r['relmse']:.3e}  bias {r['bias']:.2e}", flush=True)
+        pt = [r for r in rows if r["method"] == "hair-pt"]
+        floor_1024 = min(r["relmse"] * r["spp"] for r in pt) / 1024.0  # hair-pt noise at 1024 spp (slope -1)
+        sp = speedups(rows)
+        best = max((s for s in sp if s["method"] == "hair-neural" and s["beta"] <= 5), key=lambda s: s["speedup"], default=None)
+        breakdown = {}
+        for m, beta in [("hair-neural", b) for b in args.betas] + [("hair-nrc", b) for b in args.nrc_betas]:
+            _, st = render_with_stats(scene, m, RenderOptions(spp=args.neural_spp[-1], device=device, resolution=tuple(res),
+                                                              beta=beta, extra={**extra, "profile": True}))
+            breakdown[f"{m}@{beta}"] = {"stage_shares": st.get("stage_shares"), "stage_seconds": st.get("stage_seconds"),
+                                        "warmup_seconds": st["stages"]["warmup"]}
+        png = plot(name, rows, device)
+        rec["scenes"][name] = {"plot": str(png) if png else None, "reference": info, "rows": rows, "speedups": sp, "best_speedup_beta_le_5": best,
+                               "hair_pt_relmse_at_1024spp": floor_1024, "breakdown": breakdown}
+        if best:
+            print(f"  best equal-error speed-up at beta <= 5: {best['speedup']:.2f}x (beta {best['beta']}, "
+                  f"{best['spp']} spp); hair-pt relMSE at 1024 spp ~ {floor_1024:.2e}", flush=True)
+        for k, b in breakdown.items():
+            print(f"  {k}: {b['stage_shares']}", flush=True)
+    print("wrote", save(f"hair_neural_{device.replace(':', '')}", rec))
+
+
+if __name__ == "__main__":
+    main()
