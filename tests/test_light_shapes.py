@@ -87,7 +87,9 @@ def test_01_rect_is_its_polygon_and_one_sided():
     one, two = shape_ff(RECT, c, ex, ey), shape_ff(RECT, c, ex, ey, two_sided=1)
     assert np.max(np.abs(two - ref) / np.maximum(ref, 1e-2)) <= 1e-5
     assert np.all(one[~front] == 0.0) and np.array_equal(one[front], two[front])
-    assert np.all(two >= 0.0) and np.sum(two[~front] > 1e-3) > 1000
+    # Positive winding means FF >= 0 up to float32 rounding, the 1e-7 absolute error allowed
+    # above (a sliver just above the horizon gave -2e-12); the shading kernel clamps at 0.
+    assert np.all(two >= -1e-7) and np.sum(two[~front] > 1e-3) > 1000
 
 
 def test_02_disk_error_within_annulus_bound():

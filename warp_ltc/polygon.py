@@ -112,6 +112,12 @@ def horizon_point(a: wp.vec3, b: wp.vec3) -> wp.vec3:
     wa, wb = wp.float64(wp.abs(b[2])), wp.float64(wp.abs(a[2]))
     hx = wa * wp.float64(a[0]) + wb * wp.float64(b[0])
     hy = wa * wp.float64(a[1]) + wb * wp.float64(b[1])
+    # The weights are products of coordinates, so h can be tiny (a polygon grazing the
+    # horizon): rescale it to unit size while still in float64.
+    m = wp.max(wp.abs(hx), wp.abs(hy))
+    if m > wp.float64(0.0):
+        hx = hx / m
+        hy = hy / m
     return wp.vec3(wp.float32(hx), wp.float32(hy), 0.0)
 
 
@@ -176,12 +182,14 @@ def clipped_loop_end(acc: ClippedLoop) -> float:
 
 @wp.func
 def direction(v: wp.vec3) -> wp.vec3:
-    """v scaled by a power of two into [1, 2) (largest component). Only directions matter to
+    """v, or v scaled by a power of two into [1, 2) when it is tiny or huge. Only directions matter to
     the integral; the scaling is exact, so it costs no precision, and it keeps the cross
     products of tiny or huge polygons (1e-4 across, or 1e4 away) clear of float32 underflow
     and overflow."""
     m = wp.max(wp.max(wp.abs(v[0]), wp.abs(v[1])), wp.abs(v[2]))
-    if m == 0.0:
+    # Edge terms square cross products, i.e. take v to the 4th power: safe for m in
+    # [1e-8, 1e8], so the common case costs one comparison and no transcendental.
+    if m == 0.0 or (m > 1.0e-8 and m < 1.0e8):
         return v
     return v * wp.pow(2.0, -wp.floor(wp.log2(m)))
 

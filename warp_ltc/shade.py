@@ -27,7 +27,8 @@ from usd_scenes.scene import LightKind
 from .emitters import CYLINDER, DISK, DOME, MESH, RECT, SPHERE, dome_radiance, emission_along_ray
 from .light_sampling import INF
 from .light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
-from .polygon import Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, ltc_evaluate, polygon_empty
+from .polygon import Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, direction, ltc_evaluate, polygon_empty
+from .sampling import basis_from_normal
 from .shade_data import LtcData, LtcScene, MeshLight
 from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
 from .surface import SurfaceHit
@@ -122,18 +123,102 @@ def light_above(light: LightData, b: wp.vec4, hit: SurfaceHit) -> bool:
 
 
 @wp.func
+def rect_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int,
+              spec: bool) -> wp.vec2:
+    """(form factor, LTC integral) of a RectLight, streamed edge by edge through the clipped
+    loop: the same vertices and winding as light_shapes.rect_polygon, but no 24-slot polygon
+    is built or copied, which is most of the cost of a quad light."""
+    front = wp.dot(c, wp.cross(ex, ey))
+    if front == 0.0 or (front < 0.0 and two_sided == 0):
+        return wp.vec2(0.0)
+    if front < 0.0:
+        ey = -ey
+    a_d = clipped_loop_begin()
+    a_s = clipped_loop_begin()
+    p = c + ex - ey
+    for k in range(4):
+        q = c - ex - ey
+        if k == 1:
+            q = c - ex + ey
+        elif k == 2:
+            q = c + ex + ey
+        elif k == 3:
+            q = c + ex - ey
+        a_d = clipped_loop_edge(a_d, direction(R * p), direction(R * q))
+        if spec:
+            a_s = clipped_loop_edge(a_s, direction(minv * p), direction(minv * q))
+        p = q
+    return wp.vec2(clipped_loop_end(a_d), wp.where(spec, clipped_loop_end(a_s), 0.0))
+
+
+@wp.func
+def disk_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int,
+              spec: bool) -> wp.vec2:
+    """light_shapes.disk_polygon's DISK_VERTS-gon, streamed through the clipped loop."""
+    front = wp.dot(c, wp.cross(ex, ey))
+    if front == 0.0 or (front < 0.0 and two_sided == 0):
+        return wp.vec2(0.0)
+    step = 2.0 * wp.pi / float(DISK_VERTS)
+    scale = wp.sqrt(step / wp.sin(step))
+    u = ex * scale
+    w = ey * scale
+    if front > 0.0:
+        w = -w
+    cs = wp.cos(step)
+    sn = wp.sin(step)
+    a_d = clipped_loop_begin()
+    a_s = clipped_loop_begin()
+    first = c + u
+    p = first
+    for k in range(DISK_VERTS):
+        u_next = cs * u + sn * w
+        w = cs * w - sn * u
+        u = u_next
+        q = c + u
+        if k == DISK_VERTS - 1:
+            q = first  # close the loop on the exact first vertex
+        a_d = clipped_loop_edge(a_d, direction(R * p), direction(R * q))
+        if spec:
+            a_s = clipped_loop_edge(a_s, direction(minv * p), direction(minv * q))
+        p = q
+    return wp.vec2(clipped_loop_end(a_d), wp.where(spec, clipped_loop_end(a_s), 0.0))
+
+
+@wp.func
+def sphere_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, radius: float, spec: bool) -> wp.vec2:
+    """A SphereLight integrates as the disk of its tangent-cone circle (light_shapes)."""
+    d2 = wp.dot(c, c)
+    r2 = radius * radius
+    if d2 <= r2:
+        return wp.vec2(0.0)
+    f = basis_from_normal(c / wp.sqrt(d2))
+    rho = radius * wp.sqrt((d2 - r2) / d2)
+    t1 = wp.vec3(f[0, 0], f[0, 1], f[0, 2]) * rho
+    t2 = wp.vec3(f[1, 0], f[1, 1], f[1, 2]) * rho
+    return disk_pair(R, minv, c * (1.0 - r2 / d2), t1, t2, 0, spec)
+
+
+@wp.func
 def unshadowed_pair(ltc: LtcData, li: int, light: LightData, R: wp.mat33, minv: wp.mat33, x: wp.vec3,
                     spec: bool) -> wp.vec2:
     """(form factor, LTC integral) of light li seen from x, without occluders."""
     e = wp.vec2(0.0)
+    c = light.center - x
     if light.kind == MESH:
         e = mesh_light_pair(R, minv, ltc.mesh_lights[ltc.mesh_slot[li]], x)
+    elif light.kind == RECT:
+        e = rect_pair(R, minv, c, light.ax, light.ay, light.two_sided, spec)
+    elif light.kind == DISK:
+        e = disk_pair(R, minv, c, light.ax * light.radius, light.ay * light.radius, light.two_sided, spec)
+    elif light.kind == SPHERE:
+        e = sphere_pair(R, minv, c, light.radius, spec)
     else:
         poly = light_polygon(light, light.center - x)
         e[0] = ltc_evaluate(R, poly)
         if spec:
             e[1] = ltc_evaluate(minv, poly)
-    return e
+    # Light polygons are positively wound: anything below 0 is float rounding.
+    return wp.vec2(wp.max(e[0], 0.0), wp.max(e[1], 0.0))
 
 
 @wp.func
