@@ -32,6 +32,13 @@ from .report import write_report
 BUNDLED = ["default.usda", "unoccluded.usda", "lambert_rect.usda", "shadow_box.usda", "mesh_light.usda"]
 
 
+def applicable(method: str, scene) -> bool:
+    """Hair methods need curves; the mesh methods would ignore curves; peers take both."""
+    if method.startswith("mitsuba"):
+        return True
+    return method.startswith("hair") == bool(scene.curves)
+
+
 def peak_memory(device: str) -> int | None:
     if wp.get_device(device).is_cuda:
         return int(wp.get_mempool_used_mem_high(device))
@@ -63,6 +70,8 @@ def bench_scene(path, methods, budgets, args, device):
     rows, skipped = [], []
     for name in methods:
         m = METHODS[name]
+        if not applicable(name, scene):
+            continue
         for spp in budgets:  # analytic methods: spp = camera rays per pixel (antialiasing)
             opts = RenderOptions(spp=spp, max_depth=args.max_depth, device=device, resolution=res)
             try:

@@ -59,10 +59,14 @@ def test_json_reports_method_and_stages(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv,needle", [
     (["/nonexistent/scene.usda"], "/nonexistent/scene.usda"),
-    ([RECT, "--method", "ltc-shadow"], "not available yet"),
+    ([RECT, "--method", "future"], "not available yet"),
     ([RECT, "--method", "bogus"], "unknown method"),
 ])
-def test_bad_input_exits_nonzero_with_one_line_error(argv, needle, capsys, tmp_path):
+def test_bad_input_exits_nonzero_with_one_line_error(argv, needle, capsys, tmp_path, monkeypatch):
+    from usd_scenes.render import METHODS, Method, _load_methods
+
+    _load_methods()  # a declared but unimplemented method, as issues land one by one
+    monkeypatch.setitem(METHODS, "future", Method("future", None, "a method to come", "not available yet (planned)"))
     assert main(argv + ["-o", str(tmp_path / "o.exr"), "--spp", "1"]) != 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
@@ -76,3 +80,13 @@ def test_json_stdout_is_pure_json_in_a_fresh_process(tmp_path):
     out = subprocess.run([sys.executable, "-m", "usd_scenes.cli", RECT, "-o", str(tmp_path / "j.exr"), "--method", "pt",
                           "--spp", "1", "--resolution", "8", "8", "--json"], capture_output=True, text=True, check=True)
     assert json.loads(out.stdout)["method"] == "pt"
+
+
+def test_auto_picks_what_computes_the_request():
+    from usd_scenes.render import RenderOptions, resolve_method
+
+    data = usd_scenes.default_scene_path().replace("default.usda", "")
+    rect, dome = usd_scenes.load(RECT), usd_scenes.load(data + "dome.usda")
+    assert resolve_method("auto", rect, RenderOptions(max_depth=1)).name == "ltc-shadow"
+    assert resolve_method("auto", rect, RenderOptions(max_depth=8)).name == "pt"  # indirect light asked for
+    assert resolve_method("auto", dome, RenderOptions(max_depth=1)).name == "pt"  # LTC cannot light a dome

@@ -55,32 +55,24 @@ def register(name: str, summary: str, missing: str = ""):
     return wrap
 
 
-def _declare_planned():
-    for name, summary, issue in [
-        ("ltc", "analytic LTC direct lighting, unshadowed", 5),
-        ("ltc-shadow", "analytic LTC direct lighting with analytic soft shadows", 6),
-        ("hair-pt", "hair path tracing (Chiang 2016 BSDF)", 7),
-        ("hair-neural", "hair path tracing to depth beta plus an online-trained MLP", 8),
-    ]:
-        if name not in METHODS:
-            METHODS[name] = Method(name, None, summary, f"not available yet (planned in issue {issue})")
-
-
 def _load_methods():
     from warp_ltc import methods as _ltc_methods  # noqa: F401  (registers pt, ltc...)
-    from warp_hair import methods as _hair_methods  # noqa: F401  (registers hair-pt)
-
-    _declare_planned()
+    from warp_hair import methods as _hair_methods  # noqa: F401  (registers hair-pt...)
 
 
 def resolve_method(name: str, scene: Scene, opts: RenderOptions | None = None) -> Method:
     """The method to run. `auto` takes the fastest one that computes what was asked for:
-    the analytic (direct-lighting) methods only when --max-depth is 1, and among those
-    only shadowed ones, since unshadowed LTC is exact only where nothing occludes a light."""
+    the analytic (direct-lighting) methods only when --max-depth is 1 and no DomeLight needs
+    lighting, and among those only shadowed ones, since unshadowed LTC is exact only where
+    nothing occludes a light."""
     _load_methods()
     opts = opts or RenderOptions()
     if name == "auto":
-        prefs = ["hair-neural", "hair-pt"] if scene.curves else (["ltc-shadow"] if opts.max_depth == 1 else [])
+        from .scene import LightKind
+
+        # The analytic methods light with area lights only: a dome needs the path tracer.
+        analytic = opts.max_depth == 1 and not any(li.kind == LightKind.DOME for li in scene.lights)
+        prefs = ["hair-neural", "hair-pt"] if scene.curves else (["ltc-shadow"] if analytic else [])
         for p in prefs + ["pt"]:
             if METHODS[p].fn is not None:
                 return METHODS[p]
