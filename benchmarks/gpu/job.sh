@@ -7,4 +7,4 @@ for job in "$@"; do
   echo "== $job" | tee -a "$OUT/log.txt"
   bash -c "$job" 2>&1 | tee -a "$OUT/log.txt"
 done
-cp -r benchmarks/results "$OUT/" 2>/dev/null || true
+mkdir -p "$OUT/results" && cp benchmarks/results/*cuda* "$OUT/results/" 2>/dev/null || true  # only this run's GPU records: the machine returns few files
