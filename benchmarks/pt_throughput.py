@@ -42,8 +42,8 @@ def dense_scene(min_triangles: int):
     return scene
 
 
-def measure(scene, device, w, h, spp, max_depth, reps):
-    dscene = upload(scene, device)
+def measure(scene, device, w, h, spp, max_depth, reps, bvh=None, leaf=None):
+    dscene = upload(scene, device, bvh, leaf)
     wp.load_module(reference, device=device)
     reference.render_pt(dscene, scene.camera, w, h, spp=1, max_depth=max_depth, progress=False)  # warm-up
     stats = {}
@@ -68,16 +68,18 @@ def main():
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--triangles", type=int, default=100_000)
+    ap.add_argument("--bvh", nargs="*", default=["sah:4"], help="BVH builds to compare, CONSTRUCTOR:LEAF_SIZE (e.g. sah:1 lbvh:4)")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
     rows = []
     for label, scene in [("default", usd_scenes.load(usd_scenes.default_scene_path())), ("dense", dense_scene(args.triangles))]:
-        for depth in (1, 8):
-            r = measure(scene, device, w, h, args.spp, depth, args.reps)
-            r["scene"] = label
+        for depth, build in [(d, b) for d in (1, 8) for b in args.bvh]:
+            bvh, leaf = build.split(":")
+            r = measure(scene, device, w, h, args.spp, depth, args.reps, bvh, int(leaf))
+            r["scene"], r["bvh"] = label, build
             rows.append(r)
-            print(f"{label:8s} {r['triangles']:7d} tris depth {depth}: {r['median_seconds']*1e3:9.2f} ms/frame  "
+            print(f"{label:8s} {build:7s} {r['triangles']:7d} tris depth {depth}: {r['median_seconds']*1e3:9.2f} ms/frame  "
                   f"{r['rays_per_second']/1e9:7.3f} G rays/s  {r['samples_per_second']/1e6:8.2f} M samples/s", flush=True)
     path = save(f"pt_throughput_{device.replace(':', '')}", {**provenance(device), "rows": rows})
     print("wrote", path)

@@ -94,7 +94,13 @@ def _material_records(scene: Scene) -> list:
     return out
 
 
-def upload(scene: Scene, device: str | None = None) -> DeviceScene:
+# SAH trees trace faster than Warp's GPU default (LBVH) and take longer to build, which a
+# renderer does once per scene; benchmarks.pt_throughput --bvh compares them.
+BVH_CONSTRUCTOR = "sah"
+BVH_LEAF_SIZE = 4
+
+
+def upload(scene: Scene, device: str | None = None, bvh: str | None = None, leaf_size: int | None = None) -> DeviceScene:
     """Build the BVH and flat arrays for `scene` on `device` ("cpu", "cuda:0", ...)."""
     device = str(wp.get_device(device))
     pts, tris, mats, tri_light, normals, tangents, offsets = _mesh_arrays(scene)
@@ -108,7 +114,8 @@ def upload(scene: Scene, device: str | None = None) -> DeviceScene:
             dome = i
     d = SceneData()
     arr = lambda a, dt: wp.array(a, dtype=dt, device=device)  # noqa: E731
-    mesh = wp.Mesh(points=arr(pts.astype(np.float32), wp.vec3), indices=arr(tris.reshape(-1).astype(np.int32), wp.int32))
+    mesh = wp.Mesh(points=arr(pts.astype(np.float32), wp.vec3), indices=arr(tris.reshape(-1).astype(np.int32), wp.int32),
+                   bvh_constructor=bvh or BVH_CONSTRUCTOR, bvh_leaf_size=leaf_size or BVH_LEAF_SIZE)
     d.mesh, d.points, d.indices = mesh.id, mesh.points, mesh.indices
     d.tri_material, d.tri_light = arr(mats, wp.int32), arr(tri_light, wp.int32)
     d.corner_normals = arr(normals.astype(np.float32), wp.vec3)
