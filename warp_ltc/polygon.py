@@ -113,11 +113,12 @@ def horizon_point(a: wp.vec3, b: wp.vec3) -> wp.vec3:
     hx = wa * wp.float64(a[0]) + wb * wp.float64(b[0])
     hy = wa * wp.float64(a[1]) + wb * wp.float64(b[1])
     # The weights are products of coordinates, so h can be tiny (a polygon grazing the
-    # horizon): rescale it to unit size while still in float64.
+    # horizon): then rescale it, still in float64, by a power of two (exact, no rounding).
     m = wp.max(wp.abs(hx), wp.abs(hy))
-    if m > wp.float64(0.0):
-        hx = hx / m
-        hy = hy / m
+    if m > wp.float64(0.0) and m < wp.float64(1.0e-8):
+        k = wp.pow(wp.float64(2.0), -wp.floor(wp.log2(m)))
+        hx = hx * k
+        hy = hy * k
     return wp.vec3(wp.float32(hx), wp.float32(hy), 0.0)
 
 
