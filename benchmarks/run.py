@@ -29,7 +29,7 @@ from .metrics import all_errors
 from .references import reference
 from .report import write_report
 
-BUNDLED = ["default.usda", "unoccluded.usda", "lambert_rect.usda", "shadow_box.usda", "mesh_light.usda"]
+BUNDLED = ["default.usda", "unoccluded.usda", "lambert_rect.usda", "shadow_box.usda", "mesh_light.usda", "hair_small.usda"]
 
 
 def applicable(method: str, scene) -> bool:

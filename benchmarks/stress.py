@@ -5,8 +5,9 @@
 
 Sections: LTC polygon integration in float32 against a float64 reference (grazing views,
 polygons touching or crossing the horizon, tiny and huge polygons, near-singular matrices);
-LTC table lookups at and beyond their clamps; the hair BSDF at extreme h, theta and beta;
-scene scale and offset invariance of the reference PT.
+LTC table lookups at and beyond their clamps; analytic visibility on random and degenerate
+occluder configurations; the hair BSDF at extreme h, theta and beta; scene scale and offset
+invariance of the reference PT.
 """
 
 from __future__ import annotations
@@ -91,13 +92,14 @@ def main(argv=None):
     args = ap.parse_args(argv)
     device = str(wp.get_device(args.device))
     n = 100_000 if args.quick else args.queries
-    from .stress_more import stress_hair, stress_scenes, stress_tables
+    from .stress_more import stress_hair, stress_scenes, stress_tables, stress_visibility
 
     report = {**provenance(device), "polygons": stress_polygons(n, min(n, 1_000_000), args.seed, device),
-              "hair_bsdf": stress_hair(n, args.seed, device), "ltc_tables": stress_tables(min(n, 1_000_000), args.seed, device)}
+              "hair_bsdf": stress_hair(n, args.seed, device), "ltc_tables": stress_tables(min(n, 1_000_000), args.seed, device),
+              "visibility": stress_visibility(min(n // 20, 100_000), args.seed, device)}
     if not args.quick:
         report["scenes"] = stress_scenes(device)
-    for k in ("polygons", "hair_bsdf", "ltc_tables", "scenes"):
+    for k in ("polygons", "hair_bsdf", "ltc_tables", "visibility", "scenes"):
         if k in report:
             print(k, report[k])
     if not args.quick:

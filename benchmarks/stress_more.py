@@ -80,3 +80,27 @@ def stress_scenes(device: str) -> dict:
                      "pixels_within_5pct": float(np.isclose(img, ref, rtol=0.05, atol=0.01 * ref.max()).mean()),
                      "rejected_samples": st["rejected_samples"], "non_finite": int((~np.isfinite(img)).sum())}
     return out
+
+
+def stress_visibility(total: int, seed: int, device: str) -> dict:
+    """Random light/occluder configurations (many grazing, touching, nested or straddling the
+    light's plane) with random LTC matrices: NaN/Inf and negative counts, the results that
+    exceed the unshadowed integral, and how often each fallback flag fires."""
+    from .stress import random_minv
+    from .visibility_cases import evaluate, random_config, spread
+
+    rng = np.random.default_rng(seed)
+    bad = over = n = 0
+    flags = np.zeros(32, np.int64)
+    while n < total:
+        k = min(total - n, 5000)
+        configs = spread([random_config(rng) for _ in range(k)])
+        r = evaluate(configs, minv=random_minv(rng, k), device=device)
+        e, u = r["e"], r["unshadowed"]
+        bad += int((~np.isfinite(e)).any(1).sum() + (e < 0).any(1).sum())
+        ok = r["flags"] == 0
+        over += int((e[ok] > u[ok] * (1 + 1e-5) + 1e-7).any(1).sum())  # visible part > whole light
+        flags += np.bincount(r["flags"], minlength=32)[:32]
+        n += k
+    return {"configurations": total, "nan_inf_or_negative": bad, "visible_exceeds_unshadowed": over,
+            "flag_counts": {int(i): int(c) for i, c in enumerate(flags) if c}}

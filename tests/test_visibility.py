@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from visibility_cases import (
+from benchmarks.visibility_cases import (
     Config, box, evaluate, mc_occluded, predicted_variance, random_config, spread,
 )
 from warp_ltc.visibility import FLAG_STRADDLE

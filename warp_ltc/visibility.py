@@ -405,5 +405,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
         # The light as the pieces see it (reprojected), so that a light covered by one
         # occluder gives exactly 0; clamped as rounding may leave +-1e-7 of it.
         full = piece_pair(f, R, minv, lp, spec)
+        # The light is positively wound, so full >= 0 but for rounding (seen: -2e-12).
+        full = wp.vec2(wp.max(full[0], 0.0), wp.max(full[1], 0.0))
         res.e = wp.vec2(wp.clamp(full[0] - occluded[0], 0.0, full[0]), wp.clamp(full[1] - occluded[1], 0.0, full[1]))
     return res

@@ -1,5 +1,4 @@
-"""Occluder and light configurations for tests/test_visibility.py and benchmarks/
-visibility_stress.py, the kernel that evaluates them, and an independent float64 Monte Carlo
+"""Occluder and light configurations for tests/test_visibility.py and benchmarks.stress, the kernel that evaluates them, and an independent float64 Monte Carlo
 reference (numpy: area sampling of the rectangle, Moller-Trumbore against every triangle)."""
 
 from __future__ import annotations
