@@ -150,8 +150,8 @@ def test_07_aniso_continuous_across_folds(aniso, fold):
 
 
 @needs_aniso
-@pytest.mark.xfail(strict=True, reason="known defect: between phi nodes the 8^4 table blurs sharp "
-                   "oblique lobes (alpha 0.02, theta >= 55 deg: L1 0.2-0.7 to iso); see RESULTS.md")
+@pytest.mark.xfail(strict=True, reason="known defect: median L1 0.019 passes, but the stage-2 refit "
+                   "moves some grazing isotropic nodes (max L1 0.12 at alpha 0.18, t 6/7); RESULTS.md")
 def test_08_aniso_isotropic_limit_matches_iso(aniso, iso):
     # With alpha_x = alpha_y the 4D table must describe the iso table's lobe. Compared at the
     # aniso nodes (where neither table interpolates in alpha, theta) for L1 < 0.1: both fits
@@ -177,14 +177,15 @@ def test_09_aniso_magnitude_matches_float64(aniso):
 
 @needs_aniso
 def test_10_aniso_refit_matches_shipped(aniso):
-    # As test_01 for three interior 4D cells: SW fit with 400 instead of 576 samples, then the
-    # polish with 576 instead of 1024; closer to the shipped LTC than half its L1 to GGX.
+    # As test_01 for three interior 4D cells of stage 1 (the per-node fits that stage 2 starts
+    # from, shipped as stage1_minv): SW fit with 400 instead of 576 samples, then the polish with
+    # 576 instead of 1024; closer to the shipped LTC than half its L1 to GGX.
     from warp_ltc.fit.anisotropic import fit_cells, polish
 
     idx = tuple(np.array([[4, 4, 3, 3], [6, 5, 2, 5], [3, 6, 4, 2]]).T)
     wo, ax, ay = (a[idx] for a in grid.aniso_grid())
     m, _ = fit_cells(wo, ax, ay, samples=400, progress=False)
     m, _, _ = polish(wo, ax, ay, m, side=24, progress=False)
-    shipped = tables.read_table("aniso")["minv"][idx].astype(np.float64)
+    shipped = tables.read_table("aniso")["stage1_minv"][idx].astype(np.float64)
     fit_error = gt.lobe_l1(shipped, wo, ax, ay)
     assert (ltc_l1(m, shipped) < 0.5 * fit_error).all()

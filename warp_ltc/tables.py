@@ -32,7 +32,7 @@ class IsoTable:
 
 @wp.struct
 class AnisoTable:
-    minv: wp.array4d(dtype=wp.mat33)  # [i, j, k, l], aligned (see warp_ltc.fit.ltc_torch.align)
+    m: wp.array4d(dtype=wp.mat33)  # [i, j, k, l]: forward M, view frame (warp_ltc.fit.anisotropic)
     amp: wp.array4d(dtype=wp.vec2)
 
 
@@ -123,10 +123,13 @@ def ltc_iso_lookup(tab: IsoTable, wo: wp.vec3, alpha: float) -> LtcLobe:
 
 
 @wp.func
-def _aniso_corner(tab: AnisoTable, i: int, j: int, k: int, l: int, f: wp.vec4) -> wp.mat33:
-    """Bilinear over (k, l) at fixed (i, j)."""
-    a = wp.lerp(tab.minv[i, j, k, l], tab.minv[i, j, k, l + 1], f[3])
-    b = wp.lerp(tab.minv[i, j, k + 1, l], tab.minv[i, j, k + 1, l + 1], f[3])
+def _aniso_corner(tab: AnisoTable, i: int, j: int, k: int, l: int, f: wp.vec4, r: wp.mat33) -> wp.mat33:
+    """Bilinear over (k, l) at fixed (i, j), in the view frame. The theta_v = 0 row is stored in
+    the local frame (phi-independent, diagonal), so it is turned to the query azimuth exactly."""
+    b = wp.lerp(tab.m[i, j, k + 1, l], tab.m[i, j, k + 1, l + 1], f[3])
+    a = wp.transpose(r) * tab.m[i, j, 0, 0] * r
+    if k > 0:
+        a = wp.lerp(tab.m[i, j, k, l], tab.m[i, j, k, l + 1], f[3])
     return wp.lerp(a, b, f[2])
 
 
@@ -140,23 +143,30 @@ def _amp_corner(tab: AnisoTable, i: int, j: int, k: int, l: int, f: wp.vec4) -> 
 @wp.func
 def ltc_aniso_canonical(tab: AnisoTable, rx: float, lam: float, t: float, u_phi: float) -> LtcLobe:
     """Quadrilinear lookup at table coordinates in [0, 1]: roughness_x, lambda = sqrt(ay/ax),
-    sqrt(1 - cos theta_v), phi_v / (pi/2)."""
-    n = tab.minv.shape[0]
+    sqrt(1 - cos theta_v), phi_v / (pi/2). The table holds forward matrices M in the view frame
+    (local M = R(phi_v) M_view R(-phi_v); the left R is an LTC ambiguity), so the blend follows
+    the lobe as it turns with the view; minv = M^-1 in the local frame."""
+    n = tab.m.shape[0]
     i, fi = _cell(rx, n)
     j, fj = _cell(lam, n)
     k, fk = _cell(t, n)
     l, fl = _cell(u_phi, n)
     f = wp.vec4(fi, fj, fk, fl)
-    m = wp.lerp(wp.lerp(_aniso_corner(tab, i, j, k, l, f), _aniso_corner(tab, i, j + 1, k, l, f), fj),
-                wp.lerp(_aniso_corner(tab, i + 1, j, k, l, f), _aniso_corner(tab, i + 1, j + 1, k, l, f), fj), fi)
+    phi = _unit(u_phi) * (0.5 * wp.pi)
+    r = _rot_z(wp.cos(phi), wp.sin(phi))
+    m = wp.lerp(wp.lerp(_aniso_corner(tab, i, j, k, l, f, r), _aniso_corner(tab, i, j + 1, k, l, f, r), fj),
+                wp.lerp(_aniso_corner(tab, i + 1, j, k, l, f, r), _aniso_corner(tab, i + 1, j + 1, k, l, f, r), fj), fi)
     a = wp.lerp(wp.lerp(_amp_corner(tab, i, j, k, l, f), _amp_corner(tab, i, j + 1, k, l, f), fj),
                 wp.lerp(_amp_corner(tab, i + 1, j, k, l, f), _amp_corner(tab, i + 1, j + 1, k, l, f), fj), fi)
     # Between very different degenerate cells (alpha_y ~ 0 at grazing) the blend of two
     # positive-determinant matrices can flip orientation; use the nearest node there.
     if not (wp.determinant(m) > 1.0e-9 * wp.ddot(m, m) * wp.sqrt(wp.ddot(m, m))):
-        m = tab.minv[i + int(fi + 0.5), j + int(fj + 0.5), k + int(fk + 0.5), l + int(fl + 0.5)]
+        kn = k + int(fk + 0.5)
+        m = tab.m[i + int(fi + 0.5), j + int(fj + 0.5), kn, l + int(fl + 0.5)]
+        if kn == 0:
+            m = wp.transpose(r) * m * r
     out = LtcLobe()
-    out.minv = m
+    out.minv = wp.inverse(r * m * wp.transpose(r))
     out.magnitude = a[0]
     out.fresnel = a[1]
     return out
@@ -187,7 +197,7 @@ def ltc_aniso_lookup(tab: AnisoTable, wo: wp.vec3, alpha_x: float, alpha_y: floa
         s = wp.mat33(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 1.0) * s
     wc = s * w
     u_phi = wp.atan2(wc[1], wc[0]) / (0.5 * wp.pi)
-    n = tab.minv.shape[0]
+    n = tab.m.shape[0]
     u1 = 1.0 / float(n - 1)
     rx = _first_node(wp.sqrt(ax), wp.sqrt(ALPHA_MIN), u1)
     lam = _first_node(wp.sqrt(ay / ax), wp.min(wp.sqrt(ALPHA_MIN / ax), 1.0), u1)
@@ -234,12 +244,13 @@ def iso_table(minv4: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
     return tab
 
 
-def aniso_table(minv: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
+def aniso_table(m: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
                 device: str | None = None) -> AnisoTable:
-    if not (np.isfinite(minv).all() and (np.linalg.det(minv) > 0).all()):
+    """m: the view-frame forward matrices (n, n, n, n, 3, 3) stored as ltc_aniso.npz['m']."""
+    if not (np.isfinite(m).all() and (np.linalg.det(m) > 0).all()):
         raise ValueError("aniso LTC table has non-finite or non-positive-determinant cells")
     tab = AnisoTable()
-    tab.minv = wp.array(np.asarray(minv, np.float32), dtype=wp.mat33, device=device)
+    tab.m = wp.array(np.asarray(m, np.float32), dtype=wp.mat33, device=device)
     tab.amp = wp.array(np.stack([magnitude, fresnel], -1).astype(np.float32), dtype=wp.vec2,
                        device=device)
     return tab
@@ -253,8 +264,8 @@ def load_iso_table(device: str | None = None, path: Path | None = None) -> IsoTa
 
 def load_aniso_table(device: str | None = None, path: Path | None = None) -> AnisoTable:
     d = read_table("aniso", path)
-    assert d["minv"].shape == (ANISO_N,) * 4 + (3, 3)
-    return aniso_table(d["minv"], d["magnitude"], d["fresnel"], device)
+    assert d["m"].shape == (ANISO_N,) * 4 + (3, 3)
+    return aniso_table(d["m"], d["magnitude"], d["fresnel"], device)
 
 
 def _run(kernel, tab, wo: np.ndarray, alphas: list[np.ndarray], device):

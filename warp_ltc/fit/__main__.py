@@ -18,8 +18,10 @@ PARAM = {
            "Minv = [[a, 0, b], [0, 1, 0], [c, 0, d]], view in the xz-plane towards +x.",
     "aniso": "[i, j, k, l]: roughness_x = i/7, alpha_x = max(roughness_x^2, 1e-4), lambda = "
              "j/7, alpha_y = max(alpha_x lambda^2, 1e-4), sqrt(1 - cos theta_v) = k/7 "
-             "(cos >= 1e-3), phi_v = l/7 pi/2. minv: aligned 3x3 (det > 0, symmetric top-left "
-             "2x2 block, unit Frobenius norm), alpha_x along +x.",
+             "(cos >= 1e-3), phi_v = l/7 pi/2, alpha_x along +x. m: forward LTC matrix in the view "
+             "frame, local M = R(phi_v) m R(-phi_v) (the k = 0 row is local), refitted jointly "
+             "through the quadrilinear lookup (warp_ltc.fit.anisotropic); stage1_minv: the "
+             "per-node fits (aligned local Minv, unit Frobenius norm).",
 }
 
 
@@ -32,6 +34,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--samples", type=int, default=None,
                     help="lobe samples per cell (iso: rounded to a square)")
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--stage1", type=Path, default=None,
+                    help="aniso: reuse the per-node fits (stage1_minv, or minv of a table "
+                         "written before stage 2 existed) of this .npz and run stage 2 only")
     args = ap.parse_args(argv)
 
     import torch
@@ -46,8 +51,13 @@ def main(argv: list[str] | None = None) -> None:
         tab = fit_table(side=side, iters=args.iters or 300, seed=args.seed, device=args.device)
     else:
         from .anisotropic import fit_table
+        stage1 = None
+        if args.stage1 is not None:
+            with np.load(args.stage1) as f:
+                key = "stage1_minv" if "stage1_minv" in f.files else "minv"
+                stage1 = (f[key].astype(np.float64), f["objective"].astype(np.float64))
         tab = fit_table(samples=args.samples or 576, iters=args.iters or 400, seed=args.seed,
-                        device=args.device)
+                        device=args.device, stage1=stage1)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
             "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),

@@ -5,11 +5,25 @@ normalize(M c) for fixed stratified cosine samples c, and exact samples of the G
 (VNDF proposals accepted with probability G2/G1). All cells are fitted at once with Adam on
 M = M0 (I + Delta), M0 from the lobe's mean and spread, so that Delta is in cosine-space units.
 
-Then Minv = M^-1 is aligned (ltc_torch.align), and the symmetries are imposed exactly rather
-than hoped for: phi_v = 0 cells commute with the y mirror, phi_v = pi/2 cells with the x mirror,
-theta_v = 0 cells are diagonal and phi-independent, and lambda = 1 (isotropic) cells are the
-phi_v = 0 cell turned about z, R(phi) Minv R(-phi). Lookups fold onto these planes, so this is
-what makes them continuous. Magnitude and Fresnel are 4D tables as in isotropic.py.
+Stage 1 (per node): the SW fit, a triangular-discrimination polish (see `polish`), then
+Minv = M^-1 aligned (ltc_torch.align) with the symmetries imposed (impose_symmetries).
+
+Stage 2 (the whole table, `refine_table`): what ships is what the lookup interpolates, so the
+table is refitted *through the quadrilinear lookup*. The stored quantity is the forward matrix
+M in the view frame, M_view = R(-phi_v) M R(phi_v) (the theta_v = 0 row stays local), in a
+canonical form (`canonical_forward`: third column of unit length, the first two turned so that
+their components in the minimal-rotation frame of that column form a symmetric positive
+matrix; unique, and equivariant under the fold mirrors). Measured on the stage-1 nodes, this
+alone takes the random-point median lobe L1 from 0.32 (blending aligned Minv in the local
+frame) to 0.24: the peak direction (M's third column) blends linearly, the widths blend in
+alpha rather than 1/alpha, and for isotropic lobes the view-frame M does not depend on phi at
+all. Then all node values are optimised jointly, M_view = M0 (I + Delta) per node, by Adam on
+the mean triangular discrimination at the nodes and at random points (uniform in the table's
+coordinates) evaluated through that lookup, with the symmetries built into the
+parameterisation (`table_symmetries`): phi_v = 0 and pi/2 nodes mirror-symmetric about the
+view plane, lambda = 1 nodes the same for every phi_v (isotropy in the view frame), theta_v = 0
+nodes diagonal and phi-independent. This trades a little accuracy at the nodes for much less
+between them. Magnitude and Fresnel are 4D tables as in isotropic.py.
 """
 
 import math
@@ -121,29 +135,176 @@ def impose_symmetries(minv: np.ndarray) -> np.ndarray:
 
 def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str = "cpu",
               n: int = grid.ANISO_N, mag_side: int = 128, polish_iters: int = 300,
+              refine_iters: int = 400, refine_points: int = 16000, stage1=None,
               progress: bool = True) -> dict:
-    """The table as stored in ltc_aniso.npz; 'objective' is the triangular discrimination
-    after polishing (0 for derived cells)."""
+    """The table as stored in ltc_aniso.npz: 'm' (view-frame forward M, stage 2), 'stage1_minv'
+    (the per-node fits, local aligned Minv), magnitude, fresnel, and 'objective' (stage 1's
+    triangular discrimination after polishing; 0 for derived cells). `stage1` (an earlier
+    file's stage1_minv) skips stage 1."""
     wo, ax, ay = grid.aniso_grid(n)
-    # Cells that impose_symmetries derives from others are not fitted.
-    fit = np.ones((n,) * 4, bool)
-    fit[:, :, 0, 1:] = False
-    fit[:, -1, :, 1:] = False
-    minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
+    settings = dict(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, seed=seed,
+                    directions_per_iter=8, objective="sliced-W2, then triangular polish",
+                    polish_iters=polish_iters, polish_samples=1024)
     loss = np.zeros((n,) * 4)
-    m, sw = fit_cells(wo[fit], ax[fit], ay[fit], samples, iters, seed=seed, device=device,
-                      progress=progress)
-    m, t_sw, t_polished = polish(wo[fit], ax[fit], ay[fit], m, iters=polish_iters, seed=seed + 2,
-                                 device=device, progress=progress)
-    minv[fit] = align(torch.from_numpy(m)).numpy()
-    loss[fit] = t_polished
-    minv = impose_symmetries(minv)
+    if stage1 is None:
+        # Cells that impose_symmetries derives from others are not fitted.
+        fit = np.ones((n,) * 4, bool)
+        fit[:, :, 0, 1:] = False
+        fit[:, -1, :, 1:] = False
+        minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
+        m, sw = fit_cells(wo[fit], ax[fit], ay[fit], samples, iters, seed=seed, device=device,
+                          progress=progress)
+        m, t_sw, t_polished = polish(wo[fit], ax[fit], ay[fit], m, iters=polish_iters,
+                                     seed=seed + 2, device=device, progress=progress)
+        minv[fit] = align(torch.from_numpy(m)).numpy()
+        loss[fit] = t_polished
+        minv = impose_symmetries(minv)
+        settings.update(triangular_before_polish_median=float(np.median(t_sw)),
+                        triangular_after_polish_median=float(np.median(t_polished)))
+    else:
+        minv, loss = stage1
+        settings["stage1"] = "taken from an earlier fit's stage1_minv (same stage-1 code)"
+    view, before, after = refine_table(canonical_forward(minv.astype(np.float64)), refine_points,
+                                       iters=refine_iters, seed=seed + 10, device=device,
+                                       progress=progress)
+    settings.update(stage2="joint refit through the quadrilinear lookup", refine_iters=refine_iters,
+                    refine_points=refine_points + n ** 4, refine_samples=16 * 16, refine_lr=5e-3,
+                    refine_objective_mean_before=before, refine_objective_mean_after=after)
     mag, fres = magnitude_fresnel(wo, ax, ay, mag_side, seed + 1, device)
-    return {"minv": minv.astype(np.float32), "magnitude": mag.astype(np.float32),
-            "fresnel": fres.astype(np.float32), "objective": loss.astype(np.float32),
-            "settings": dict(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, seed=seed,
-                             directions_per_iter=8, objective="sliced-W2, then triangular polish",
-                             polish_iters=polish_iters, polish_samples=1024,
-                             triangular_before_polish_median=float(np.median(t_sw)),
-                             triangular_after_polish_median=float(np.median(t_polished)),
-                             magnitude_samples=mag_side * mag_side)}
+    settings["magnitude_samples"] = mag_side * mag_side
+    return {"m": view.astype(np.float32), "stage1_minv": minv.astype(np.float32),
+            "magnitude": mag.astype(np.float32), "fresnel": fres.astype(np.float32),
+            "objective": loss.astype(np.float32), "settings": settings}
+
+
+# ---- stage 2 ---------------------------------------------------------------------------------
+def _minimal_frame(d: np.ndarray) -> np.ndarray:
+    """(..., 3) unit d (d_z > -1) -> (..., 3, 2): the x and y axes turned by the minimal
+    rotation taking z to d."""
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    k = 1.0 / (1.0 + z)
+    e1 = np.stack([1 - k * x * x, -k * x * y, -x], -1)
+    e2 = np.stack([-k * x * y, 1 - k * y * y, -y], -1)
+    return np.stack([e1, e2], -1)
+
+
+def canonical_forward(minv: np.ndarray) -> np.ndarray:
+    """Local Minv (n, n, n, n, 3, 3), det > 0 -> canonical view-frame forward M (module doc)."""
+    m = np.linalg.inv(minv)
+    m = m / np.linalg.norm(m[..., :, 2], axis=-1)[..., None, None]
+    b = np.swapaxes(_minimal_frame(m[..., :, 2]), -1, -2) @ m[..., :, :2]
+    u, _, vh = np.linalg.svd(b)  # b (vh^T u^T) = u s u^T: symmetric, positive as det M > 0
+    m[..., :, :2] = m[..., :, :2] @ np.swapaxes(vh, -1, -2) @ np.swapaxes(u, -1, -2)
+    n = m.shape[0]
+    r = _rot_z(np.arange(n) / (n - 1) * (np.pi / 2))
+    view = np.swapaxes(r, -1, -2) @ m @ r
+    view[:, :, 0] = m[:, :, 0]  # theta_v = 0: local frame
+    return view
+
+
+def table_symmetries(p: torch.Tensor) -> torch.Tensor:
+    """(n, n, n, n, 3, 3) view-frame M -> the same with the symmetries of the module doc."""
+    n = p.shape[0]
+    t = p.clone()
+    for l in (0, n - 1):
+        for a, b in ((0, 1), (1, 0), (1, 2), (2, 1)):
+            t[:, :, :, l, a, b] = 0.0
+    t[:, -1] = t[:, -1, :, :1].expand_as(t[:, -1]).clone()
+    d = torch.diagonal(t[:, :, 0, 0], dim1=-2, dim2=-1).clone()
+    d[:, -1, :2] = d[:, -1, :2].mean(-1, keepdim=True)
+    t[:, :, 0] = torch.diag_embed(d)[:, :, None].expand(-1, -1, n, -1, -1)
+    return t
+
+
+def _rot_t(phi: torch.Tensor) -> torch.Tensor:
+    c, s = torch.cos(phi), torch.sin(phi)
+    z, o = torch.zeros_like(c), torch.ones_like(c)
+    return torch.stack([c, -s, z, s, c, z, z, z, o], -1).reshape(-1, 3, 3)
+
+
+def interpolate(tab: torch.Tensor, u: torch.Tensor, phi: torch.Tensor) -> torch.Tensor:
+    """Local forward M at table coordinates u (B, 4) and azimuth phi (B,): the quadrilinear
+    blend of warp_ltc.tables.ltc_aniso_canonical (without its degenerate-cell fallback)."""
+    n = tab.shape[0]
+    f = u.clamp(0, 1) * (n - 1)
+    i0 = torch.clamp(f.long(), max=n - 2)
+    f = f - i0
+    r = _rot_t(phi)
+    rt = r.transpose(1, 2)
+    out = 0.0
+    for corner in np.ndindex(2, 2, 2, 2):
+        c = torch.tensor(corner)
+        idx = i0 + c
+        x = tab[idx[:, 0], idx[:, 1], idx[:, 2], idx[:, 3]]
+        if corner[2] == 0:
+            x = torch.where((idx[:, 2] == 0)[:, None, None], rt @ x @ r, x)
+        out = out + torch.where(c.bool(), f, 1 - f).prod(-1)[:, None, None] * x
+    return r @ out @ rt
+
+
+def table_coords(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
+    """Canonical-quadrant inputs (ax >= ay, wo_x, wo_y >= 0) -> the lookup's table coordinates
+    (B, 4), as warp_ltc.tables.ltc_aniso_lookup computes them."""
+    u1 = 1.0 / (grid.ANISO_N - 1)
+
+    def first_node(v, v0):
+        return np.where((v0 < u1) & (v < u1), np.maximum(v - v0, 0) / np.maximum(u1 - v0, 1e-30) * u1, v)
+
+    t = np.sqrt(1 - np.maximum(np.clip(wo[:, 2], 0, 1), grid.COS_MIN))
+    last = 1.0 - u1
+    t = np.where(t > last, last + (t - last) / (np.sqrt(1 - grid.COS_MIN) - last) * u1, t)
+    return np.stack([first_node(np.sqrt(ax), np.sqrt(grid.ALPHA_MIN)),
+                     first_node(np.sqrt(ay / ax), np.minimum(np.sqrt(grid.ALPHA_MIN / ax), 1.0)),
+                     t, np.arctan2(wo[:, 1], wo[:, 0]) / (np.pi / 2)], -1)
+
+
+def refinement_points(n_random: int, seed: int, n: int = grid.ANISO_N):
+    """All nodes plus n_random points uniform in (roughness_x, lambda, t, phi_v / (pi/2))."""
+    u = np.arange(n) / (n - 1)
+    nodes = [a.ravel() for a in np.meshgrid(u, u, u, u, indexing="ij")]
+    rnd = np.random.default_rng(seed).random((4, n_random))
+    rx, lam, t, ph = [np.concatenate([a, b]) for a, b in zip(nodes, rnd)]
+    ax, ay = grid.aniso_alphas(rx, lam)
+    return grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2), ax, ay
+
+
+def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters: int = 400,
+                 lr: float = 5e-3, seed: int = 11, device: str = "cpu", progress: bool = True,
+                 points=None):
+    """Stage 2 (module doc). Returns (view-frame M table, objective mean before, after).
+    `points` = (wo, ax, ay) replaces refinement_points (tests refit a neighbourhood)."""
+    wo, ax, ay = points if points is not None else refinement_points(n_random, seed, view0.shape[0])
+    u = torch.from_numpy(table_coords(wo, ax, ay)).float().to(device)
+    phi = torch.from_numpy(np.arctan2(wo[:, 1], wo[:, 0])).float().to(device)
+    t = stratified_lobe(wo, ax, ay, side, seed + 1, device)
+    dirs, weight = t["dirs"], t["weight"]
+    p = t["value"] / weight.mean(1, keepdim=True).clamp(min=1e-30)
+    ok = torch.isfinite(p).all(1) & (weight.sum(1) > 0)
+    m0 = torch.from_numpy(view0).float().to(device)
+    delta = torch.zeros_like(m0, requires_grad=True)
+    eye = torch.eye(3, device=device)
+
+    def objective():
+        m = interpolate(table_symmetries(m0 @ (eye + delta)), u, phi)
+        loss = triangular_discrimination(ltc_density(torch.linalg.inv(m), dirs), weight, p)
+        return torch.where(torch.linalg.det(m) > 0, loss, torch.full_like(loss, 2.0))[ok]
+
+    opt = torch.optim.Adam([delta], lr=lr)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iters)
+    with torch.no_grad():
+        before = objective().mean().item()
+    for _ in tqdm(range(iters), desc="aniso table refit", disable=not progress, mininterval=2.0):
+        opt.zero_grad()
+        objective().mean().backward()
+        opt.step()
+        sched.step()
+    with torch.no_grad():
+        out = m0 @ (eye + delta)
+        # A node the refit turned singular or inside-out (a degenerate, alpha_y ~ 0 corner that
+        # no in-range query uses alone) goes back to its stage-1 value; lookups need det > 0.
+        bad = ~(torch.linalg.det(out) > 0) | ~torch.isfinite(out).all(-1).all(-1)
+        out[bad] = m0[bad]
+        delta[bad] = 0.0
+        out = table_symmetries(out)
+        after = objective().mean().item()
+    return out.double().cpu().numpy(), before, after
