@@ -27,7 +27,7 @@ from usd_scenes.scene import LightKind
 from .emitters import CYLINDER, DISK, DOME, MESH, RECT, SPHERE, dome_radiance, emission_along_ray
 from .light_sampling import INF
 from .light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
-from .polygon import Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, direction, ltc_evaluate, polygon_empty
+from .polygon import ClippedLoop, Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, direction, ltc_evaluate, polygon_empty
 from .sampling import basis_from_normal
 from .shade_data import LtcData, LtcScene, MeshLight
 from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
@@ -53,11 +53,40 @@ def light_polygon(light: LightData, c: wp.vec3) -> Polygon:
     return polygon_empty()
 
 
+@wp.struct
+class LoopPair:
+    """The two clipped loops every light integral runs: diffuse through R (the identity LTC
+    in the shading frame) and specular through the LTC's M^-1."""
+    d: ClippedLoop
+    s: ClippedLoop
+
+
+@wp.func
+def loop_pair_begin() -> LoopPair:
+    lp = LoopPair()
+    lp.d = clipped_loop_begin()
+    lp.s = clipped_loop_begin()
+    return lp
+
+
+@wp.func
+def loop_pair_edge(lp: LoopPair, R: wp.mat33, minv: wp.mat33, p: wp.vec3, q: wp.vec3, spec: bool) -> LoopPair:
+    r = lp
+    r.d = clipped_loop_edge(r.d, direction(R * p), direction(R * q))
+    if spec:
+        r.s = clipped_loop_edge(r.s, direction(minv * p), direction(minv * q))
+    return r
+
+
+@wp.func
+def loop_pair_end(lp: LoopPair, spec: bool) -> wp.vec2:
+    return wp.vec2(clipped_loop_end(lp.d), wp.where(spec, clipped_loop_end(lp.s), 0.0))
+
+
 @wp.func
 def silhouette_pair(R: wp.mat33, minv: wp.mat33, m: MeshEdges, x: wp.vec3) -> wp.vec2:
     """(diffuse, specular) integrals of a convex mesh's silhouette loop, walked once."""
-    a_d = clipped_loop_begin()
-    a_s = clipped_loop_begin()
+    lp = loop_pair_begin()
     v0 = silhouette_first(m, x)
     if v0 < 0:
         return wp.vec2(0.0)
@@ -68,21 +97,18 @@ def silhouette_pair(R: wp.mat33, minv: wp.mat33, m: MeshEdges, x: wp.vec3) -> wp
         if v < 0:
             return wp.vec2(0.0)  # no closed loop: x is on a face plane or inside
         q = m.points[v] - x
-        a_d = clipped_loop_edge(a_d, R * p, R * q)
-        a_s = clipped_loop_edge(a_s, minv * p, minv * q)
+        lp = loop_pair_edge(lp, R, minv, p, q, True)
         p = q
         if v == v0:
             break
-    return wp.vec2(clipped_loop_end(a_d), clipped_loop_end(a_s))
+    return loop_pair_end(lp, True)
 
 
 @wp.func
 def triangle_pair(R: wp.mat33, minv: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec2:
-    a_d = clipped_loop_begin()
-    a_s = clipped_loop_begin()
-    a_d = clipped_loop_edge(clipped_loop_edge(clipped_loop_edge(a_d, R * a, R * b), R * b, R * c), R * c, R * a)
-    a_s = clipped_loop_edge(clipped_loop_edge(clipped_loop_edge(a_s, minv * a, minv * b), minv * b, minv * c), minv * c, minv * a)
-    return wp.vec2(clipped_loop_end(a_d), clipped_loop_end(a_s))
+    lp = loop_pair_edge(loop_pair_begin(), R, minv, a, b, True)
+    lp = loop_pair_edge(loop_pair_edge(lp, R, minv, b, c, True), R, minv, c, a, True)
+    return loop_pair_end(lp, True)
 
 
 @wp.func
@@ -133,8 +159,7 @@ def rect_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
         return wp.vec2(0.0)
     if front < 0.0:
         ey = -ey
-    a_d = clipped_loop_begin()
-    a_s = clipped_loop_begin()
+    lp = loop_pair_begin()
     p = c + ex - ey
     for k in range(4):
         q = c - ex - ey
@@ -144,11 +169,9 @@ def rect_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
             q = c + ex + ey
         elif k == 3:
             q = c + ex - ey
-        a_d = clipped_loop_edge(a_d, direction(R * p), direction(R * q))
-        if spec:
-            a_s = clipped_loop_edge(a_s, direction(minv * p), direction(minv * q))
+        lp = loop_pair_edge(lp, R, minv, p, q, spec)
         p = q
-    return wp.vec2(clipped_loop_end(a_d), wp.where(spec, clipped_loop_end(a_s), 0.0))
+    return loop_pair_end(lp, spec)
 
 
 @wp.func
@@ -166,8 +189,7 @@ def disk_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
         w = -w
     cs = wp.cos(step)
     sn = wp.sin(step)
-    a_d = clipped_loop_begin()
-    a_s = clipped_loop_begin()
+    lp = loop_pair_begin()
     first = c + u
     p = first
     for k in range(DISK_VERTS):
@@ -177,11 +199,9 @@ def disk_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
         q = c + u
         if k == DISK_VERTS - 1:
             q = first  # close the loop on the exact first vertex
-        a_d = clipped_loop_edge(a_d, direction(R * p), direction(R * q))
-        if spec:
-            a_s = clipped_loop_edge(a_s, direction(minv * p), direction(minv * q))
+        lp = loop_pair_edge(lp, R, minv, p, q, spec)
         p = q
-    return wp.vec2(clipped_loop_end(a_d), wp.where(spec, clipped_loop_end(a_s), 0.0))
+    return loop_pair_end(lp, spec)
 
 
 @wp.func
