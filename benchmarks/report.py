@@ -10,9 +10,15 @@ import numpy as np
 HERE = Path(__file__).parent
 
 
+def baseline(rows) -> str:
+    """The path tracer the other methods are compared with: hair-pt on hair scenes."""
+    return "hair-pt" if any(r["method"] == "hair-pt" for r in rows) else "pt"
+
+
 def pt_curve(rows):
-    """(log t, log relMSE) of the PT rows, sorted by time."""
-    pts = sorted((r["seconds"], r["relmse"]) for r in rows if r["method"] == "pt" and r["relmse"] > 0)
+    """(log t, log relMSE) of the baseline path tracer's rows, sorted by time."""
+    b = baseline(rows)
+    pts = sorted((r["seconds"], r["relmse"]) for r in rows if r["method"] == b and r["relmse"] > 0)
     return np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
 
 
@@ -46,13 +52,15 @@ def scene_tables(scene: str, rows: list) -> list[str]:
     for r in rows:
         flip = f"{r['flip']:.4f}" if "flip" in r else "n/a"
         out.append(f"| {r['method']} | {r['spp']} | {r['seconds']*1e3:.2f} | {r['relmse']:.3e} | {r['mse']:.3e} | {r['bias']:.2e} | {flip} |")
-    others = [r for r in rows if r["method"] != "pt"]
-    if others and any(r["method"] == "pt" for r in rows):
-        out += ["", "| method | time (ms) | its relMSE | PT relMSE at equal time | PT time to equal relMSE (ms) | speed-up at equal error |",
-                "|---|---|---|---|---|---|"]
+    b = baseline(rows)
+    others = [r for r in rows if r["method"] != b]
+    if others and any(r["method"] == b for r in rows):
+        out += ["", f"Against `{b}`:", "",
+                f"| method | spp | time (ms) | its relMSE | {b} relMSE at equal time | {b} time to equal relMSE (ms) | speed-up at equal error |",
+                "|---|---|---|---|---|---|---|"]
         for r in others:
             e_pt, t_pt = pt_error_at(rows, r["seconds"]), pt_time_for(rows, max(r["relmse"], 1e-30))
-            out.append(f"| {r['method']} | {r['seconds']*1e3:.2f} | {r['relmse']:.3e} | {e_pt:.3e} | {t_pt*1e3:.2f} | {t_pt / r['seconds']:.1f}x |")
+            out.append(f"| {r['method']} | {r['spp']} | {r['seconds']*1e3:.2f} | {r['relmse']:.3e} | {e_pt:.3e} | {t_pt*1e3:.2f} | {t_pt / r['seconds']:.1f}x |")
     return out + [""]
 
 
@@ -93,7 +101,7 @@ def write_report(record: dict, results_md: Path | None = None, plots: Path | Non
              f"max depth {record['max_depth']}: `{record['command']}`", ""]
     for scene, block in record["scenes"].items():
         ref = block["reference"]
-        lines.append(f"Reference: PT {ref['settings']['spp']} spp at {ref['resolution'][0]}x{ref['resolution'][1]}.")
+        lines.append(f"Reference: {ref['settings'].get('method', 'pt')} {ref['settings']['spp']} spp at {ref['resolution'][0]}x{ref['resolution'][1]}.")
         lines += [f"- {s['method']} skipped: {s['reason']}" for s in ref.get("skipped_methods", [])]
         lines += scene_tables(scene, block["rows"])
     lines += [f"![{p.stem}](plots/{p.name})" for p in figs if p.parent == HERE / "plots"]
