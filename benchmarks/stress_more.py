@@ -91,6 +91,7 @@ def stress_visibility(total: int, seed: int, device: str) -> dict:
 
     rng = np.random.default_rng(seed)
     bad = over = n = 0
+    excess = 0.0
     flags = np.zeros(32, np.int64)
     while n < total:
         k = min(total - n, 5000)
@@ -99,8 +100,12 @@ def stress_visibility(total: int, seed: int, device: str) -> dict:
         e, u = r["e"], r["unshadowed"]
         bad += int((~np.isfinite(e)).any(1).sum() + (e < 0).any(1).sum())
         ok = r["flags"] == 0
-        over += int((e[ok] > u[ok] * (1 + 1e-5) + 1e-7).any(1).sum())  # visible part > whole light
+        # Visible part above the whole light: beyond float32 rounding of the two routes to the
+        # same integral (pieces vs the light itself), which near-singular M^-1 amplifies.
+        over += int((e[ok] > u[ok] * (1 + 1e-5) + 1e-7).any(1).sum())
+        excess = max(excess, float(np.max((e[ok] - u[ok]) / np.maximum(u[ok], 1e-2), initial=0.0)))
         flags += np.bincount(r["flags"], minlength=32)[:32]
         n += k
     return {"configurations": total, "nan_inf_or_negative": bad, "visible_exceeds_unshadowed": over,
+            "max_excess_over_unshadowed": excess,
             "flag_counts": {int(i): int(c) for i, c in enumerate(flags) if c}}

@@ -205,9 +205,10 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     res.pieces = 0
     if light.n < 3:
         return res
-    res.unshadowed[0] = ltc_evaluate(R, light)
+    # Positively wound light: clamp rounding-level negatives (seen: -4e-11).
+    res.unshadowed[0] = wp.max(ltc_evaluate(R, light), 0.0)
     if spec:
-        res.unshadowed[1] = ltc_evaluate(minv, light)
+        res.unshadowed[1] = wp.max(ltc_evaluate(minv, light), 0.0)
     res.e = res.unshadowed
 
     # Step 1: hull of x and the light. Inward edge planes through x, the far plane (Newell
