@@ -62,9 +62,12 @@ if mi is not None:
     def mitsuba_direct(scene, dscene, opts: RenderOptions):
         return _render(scene, opts, 1)
 
-    @register("mitsuba-path", "Mitsuba 3 path tracer at our --max-depth (its max_depth = ours + 1)")
+    @register("mitsuba-path", "Mitsuba 3 path tracer at our depth (its max_depth = ours + 1); hair-pt's on hair")
     def mitsuba_path(scene, dscene, opts: RenderOptions):
-        return _render(scene, opts, opts.max_depth)
+        from warp_hair.methods import hair_depth
+
+        # Hair scenes are compared with hair-pt, which traces at least 100 bounces.
+        return _render(scene, opts, hair_depth(opts) if scene.curves else opts.max_depth)
 
     # Their error falls with spp: let the harness sweep budgets for them as for `pt`.
     # benchmarks.run is `__main__` under `python -m benchmarks.run`.
