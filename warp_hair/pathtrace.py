@@ -32,9 +32,9 @@ from warp_ltc.emitters import (
     sample_one_light, upper_bound,
 )
 from warp_ltc.light_sampling import INF
-from warp_ltc.material import preview_eval, preview_pdf, preview_sample
+from warp_ltc.material import preview_bounce, preview_eval, preview_pdf
 from warp_ltc.sampling import power_heuristic
-from warp_ltc.surface import SurfaceHit, spawn_origin, surface_hit, to_local, to_world
+from warp_ltc.surface import SurfaceHit, spawn_origin, surface_hit, to_local
 from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setup, hair_frame
 from .curves import CurveHit, curves_any_hit, curves_closest_hit
 from .hair_device import DeviceHair, HairData
@@ -184,14 +184,13 @@ def trace_path(scene: SceneData, hair: HairData, prm: PathParams, o_in: wp.vec3,
                 u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
                 r = add_at_depth(r, wp.cw_mul(thr, nee_mesh(scene, hair, hit, m_idx, wo, u)), bounce + 1, prm.beta)
                 r.rays += 1
-            bs = preview_sample(scene.materials[m_idx], wo, wp.randf(rng), wp.randf(rng), wp.randf(rng))
-            wi = to_world(hit, bs.wi)
-            if bs.pdf <= 0.0 or wp.dot(wi, hit.ng) <= 0.0:
+            bn = preview_bounce(scene.materials[m_idx], wo, hit.t, hit.b, hit.ns, hit.ng, wp.randf(rng), wp.randf(rng), wp.randf(rng))
+            if bn.pdf <= 0.0:
                 break
-            thr = wp.cw_mul(thr, bs.f) * (bs.wi[2] / bs.pdf)
-            pdf_prev = bs.pdf
+            thr = wp.cw_mul(thr, bn.weight)
+            pdf_prev = bn.pdf
             o = spawn_origin(hit)
-            d = wi
+            d = bn.wi
             strand = -1
             ignore_t = 0.0
         else:

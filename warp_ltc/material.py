@@ -68,3 +68,26 @@ def preview_sample(m: MaterialData, wo: wp.vec3, u0: float, u1: float, u2: float
     s.pdf = preview_pdf(m, wo, s.wi)
     s.f = preview_eval(m, wo, s.wi)
     return s
+
+
+@wp.struct
+class Bounce:
+    wi: wp.vec3  # world direction of the continued path
+    weight: wp.vec3  # f cos / pdf
+    pdf: float  # for MIS at the next emitter; 0 when the path ends
+
+
+@wp.func
+def preview_bounce(m: MaterialData, wo: wp.vec3, t: wp.vec3, b: wp.vec3, n: wp.vec3, ng: wp.vec3,
+                   u0: float, u1: float, u2: float) -> Bounce:
+    """Continue a path at a mesh hit (shading frame t, b, n; geometric normal ng): sample the
+    BSDF, and end the path (pdf 0) when the sample fails or leaves below the surface."""
+    r = Bounce()
+    s = preview_sample(m, wo, u0, u1, u2)
+    r.wi = s.wi[0] * t + s.wi[1] * b + s.wi[2] * n
+    r.pdf = float(0.0)
+    r.weight = wp.vec3(0.0)
+    if s.pdf > 0.0 and wp.dot(r.wi, ng) > 0.0:
+        r.pdf = s.pdf
+        r.weight = s.f * (s.wi[2] / s.pdf)
+    return r

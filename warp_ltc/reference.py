@@ -20,9 +20,9 @@ from .emitters import (
     mesh_light_pdf, sample_one_light, upper_bound,
 )
 from .light_sampling_base import INF
-from .material import preview_eval, preview_pdf, preview_sample
+from .material import preview_bounce, preview_eval, preview_pdf
 from .sampling import power_heuristic
-from .surface import SurfaceHit, spawn_origin, surface_hit, to_local, to_world
+from .surface import SurfaceHit, spawn_origin, surface_hit, to_local
 
 MIS_BOTH = 0  # light sampling + BSDF sampling, power heuristic
 MIS_LIGHT_ONLY = 1
@@ -111,19 +111,18 @@ def pt_kernel(
                 u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
                 L += wp.cw_mul(beta, direct_light(scene, hit, m_idx, wo, u, mis_mode))
                 nrays += 1
-            bs = preview_sample(scene.materials[m_idx], wo, wp.randf(rng), wp.randf(rng), wp.randf(rng))
-            wi = to_world(hit, bs.wi)
-            if bs.pdf <= 0.0 or wp.dot(wi, hit.ng) <= 0.0:
+            bn = preview_bounce(scene.materials[m_idx], wo, hit.t, hit.b, hit.ns, hit.ng, wp.randf(rng), wp.randf(rng), wp.randf(rng))
+            if bn.pdf <= 0.0:
                 break
-            beta = wp.cw_mul(beta, bs.f) * (bs.wi[2] / bs.pdf)
-            pdf_prev = bs.pdf
+            beta = wp.cw_mul(beta, bn.weight)
+            pdf_prev = bn.pdf
             if bounce + 1 >= RR_START:
                 survive = wp.min(wp.max(wp.max(beta[0], beta[1]), beta[2]), 1.0)
                 if wp.randf(rng) >= survive:
                     break
                 beta = beta / survive
             o = p
-            d = wi
+            d = bn.wi
         if wp.isfinite(L):
             total += L
             total_sq += wp.cw_mul(L, L)
