@@ -144,3 +144,21 @@ def test_05_hair_scene_renders_finite():
     scene = usd_scenes.load(str(DATA / "hair_small.usda"))
     img = pm.render(mi.load_dict(pm.convert(scene, RES, RES, 4)), 4)
     assert np.isfinite(img).all() and img.mean() > 0
+
+
+def test_06_hair_furnace_agrees_with_hair_pt():
+    """sigma_a = 0 hair and a white head under a unit dome: both renderers must return the
+    dome's radiance (1) on every pixel, up to noise. (Before the converter made surface BSDFs
+    two-sided, Mitsuba gave 0.72 here: its BSDFs are black from behind, ours are not.)"""
+    from warp_hair.methods import hair_depth
+
+    scene = usd_scenes.load(str(DATA / "hair_furnace.usda"))
+    opts = RenderOptions(spp=64, max_depth=1, device="cpu", resolution=(RES, RES), seed=7)
+    img, stats = render_with_stats(scene, "hair-pt", opts)
+    s = mi.load_dict(pm.convert(scene, RES, RES, 16, max_depth=hair_depth(opts)))
+    theirs_img = np.stack([pm.render(s, 16, seed=11 + k) for k in range(4)]).mean(0)
+    # Per-sample spread of a furnace pixel is a few 0.1; means over 256 pixels x 64 samples
+    # carry ~1e-3 of noise, so 1 % is 10 sigma of room and far below the 28 % the bug gave.
+    assert abs(img.mean() - 1.0) < 0.01
+    assert abs(theirs_img.mean() - 1.0) < 0.01
+    assert abs(theirs_img.mean() - img.mean()) < 0.01

@@ -97,7 +97,13 @@ def principled_params(ax: float, ay: float) -> tuple[dict, bool]:
 
 
 def bsdf(mat) -> tuple[dict, bool]:
-    """(Mitsuba BSDF dict, swap tangent) for a PREVIEW material (None = our default)."""
+    """(Mitsuba BSDF dict, swap tangent) for a PREVIEW material (None = our default), made
+    two-sided: our surfaces shade both faces, Mitsuba's BSDFs are black from behind."""
+    b, swap = _one_sided_bsdf(mat)
+    return {"type": "twosided", "bsdf": b}, swap
+
+
+def _one_sided_bsdf(mat) -> tuple[dict, bool]:
     diffuse = np.asarray(mat.diffuse if mat else (0.18,) * 3, np.float64)
     f0 = np.asarray(mat.f0 if mat else (0.04,) * 3, np.float64)
     ax, ay = (mat.alpha_x, mat.alpha_y) if mat else (0.25, 0.25)
