@@ -212,7 +212,7 @@ def percentiles(err: np.ndarray) -> dict:
     return {f"p{q}": float(np.percentile(err, q)) for q in (50, 90, 99)} | {"n": int(err.size)}
 
 
-def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dict:
+def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int, compare: bool = True) -> dict:
     rng = np.random.default_rng(seed)
     wo, ax, ay, poly = random_configs(n, rng, aniso)
     t0 = time.perf_counter()
@@ -229,7 +229,8 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int) -> dic
     if aniso:
         m, mag, _ = tables.lookup_aniso(aniso_tab, wo, ax, ay)
         cands["ours"] = (m, mag)
-        cands["kt2022"] = (kt_minv(wo, ax, ay), None)
+        if compare:  # the published table, from ../shared/reference
+            cands["kt2022"] = (kt_minv(wo, ax, ay), None)
     else:
         for name, tab in iso_tabs.items():
             m, mag, _ = lookup_iso(tab, wo, ax)

@@ -181,7 +181,7 @@ def test_04_ggx_aniso_matches_pt_within_table_error(ax_ay):
     from benchmarks.ltc_tables import irradiance
     from warp_ltc import tables
 
-    meas = irradiance(300, True, {}, tables.load_aniso_table(), seed=4)["ours"]
+    meas = irradiance(300, True, {}, tables.load_aniso_table(), seed=4, compare=False)["ours"]
     scene = glossy_scene(*ax_ay, (1.0, 1.0, 1.0))
     img, stats = render_with_stats(scene, "ltc", RenderOptions(spp=LTC_SPP, device="cpu"))
     ref, _ = render_with_stats(scene, "pt", RenderOptions(spp=1024, max_depth=1, device="cpu"))
