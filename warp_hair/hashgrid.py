@@ -71,6 +71,21 @@ def cell_of(x: float, res: int) -> wp.vec2:
     return wp.vec2(c, s - c)
 
 
+@wp.func
+def corner_weight(cx: wp.vec2, cy: wp.vec2, cz: wp.vec2, c: int) -> float:
+    """Trilinear weight of cell corner c (bit 0: +x, bit 1: +y, bit 2: +z)."""
+    wx = wp.where((c & 1) == 1, cx[1], 1.0 - cx[1])
+    wy = wp.where(((c >> 1) & 1) == 1, cy[1], 1.0 - cy[1])
+    wz = wp.where(((c >> 2) & 1) == 1, cz[1], 1.0 - cz[1])
+    return wx * wy * wz
+
+
+@wp.func
+def corner_index(cx: wp.vec2, cy: wp.vec2, cz: wp.vec2, c: int, res: int, dense: int, mask: wp.uint32) -> int:
+    """Table row of cell corner c, as corner_weight numbers the corners."""
+    return grid_index(int(cx[0]) + (c & 1), int(cy[0]) + ((c >> 1) & 1), int(cz[0]) + ((c >> 2) & 1), res, dense, mask)
+
+
 @wp.kernel
 def hashgrid_forward_kernel(
     pos: wp.array2d[wp.float32], table: wp.array3d[wp.float32], res: wp.array[wp.int32], dense: wp.array[wp.int32],
@@ -87,11 +102,8 @@ def hashgrid_forward_kernel(
     for f in range(nf):
         out[n, lvl * nf + f] = 0.0
     for c in range(8):
-        bx = c & 1
-        by = (c >> 1) & 1
-        bz = (c >> 2) & 1
-        w = wp.where(bx == 1, cx[1], 1.0 - cx[1]) * wp.where(by == 1, cy[1], 1.0 - cy[1]) * wp.where(bz == 1, cz[1], 1.0 - cz[1])
-        idx = grid_index(int(cx[0]) + bx, int(cy[0]) + by, int(cz[0]) + bz, r, d, mask)
+        w = corner_weight(cx, cy, cz, c)
+        idx = corner_index(cx, cy, cz, c, r, d, mask)
         for f in range(nf):
             out[n, lvl * nf + f] += w * table[lvl, idx, f]
 
@@ -111,10 +123,7 @@ def hashgrid_backward_kernel(
     cz = cell_of(pos[n, 2], r)
     nf = grad_table.shape[2]
     for c in range(8):
-        bx = c & 1
-        by = (c >> 1) & 1
-        bz = (c >> 2) & 1
-        w = wp.where(bx == 1, cx[1], 1.0 - cx[1]) * wp.where(by == 1, cy[1], 1.0 - cy[1]) * wp.where(bz == 1, cz[1], 1.0 - cz[1])
-        idx = grid_index(int(cx[0]) + bx, int(cy[0]) + by, int(cz[0]) + bz, r, d, mask)
+        w = corner_weight(cx, cy, cz, c)
+        idx = corner_index(cx, cy, cz, c, r, d, mask)
         for f in range(nf):
             wp.atomic_add(grad_table, lvl, idx, f, w * grad_out[n, lvl * nf + f])

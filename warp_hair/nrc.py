@@ -28,7 +28,7 @@ import torch
 import warp as wp
 
 from .neural_trace import HairTracer
-from .online import TRAIN_FRACTION, TRAIN_SEED_SALT, training_count, training_pixels_kernel
+from .online import TRAIN_FRACTION, TRAIN_SEED_SALT, StageClock, training_count, training_pixels_kernel
 from .trainer import OnlineTrainer, vec3_view
 
 TRAIN_VERTICES = 4
@@ -54,15 +54,8 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile):
     acc = torch.zeros(n, 3, dtype=torch.float64, device=trainer.device)
     acc_lp, acc_sig = torch.zeros_like(acc), torch.zeros_like(acc)
     rejected = torch.zeros((), dtype=torch.int64, device=trainer.device)
-    stages = {"trace": 0.0, "train_trace": 0.0, "train": 0.0, "infer": 0.0, "accumulate": 0.0}
-    clock = [time.perf_counter()]
-
-    def lap(name: str) -> None:
-        if profile:
-            wp.synchronize_device(wdev)
-            now = time.perf_counter()
-            stages[name] += now - clock[0]
-            clock[0] = now
+    clock = StageClock(wdev, profile)
+    lap = clock.lap
 
     cut = tracer.params(min(beta, tracer.max_depth), beta, beta)  # record the vertex the short path ends on
     full = tracer.params(tracer.max_depth, 0, -1)  # record = beta = j for copy j (trace_records_kernel)
@@ -99,5 +92,5 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile):
         "encoding_backend": trainer.backend, "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
     }
     if profile:
-        stats["stage_seconds"] = stages
+        stats["stage_seconds"] = clock.stages
     return mean(acc), stats

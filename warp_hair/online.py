@@ -68,6 +68,23 @@ def training_pixels_kernel(n: int, seed: int, sample: int, out: wp.array[wp.int3
     out[i] = wp.min(p, n - 1)
 
 
+class StageClock:
+    """Seconds per loop stage (trace, train_trace, train, infer, accumulate). Only when
+    profiling: it synchronises the device at every lap, which the plain loop never does."""
+
+    def __init__(self, device, enabled: bool):
+        self.device, self.enabled = device, enabled
+        self.stages = {"trace": 0.0, "train_trace": 0.0, "train": 0.0, "infer": 0.0, "accumulate": 0.0}
+        self.t = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        if self.enabled:
+            wp.synchronize_device(self.device)
+            now = time.perf_counter()
+            self.stages[name] += now - self.t
+            self.t = now
+
+
 def training_count(n_pixels: int, batch: int, fraction: float = TRAIN_FRACTION) -> int:
     """About `fraction` of the pixels, at most one batch, at least one record."""
     return max(1, min(batch, n_pixels, int(round(fraction * n_pixels))))
@@ -102,15 +119,8 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
     acc_lp = torch.zeros_like(acc)
     acc_sig = torch.zeros_like(acc)
     rejected = torch.zeros((), dtype=torch.int64, device=dev)
-    stages = {"trace": 0.0, "train_trace": 0.0, "train": 0.0, "infer": 0.0, "accumulate": 0.0}
-    clock = [time.perf_counter()]
-
-    def lap(name: str) -> None:
-        if profile:
-            wp.synchronize_device(wdev)
-            now = time.perf_counter()
-            stages[name] += now - clock[0]
-            clock[0] = now
+    clock = StageClock(wdev, profile)
+    lap = clock.lap
 
     t0 = time.perf_counter()
     warm_losses = trainer.warmup(warmup, warmup_steps) if warmup is not None else None
@@ -152,5 +162,5 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
         "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
     }
     if profile:
-        stats["stage_seconds"] = stages
+        stats["stage_seconds"] = clock.stages
     return mean(acc), stats
