@@ -33,7 +33,7 @@ from .shade_data import LtcData, LtcScene, MeshLight
 from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
 from .surface import SurfaceHit
 from . import shade_data, tables
-from .tables import AnisoTable, LtcLobe
+from .tables import AnisoTable, IsoTable, LtcLobe
 
 DISK_VERTS = wp.constant(24)  # disk / sphere: <= 7.5e-4 of max(FF, 0.01) beyond 0.3 radii of the rim
 CYL_CHORDS = wp.constant(11)  # cylinder: 2 x 11 + 2 = 24 vertices, 4.6e-4
@@ -112,6 +112,17 @@ def triangle_pair(R: wp.mat33, minv: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec
 
 
 @wp.func
+def emitting_side(ml: MeshLight, f: int, x: wp.vec3) -> int:
+    """1 where face f of a mesh light emits towards x as wound, -1 where it does only with its
+    winding reversed (the back of a two-sided open mesh), 0 where it sends x nothing."""
+    if faces_point(ml.edges, f, x):
+        return 1
+    if ml.two_sided != 0 and wp.dot(ml.edges.face_normal[f], x) < ml.edges.face_offset[f]:
+        return -1
+    return 0
+
+
+@wp.func
 def mesh_light_pair(R: wp.mat33, minv: wp.mat33, ml: MeshLight, x: wp.vec3) -> wp.vec2:
     """Silhouette for convex mesh lights; else every face towards x, plus (two-sided open
     meshes) every face away from x with its winding reversed."""
@@ -124,9 +135,10 @@ def mesh_light_pair(R: wp.mat33, minv: wp.mat33, ml: MeshLight, x: wp.vec3) -> w
         a = m.points[t[0]] - x
         b = m.points[t[1]] - x
         c = m.points[t[2]] - x
-        if faces_point(m, f, x):
+        side = emitting_side(ml, f, x)
+        if side > 0:
             s += triangle_pair(R, minv, a, b, c)
-        elif ml.two_sided != 0 and wp.dot(m.face_normal[f], x) < m.face_offset[f]:
+        elif side < 0:
             s += triangle_pair(R, minv, a, c, b)
     return s
 

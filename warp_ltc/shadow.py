@@ -31,13 +31,14 @@ from .ggx import ggx_eval
 from .light_sampling import INF
 from .material import has_specular
 from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, OccluderData, PartLoop
-from .polygon import CAPACITY, Polygon, polygon_add, polygon_empty, polygon_triangle
+from .polygon import CAPACITY, polygon_add, polygon_empty, polygon_triangle
 from .shade import (
-    camera_emission, light_above, light_colour, light_polygon, shade_hit, specular_scale, unshadowed_pair,
+    camera_emission, emitting_side, light_above, light_colour, light_polygon, shade_hit, specular_scale,
+    unshadowed_pair,
 )
 from .shade_data import LtcData, LtcScene
 from .shadow_data import ShadowData, ShadowScene
-from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
+from .silhouette import MeshEdges, silhouette_first, silhouette_next
 from .surface import SurfaceHit, spawn_origin, surface_hit, to_local
 from .tables import AnisoTable, IsoTable, LtcLobe
 from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside, shadowed_light_integral
@@ -129,9 +130,10 @@ def light_visible(occ: OccluderData, ltc: LtcData, li: int, light: LightData, x:
         a = m.points[t[0]] - x
         b = m.points[t[1]] - x
         c = m.points[t[2]] - x
-        if faces_point(m, f, x):
+        side = emitting_side(ml, f, x)
+        if side > 0:
             s = add_integral(s, shadowed_light_integral(occ, x, R, minv, polygon_triangle(a, b, c), spec))
-        elif ml.two_sided != 0 and wp.dot(m.face_normal[f], x) < m.face_offset[f]:
+        elif side < 0:
             s = add_integral(s, shadowed_light_integral(occ, x, R, minv, polygon_triangle(a, c, b), spec))
     return s
 
