@@ -134,14 +134,15 @@ def main(argv=None):
     data = Path(usd_scenes.default_scene_path()).parent
     scenes = args.scenes or [str(data / s) for s in BUNDLED]
     record = {**provenance(device), "methods": methods, "max_depth": args.max_depth, "quick": args.quick, "scenes": {}}
+    out = Path(args.out) if args.out else None
+    name = f"harness_{'quick_' if args.quick else ''}{device.replace(':', '')}"
     for path in scenes:
         budgets = seconds_to_spp(path, args.seconds, args, device) if args.seconds else sorted(args.spp)
         rows, ref = bench_scene(path, methods, budgets, args, device)
         record["scenes"][Path(path).name] = {"reference": ref, "rows": rows}
-    out = Path(args.out) if args.out else None
-    name = f"harness_{'quick_' if args.quick else ''}{device.replace(':', '')}"
-    path = save(name, record) if out is None else _save_to(out, name, record)
-    print("wrote", path)
+        # Saved after every scene, so a run cut short (a time limit) keeps what it measured.
+        saved = save(name, record) if out is None else _save_to(out, name, record)
+    print("wrote", saved)
     if not args.no_report:
         print("report:", write_report(record, results_md=None if out is None else out / "RESULTS.md",
                                       plots=None if out is None else out / "plots"))

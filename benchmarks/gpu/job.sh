@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs on the GPU machine after the bundle is unpacked into /tmp/site (see README.md).
 set -uo pipefail
-export PYTHONPATH=/tmp/site:$PWD WARP_CACHE_PATH=/tmp/warpcache
+export PYTHONPATH=/tmp/site:/tmp/mit:$PWD WARP_CACHE_PATH=/tmp/warpcache  # /tmp/mit: Mitsuba, when a call unpacked it
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$OUT/gpu.txt"
 for job in "$@"; do
   echo "== $job" | tee -a "$OUT/log.txt"
