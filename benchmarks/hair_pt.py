@@ -23,7 +23,7 @@ import warp as wp
 import usd_scenes
 from usd_scenes.device import upload
 from warp_hair import pathtrace
-from warp_hair.curves import CurveBVH, CurveGeometry, curves_closest_hit, curves_to_segments
+from warp_hair.curves import CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
 from warp_hair.generate import hair_on_sphere
 from warp_hair.hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
@@ -31,6 +31,7 @@ from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 from .common import median_time, provenance, save
 
 LUM = np.array([0.2126, 0.7152, 0.0722])
+SECTIONS = ["primary", "secondary", "frame", "depth", "e_share"]
 
 
 @wp.kernel
@@ -39,6 +40,23 @@ def primary_kernel(g: CurveGeometry, cam: CameraData, width: int, height: int, h
     d = camera_ray_dir(cam, float(pix % width) + 0.5, float(pix // width) + 0.5, width, height)
     h = curves_closest_hit(g, cam.origin, d, 0.0, 1.0e30, -1, 0.0)
     hits[pix] = wp.where(h.seg >= 0, 1, 0)
+
+
+@wp.kernel
+def secondary_kernel(g: CurveGeometry, cam: CameraData, width: int, height: int, mode: int, hits: wp.array[wp.int32]):
+    """mode 0: the camera ray only; 1: plus a closest-hit ray and 2: plus an any-hit ray in a
+    uniform random direction from the fibre it hit (as a path's exit and shadow rays start)."""
+    pix = wp.tid()
+    d = camera_ray_dir(cam, float(pix % width) + 0.5, float(pix // width) + 0.5, width, height)
+    h = curves_closest_hit(g, cam.origin, d, 0.0, 1.0e30, -1, 0.0)
+    if h.seg < 0 or mode == 0:
+        return
+    rng = wp.rand_init(17, pix)
+    w = wp.sample_unit_sphere_surface(rng)
+    if mode == 1:
+        hits[pix] = wp.where(curves_closest_hit(g, h.axis, w, 0.0, 1.0e30, h.strand, 2.0 * h.radius).seg >= 0, 1, 0)
+    else:
+        hits[pix] = wp.where(curves_any_hit(g, h.axis, w, 0.0, 1.0e30, h.strand, 2.0 * h.radius), 1, 0)
 
 
 def hair_scene(strands: int, style: str, melanin=None):
@@ -73,6 +91,35 @@ def primary(scene, device, w, h, reps, aspects):
                      "rays_per_second": w * h / med, "hit_fraction": float(hits.numpy().mean())})
         print(f"primary split {a}: {rows[-1]['segments']} segments, {rows[-1]['rays_per_second'] / 1e6:.2f} M rays/s", flush=True)
     return rows
+
+
+def secondary(scene, device, w, h, reps, aspect):
+    """Incoherent rays leaving the fibres (what path tracing traces), against camera rays: their
+    rates are (hair pixels) / (time with them - time of the camera rays alone)."""
+    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect)
+    cam = camera_data(scene.camera, w, h)
+    hits = wp.zeros(w * h, dtype=wp.int32, device=device)
+    times = {}
+    for mode in (0, 1, 2):
+        launch = lambda: wp.launch(secondary_kernel, w * h, [bvh.geometry, cam, w, h, mode, hits], device=device)  # noqa: E731
+        launch()
+        wp.synchronize_device(device)
+
+        def run():
+            t0 = time.perf_counter()
+            launch()
+            wp.synchronize_device(device)
+            return time.perf_counter() - t0
+
+        times[mode], _ = median_time(run, reps)
+    prim = primary(scene, device, w, h, 1, [aspect])[0]
+    n_hair = prim["hit_fraction"] * w * h
+    row = {"split_aspect": aspect, "camera_seconds": times[0], "hair_pixels": int(n_hair),
+           "closest_hit_rays_per_second": n_hair / max(times[1] - times[0], 1e-12),
+           "any_hit_rays_per_second": n_hair / max(times[2] - times[0], 1e-12)}
+    print(f"secondary (split {aspect}): {n_hair:.0f} hair pixels, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.1f} M rays/s, "
+          f"any-hit {row['any_hit_rays_per_second'] / 1e6:.1f} M rays/s", flush=True)
+    return row
 
 
 def frame(dscene, hair, camera, w, h, spp, reps, **kw):
@@ -112,32 +159,44 @@ def main():
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--melanin", type=float, nargs=2, metavar=("EU", "PHEO"), default=None,
                     help="override the hair's melanin concentrations (default: hair_small's 0.3 0.2)")
+    ap.add_argument("--sections", nargs="+", default=SECTIONS, choices=SECTIONS)
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
     scene = hair_scene(args.strands, args.style, args.melanin)
     rec = {**provenance(device), "strands": args.strands, "style": args.style, "melanin": args.melanin}
-    rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
+    name = f"hair_pt_{device.replace(':', '')}"
+    on = set(args.sections)
+    if "primary" in on:
+        rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
+    if "secondary" in on:
+        rec["secondary"] = secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT)
+    save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
     t0 = time.perf_counter()
     hair = upload_hair(scene, device)
     wp.synchronize_device(device)
     rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, curve_bvh_seconds=time.perf_counter() - t0)
     pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1)  # compile + warm-up
-    rec["frame"] = f = frame(dscene, hair, scene.camera, w, h, args.spp, args.reps)
-    print(f"frame {w}x{h} {args.spp} spp: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
-          f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']})", flush=True)
-    rec["depth"] = []
-    for k in (1, 2, 4, 8, 16, 32, 100):
-        r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, args.reps, max_depth=k)
-        rec["depth"].append({"max_depth": k, "seconds": r["seconds"], "rays_per_second": r["rays_per_second"]})
-        print(f"depth {k:3d}: {r['seconds'] * 1e3:9.2f} ms at {args.aux_spp} spp", flush=True)
-    rec["e_share"] = []
-    for beta in (1, 5, 13):
-        r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, 1, beta=beta)
-        rec["e_share"].append({"beta": beta, "spp": args.aux_spp, **{k: r[k] for k in ("e_share", "e_share_hair_pixels", "hair_pixels")}})
-        print(f"beta {beta:2d}: E / L = {r['e_share']:.4f} (image), {r['e_share_hair_pixels']:.4f} (hair pixels)", flush=True)
-    print("wrote", save(f"hair_pt_{device.replace(':', '')}", rec))
+    if "frame" in on:
+        rec["frame"] = f = frame(dscene, hair, scene.camera, w, h, args.spp, args.reps)
+        print(f"frame {w}x{h} {args.spp} spp: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
+              f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']})", flush=True)
+        save(name, rec)
+    if "depth" in on:
+        rec["depth"] = []
+        for k in (1, 2, 4, 8, 16, 32, 100):
+            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, args.reps, max_depth=k)
+            rec["depth"].append({"max_depth": k, "seconds": r["seconds"], "rays_per_second": r["rays_per_second"]})
+            print(f"depth {k:3d}: {r['seconds'] * 1e3:9.2f} ms at {args.aux_spp} spp", flush=True)
+        save(name, rec)
+    if "e_share" in on:
+        rec["e_share"] = []
+        for beta in (1, 5, 13):
+            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, 1, beta=beta)
+            rec["e_share"].append({"beta": beta, "spp": args.aux_spp, **{k: r[k] for k in ("e_share", "e_share_hair_pixels", "hair_pixels")}})
+            print(f"beta {beta:2d}: E / L = {r['e_share']:.4f} (image), {r['e_share_hair_pixels']:.4f} (hair pixels)", flush=True)
+    print("wrote", save(name, rec))
 
 
 if __name__ == "__main__":

@@ -29,6 +29,25 @@ def icosahedron():
     return p, np.array(t, np.int32)
 
 
+def uv_sphere(center, radius, n_lon=64, n_lat=32):
+    """A convex UV sphere whose silhouette has about n_lon vertices (far longer than a polygon)."""
+    th = np.pi * np.arange(1, n_lat) / n_lat
+    ph = 2 * np.pi * np.arange(n_lon) / n_lon
+    ring = np.stack([np.outer(np.sin(th), np.cos(ph)), np.outer(np.sin(th), np.sin(ph)),
+                     np.outer(np.cos(th), np.ones(n_lon))], -1).reshape(-1, 3)
+    p = np.concatenate([[[0, 0, 1]], ring, [[0, 0, -1]]])
+    v = lambda j, i: 1 + j * n_lon + i % n_lon  # noqa: E731
+    t = [(0, v(0, i), v(0, i + 1)) for i in range(n_lon)]
+    t += [(len(p) - 1, v(n_lat - 2, i + 1), v(n_lat - 2, i)) for i in range(n_lon)]
+    for j in range(n_lat - 2):
+        for i in range(n_lon):
+            t += [(v(j, i), v(j + 1, i), v(j + 1, i + 1)), (v(j, i), v(j + 1, i + 1), v(j, i + 1))]
+    t = np.array(t, np.int32)
+    n = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    assert np.all(np.sum(n * p[t].mean(1), 1) > 0), "outward winding"
+    return p * radius + np.asarray(center, np.float64), t
+
+
 def box(center, half, rot=None):
     p, t = cube()
     p = p * np.asarray(half, np.float64)

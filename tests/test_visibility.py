@@ -12,9 +12,9 @@ import pytest
 import warp as wp
 
 from benchmarks.visibility_cases import (
-    Config, box, evaluate, mc_occluded, predicted_variance, random_config, spread,
+    Config, box, evaluate, mc_occluded, predicted_variance, random_config, spread, uv_sphere,
 )
-from warp_ltc.visibility import FLAG_STRADDLE
+from warp_ltc.visibility import FLAG_PIECES, FLAG_STRADDLE
 
 wp.init()
 
@@ -132,6 +132,23 @@ def test_09_sixty_four_occluders():
     r, z, occ, mean = single(rect_config(parts, n=(0.2, 0.1, 1)))
     print(f"stats {r['stats'][0]}, flags {r['flags'][0]}, z {z:.2f}")
     assert r["flags"][0] == 0 and r["stats"][0, 2] == 64 and abs(z) < 4.0
+
+
+def test_09b_long_silhouettes_are_exact():
+    """UV spheres whose silhouettes have more vertices than a polygon holds (24): the loop is
+    walked edge by edge, alone and overlapping each other, analytic and within the MC noise."""
+    for parts in ([uv_sphere([0.1, 0.05, 1.0], 0.2, 28, 14)],
+                  [uv_sphere([0.1, 0.05, 1.0], 0.2, 28, 14), uv_sphere([-0.1, 0.0, 1.3], 0.15, 26, 13)]):
+        r, z, occ, mean = single(rect_config(parts, n=(0.1, 0.0, 1)))
+        print(f"stats {r['stats'][0]}, flags {r['flags'][0]}, z {z:.2f}")
+        assert r["flags"][0] == 0 and r["stats"][0, 2] == len(parts) and abs(z) < 4.0 and occ > 0.01
+
+
+def test_09c_piece_overflow_is_flagged():
+    """A 64-vertex silhouette wholly inside the light makes a piece of more than PIECE_VERTS (32)
+    vertices: flagged for the fallback, never integrated truncated."""
+    r = evaluate([rect_config([uv_sphere([0.1, 0.05, 1.0], 0.2, 64, 32)])])
+    assert r["flags"][0] & FLAG_PIECES
 
 
 def test_10_straddling_occluder_is_flagged():

@@ -1,5 +1,6 @@
 """Occluders for analytic visibility: convex parts (from the load-time convex decomposition)
-merged into one MeshEdges, a wp.Bvh over the parts' bounds, and per-part silhouette loops.
+merged into one MeshEdges, a wp.Bvh over the parts' bounds, and where each part's silhouette
+loop starts.
 
 All parts share one set of adjacency arrays, with per-part ranges, so that a kernel takes one
 struct however many parts there are; silhouette_next (silhouette.py) already works on the merged
@@ -12,12 +13,12 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from .polygon import Polygon, polygon_add, polygon_empty, CAPACITY
-from .silhouette import MeshEdges, build_mesh_edges, silhouette_next, silhouette_start
+from .polygon import Polygon
+from .silhouette import MeshEdges, build_mesh_edges, silhouette_start
 
 LOOP_OK = 0
 LOOP_EMPTY = 1  # no silhouette: the point is inside the part or on its surface facing away
-LOOP_OVERFLOW = 2  # more than polygon.CAPACITY silhouette vertices
+LOOP_OVERFLOW = 2  # more vertices than the loop's storage holds (mesh lights: polygon.CAPACITY)
 LOOP_BROKEN = 3  # the walk did not close (non-convex part, or the point on an edge's line)
 
 
@@ -39,37 +40,16 @@ class PartLoop:
 
 
 @wp.func
-def part_loop(occ: OccluderData, part: int, x: wp.vec3) -> PartLoop:
-    """The silhouette loop of convex part `part` seen from x (silhouette_loop on a range of
-    the merged arrays), with a status instead of a silently truncated loop."""
-    r = PartLoop()
-    r.poly = polygon_empty()
-    r.status = LOOP_EMPTY
+def part_loop_first(occ: OccluderData, part: int, x: wp.vec3) -> int:
+    """A vertex on the silhouette loop of convex part `part` seen from x, or -1 when none of its
+    edges is on the silhouette (LOOP_EMPTY). Walk on with silhouette_next: the analytic
+    visibility streams the loop edge by edge, so its length is bounded by no polygon."""
     m = occ.edges
-    e0 = occ.edge_start[part]
-    e1 = occ.edge_start[part + 1]
-    v0 = int(-1)
-    for e in range(e0, e1):
-        v0 = silhouette_start(m, e, x)
-        if v0 >= 0:
-            break
-    if v0 < 0:
-        return r
-    v = v0
-    for i in range(e1 - e0):
-        if r.poly.n == CAPACITY:
-            r.status = LOOP_OVERFLOW
-            return r
-        r.poly = polygon_add(r.poly, m.points[v] - x)
-        v = silhouette_next(m, v, x)
-        if v < 0:
-            r.status = LOOP_BROKEN
-            return r
-        if v == v0:
-            r.status = LOOP_OK
-            return r
-    r.status = LOOP_BROKEN
-    return r
+    for e in range(occ.edge_start[part], occ.edge_start[part + 1]):
+        v = silhouette_start(m, e, x)
+        if v >= 0:
+            return v
+    return -1
 
 
 @wp.func

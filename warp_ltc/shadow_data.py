@@ -15,11 +15,8 @@ is skipped for meshes over DECOMPOSE_MAX_TRIS triangles (it is greedy, superline
 past max_parts; both fall back to per-triangle parts: one-sided triangles for closed meshes,
 two-sided slivers (the triangle in both windings, one part) for open ones.
 
-A convex part of more than polygon.CAPACITY vertices may have a silhouette longer than a loop
-holds (a UV sphere does), which visibility.py flags. Such a part is cut into patches of about
-PATCH_TRIS triangles, clustered by face normal (k-means on the unit normals, deterministic):
-for a convex surface any patches partition the shadow the same way, as long as each passes
-loop_safe (else the part stays whole, and the flagged pairs take the shadow-ray fallback).
+A convex part's silhouette may be as long as it has vertices (a UV sphere's is): visibility.py
+walks it edge by edge into its half-plane buffer, so whole parts of any size stay exact.
 """
 
 from __future__ import annotations
@@ -31,13 +28,10 @@ import numpy as np
 import warp as wp
 
 from usd_scenes.scene import LightKind, Scene
-from .convex_decomposition import convex_parts, default_tol
-from .convex_part_checks import MeshTopology, loop_safe
-from .polygon import CAPACITY
+from .convex_decomposition import convex_parts
 from .occluders import OccluderData, Occluders
 from .shade_data import weld
 
-PATCH_TRIS = 24  # convex parts with more vertices than a loop holds are cut into patches this size
 DECOMPOSE_MAX_TRIS = 4096  # beyond this, per-triangle parts (decomposition time grows ~T^2)
 NO_CULL_HALF = 1.0e18  # part boxes of the no-cull BVH: every query returns every part
 
@@ -79,42 +73,6 @@ def _per_triangle(pts: np.ndarray, tri: np.ndarray, closed: bool) -> list:
     return [(pts[t], one if closed else both) for t in tri]
 
 
-def patches(points: np.ndarray, triangles: np.ndarray, target: int = PATCH_TRIS) -> list | None:
-    """Normal-clustered patches of one convex part with > CAPACITY vertices, or None."""
-    if len(points) <= CAPACITY:
-        return None
-    p = np.asarray(points, np.float64)
-    n = np.cross(p[triangles[:, 1]] - p[triangles[:, 0]], p[triangles[:, 2]] - p[triangles[:, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-    k = -(-len(triangles) // target)
-    centres = [n[0]]  # farthest-point seeds, then Lloyd steps
-    for _ in range(k - 1):
-        centres.append(n[np.argmin(np.max(n @ np.array(centres).T, axis=1))])
-    c = np.array(centres)
-    for _ in range(8):
-        label = np.argmax(n @ c.T, axis=1)
-        for j in range(k):
-            if np.any(label == j):
-                s = n[label == j].sum(0)
-                c[j] = s / max(np.linalg.norm(s), 1e-300)
-    topo, tol = MeshTopology(p, triangles), default_tol(points)
-    out = []
-    for j in np.unique(label):
-        faces = np.flatnonzero(label == j)
-        if not loop_safe(topo, faces, tol):
-            return None
-        verts, local = np.unique(triangles[faces], return_inverse=True)
-        out.append((points[verts], local.reshape(-1, 3).astype(np.int32)))
-    return out
-
-
-def _split_large(parts: list) -> list:
-    out = []
-    for pts, tri in parts:
-        out += patches(pts, tri) or [(pts, tri)]
-    return out
-
-
 def mesh_parts(points: np.ndarray, triangles: np.ndarray, max_parts: int | None = None,
                decompose: bool = True) -> MeshParts:
     """Convex occluder parts of one world-space mesh (see the module doc)."""
@@ -128,10 +86,7 @@ def mesh_parts(points: np.ndarray, triangles: np.ndarray, max_parts: int | None 
         try:
             windings = [tri] if closed else [tri, tri[:, ::-1].copy()]
             parts = [(p.points, p.triangles) for w in windings for p in convex_parts(pts, w, max_parts=max_parts)]
-            n_convex = len(parts)
-            parts = _split_large(parts)
-            method = "whole" if n_convex == len(windings) else "decomposed"
-            method += "_patched" if len(parts) > n_convex else ""
+            method = "whole" if len(parts) == len(windings) else "decomposed"
             return MeshParts(parts, method, closed, time.perf_counter() - t0)
         except ValueError:  # non-manifold, inconsistent winding, or too many parts
             pass

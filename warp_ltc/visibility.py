@@ -7,8 +7,9 @@ Steps, in shadowed_light_integral:
    of each part's box against the hull of the point and the light (the planes through the point
    and each light edge, the light's far plane, the plane through the point facing the light).
    No part survives -> the unshadowed integrals, and no visibility work at all.
-2. Each surviving part's silhouette loop (occluders.part_loop). The loop's cone is the
-   intersection of the half-spaces through the point and each silhouette edge.
+2. Each surviving part's silhouette loop, walked from occluders.part_loop_first. The loop's cone
+   is the intersection of the half-spaces through the point and each silhouette edge; the walk
+   writes those half-planes straight into the line buffer, so loops of any length are exact.
 3. Gnomonic projection onto the plane w.d = 1, d inside the light's cone: great circles become
    lines, so the light becomes a convex polygon and each occluder cone a set of half-planes. The
    half-planes are projected, not the occluder's vertices, so occluders reaching behind the
@@ -28,7 +29,7 @@ Steps, in shadowed_light_integral:
 
 Storage (per call, local): MAX_LINES occluder half-planes of MAX_OVERLAP overlapping occluders,
 MAX_PIECES pieces of clip2d.PIECE_VERTS vertices for one U_k. Exceeding any bound, a silhouette
-that overflows or does not close, an occluder reaching behind the light's far plane (its cone
+that does not close, an occluder reaching behind the light's far plane (its cone
 would over-occlude), or a light too wide to project sets a bit in `flags`: the caller must then
 use its fallback (e.g. shadow rays) for that pixel and light; the integrals are not to be used.
 """
@@ -38,8 +39,9 @@ import warp as wp
 from .clip2d import (
     PIECE_VERTS, Piece, bounds_overlap, piece_add, piece_area, piece_bounds, piece_empty, split_piece,
 )
-from .occluders import LOOP_EMPTY, LOOP_OK, OccluderData, inside_part, part_loop
+from .occluders import LOOP_BROKEN, LOOP_OK, LOOP_OVERFLOW, OccluderData, inside_part, part_loop_first
 from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise, ltc_evaluate
+from .silhouette import silhouette_next
 
 wp.set_module_options({"enable_backward": False})
 
@@ -51,9 +53,9 @@ AREA_EPS = 1.0e-12  # pieces below this x radius^2 are dropped (slivers of no me
 COS_MIN = 1.0e-3  # the light's vertices must make at least this cosine with the projection axis
 
 FLAG_PIECES = 1  # more than MAX_PIECES pieces, or a piece of more than PIECE_VERTS vertices
-FLAG_LOOP = 2  # a silhouette of more than polygon.CAPACITY vertices, or one that does not close
+FLAG_LOOP = 2  # a silhouette walk that does not close (non-convex part, or x on an edge's line)
 FLAG_STRADDLE = 4  # an overlapping occluder has a vertex beyond the light's far plane
-FLAG_OCCLUDERS = 8  # more than MAX_OVERLAP overlapping occluders or MAX_LINES half-planes
+FLAG_OCCLUDERS = 8  # more than MAX_OVERLAP overlapping occluders or MAX_LINES half-planes in all
 FLAG_AXIS = 16  # no projection axis with every light vertex at cosine > COS_MIN
 
 Lines = wp.types.matrix(shape=(MAX_LINES, 3), dtype=wp.float32)
@@ -268,40 +270,52 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
             res.culled += 1
             continue
 
-        # Step 2: the silhouette cone.
-        loop = part_loop(occ, part, x)
-        if loop.status == LOOP_EMPTY:
+        # Step 2: the silhouette cone, walked edge by edge (any length: nothing stores the loop).
+        v0 = part_loop_first(occ, part, x)
+        if v0 < 0:
             if inside_part(occ, part, x):
                 res.e = wp.vec2(0.0)
                 res.flags = 0
                 return res
             continue
-        if loop.status != LOOP_OK:
-            res.flags = res.flags | FLAG_LOOP
-            continue
         if f.cos_min <= COS_MIN:
             res.flags = res.flags | FLAG_AXIS
             continue
-        if n_occ == MAX_OVERLAP or n_lines + loop.poly.n > MAX_LINES:
+        if n_occ == MAX_OVERLAP:
             res.flags = res.flags | FLAG_OCCLUDERS
             continue
 
-        # Step 3: its half-planes on the projection plane; O_k n L.
+        # Step 3: its half-planes on the projection plane, one per silhouette edge a -> b; O_k n L.
         first = n_lines
         p0 = lp
         never = bool(False)
-        a = loop.poly.v[loop.poly.n - 1]
-        for i in range(loop.poly.n):
-            b = loop.poly.v[i]
+        status = int(LOOP_BROKEN)
+        v = v0
+        a = occ.edges.points[v0] - x
+        for i in range(occ.edge_start[part + 1] - occ.edge_start[part]):  # a closed loop is shorter
+            v = silhouette_next(occ.edges, v, x)
+            if v < 0:
+                break  # LOOP_BROKEN
+            b = occ.edges.points[v] - x
             l = plane_line(f, cross_precise(b, a))
             a = b
             if l[0] == 0.0 and l[1] == 0.0:
                 if l[2] < 0.0:
                     never = True
-                continue  # all of the front side: no constraint
-            lines[n_lines] = l
-            n_lines += 1
-            p0 = split_piece(p0, l, eps).inside
+            elif n_lines == MAX_LINES:
+                status = LOOP_OVERFLOW
+                break
+            else:
+                lines[n_lines] = l
+                n_lines += 1
+                p0 = split_piece(p0, l, eps).inside
+            if v == v0:
+                status = LOOP_OK
+                break
+        if status != LOOP_OK:
+            res.flags = res.flags | wp.where(status == LOOP_OVERFLOW, FLAG_OCCLUDERS, FLAG_LOOP)
+            n_lines = first
+            continue
         if never or p0.n < 3 or piece_area(p0) <= area_eps:
             n_lines = first
             continue

@@ -386,9 +386,21 @@ def integrator(max_depth: int) -> dict:
     return {"type": "path", "max_depth": int(max_depth) + 1, "hide_emitters": False}
 
 
-def render(mi_scene, spp: int, seed: int = 0, integrator_obj=None) -> np.ndarray:
-    """(H, W, 3) float32, row 0 at the top (Mitsuba's film already is)."""
+CUDA_PASS_SPP = 16  # cuda_ad_rgb hit CUDA_ERROR_ILLEGAL_ADDRESS on hair at 64 spp in one pass (H200)
+
+
+def render(mi_scene, spp: int, seed: int = 0, integrator_obj=None, pass_spp: int | None = None) -> np.ndarray:
+    """(H, W, 3) float32, row 0 at the top (Mitsuba's film already is). On the CUDA variants the
+    samples go in passes of at most CUDA_PASS_SPP (equal weights, distinct seeds), averaged."""
     import mitsuba as mi
 
-    img = mi.render(mi_scene, spp=int(spp), seed=int(seed), integrator=integrator_obj)
-    return np.asarray(img, np.float32)[..., :3]
+    if pass_spp is None:
+        pass_spp = CUDA_PASS_SPP if mi.variant().startswith("cuda") else spp
+    acc, done, k = None, 0, 0
+    while done < spp:
+        n = min(pass_spp, spp - done)
+        img = mi.render(mi_scene, spp=int(n), seed=int(seed) + 7919 * k, integrator=integrator_obj)
+        img = np.asarray(img, np.float64)[..., :3] * n
+        acc = img if acc is None else acc + img
+        done, k = done + n, k + 1
+    return (acc / spp).astype(np.float32)
