@@ -7,4 +7,4 @@ for job in "$@"; do
   echo "== $job" | tee -a "$OUT/log.txt"
   bash -c "$job" 2>&1 | tee -a "$OUT/log.txt"
 done
-mkdir -p "$OUT/results" && cp benchmarks/results/*cuda* "$OUT/results/" 2>/dev/null || true  # only this run's GPU records: the machine returns few files
+mkdir -p "$OUT/results" && find benchmarks/results -maxdepth 1 -name "*cuda*" -newer "$OUT/gpu.txt" -exec cp {} "$OUT/results/" \;  # only this run's records: the machine returns few files
