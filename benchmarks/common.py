@@ -14,17 +14,19 @@ RESULTS = Path(__file__).parent / "results"
 
 
 def provenance(device: str) -> dict:
-    """The GPU machine has no git: pass the commit there as WARP_PBR_COMMIT."""
+    """Pass the commit as WARP_PBR_COMMIT on the GPU machine (its copy of the tree has no current git)."""
     import os
 
     import warp as wp
 
+    # The variable wins: the GPU machine's copy of the tree may carry a stale .git.
     commit = os.environ.get("WARP_PBR_COMMIT", "")
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent).stdout.strip() or commit or "unknown"
-    except OSError:
-        commit = commit or "unknown"
+    if not commit:
+        try:
+            commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                    cwd=Path(__file__).parent).stdout.strip() or "unknown"
+        except OSError:
+            commit = "unknown"
     d = wp.get_device(device)
     return {
         "device": device, "device_name": d.name, "commit": commit,
