@@ -93,10 +93,21 @@ def primary(scene, device, w, h, reps, aspects):
     return rows
 
 
-def secondary(scene, device, w, h, reps, aspect):
+def _hair_mask(bvh, cam, w, h, device):
+    hits = wp.zeros(w * h, dtype=wp.int32, device=device)
+    wp.launch(primary_kernel, w * h, [bvh.geometry, cam, w, h, hits], device=device)
+    return hits.numpy()
+
+
+def secondary(scene, device, w, h, reps, aspect, bvh_spec="sah:1"):
     """Incoherent rays leaving the fibres (what path tracing traces), against camera rays: their
-    rates are (hair pixels) / (time with them - time of the camera rays alone)."""
-    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect)
+    rates are (hair pixels) / (time with them - time of the camera rays alone). bvh_spec is
+    CONSTRUCTOR:LEAF_SIZE of the curve BVH."""
+    constructor, leaf = bvh_spec.split(":")
+    t0 = time.perf_counter()
+    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect, constructor, int(leaf))
+    wp.synchronize_device(device)
+    build = time.perf_counter() - t0
     cam = camera_data(scene.camera, w, h)
     hits = wp.zeros(w * h, dtype=wp.int32, device=device)
     times = {}
@@ -112,12 +123,13 @@ def secondary(scene, device, w, h, reps, aspect):
             return time.perf_counter() - t0
 
         times[mode], _ = median_time(run, reps)
-    prim = primary(scene, device, w, h, 1, [aspect])[0]
-    n_hair = prim["hit_fraction"] * w * h
-    row = {"split_aspect": aspect, "camera_seconds": times[0], "hair_pixels": int(n_hair),
+    n_hair = float(np.count_nonzero(_hair_mask(bvh, cam, w, h, device)))
+    row = {"split_aspect": aspect, "bvh": bvh_spec, "build_seconds": build, "camera_seconds": times[0],
+           "camera_rays_per_second": w * h / times[0], "hair_pixels": int(n_hair),
            "closest_hit_rays_per_second": n_hair / max(times[1] - times[0], 1e-12),
            "any_hit_rays_per_second": n_hair / max(times[2] - times[0], 1e-12)}
-    print(f"secondary (split {aspect}): {n_hair:.0f} hair pixels, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.1f} M rays/s, "
+    print(f"secondary (split {aspect}, bvh {bvh_spec}, build {build:.2f} s): {n_hair:.0f} hair pixels, "
+          f"camera {row['camera_rays_per_second'] / 1e6:.1f} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.1f} M rays/s, "
           f"any-hit {row['any_hit_rays_per_second'] / 1e6:.1f} M rays/s", flush=True)
     return row
 
@@ -160,6 +172,7 @@ def main():
     ap.add_argument("--melanin", type=float, nargs=2, metavar=("EU", "PHEO"), default=None,
                     help="override the hair's melanin concentrations (default: hair_small's 0.3 0.2)")
     ap.add_argument("--sections", nargs="+", default=SECTIONS, choices=SECTIONS)
+    ap.add_argument("--bvh", nargs="+", default=["sah:1"], help="curve BVH builds for `secondary`, CONSTRUCTOR:LEAF_SIZE")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
@@ -170,7 +183,7 @@ def main():
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     if "secondary" in on:
-        rec["secondary"] = secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT)
+        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, b) for b in args.bvh]
     save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
     t0 = time.perf_counter()

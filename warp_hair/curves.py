@@ -200,7 +200,8 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
 class CurveBVH:
     """Device-side fibre segments and their wp.Bvh; `geometry` is what kernels take."""
 
-    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None, constructor: str = "sah"):
+    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None, constructor: str = "sah",
+                 leaf_size: int = 1):
         if split_aspect is not None:
             seg = split_long_segments(seg, split_aspect)
         self.segments = seg
@@ -213,7 +214,7 @@ class CurveBVH:
         self.lowers = wp.empty(n, dtype=wp.vec3, device=self.device)
         self.uppers = wp.empty(n, dtype=wp.vec3, device=self.device)
         wp.launch(bounds_kernel, n, [self.p0, self.p1, self.r0, self.r1, self.lowers, self.uppers], device=self.device)
-        self.bvh = wp.Bvh(self.lowers, self.uppers, constructor=constructor)
+        self.bvh = wp.Bvh(self.lowers, self.uppers, constructor=constructor, leaf_size=leaf_size)
 
     @classmethod
     def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=None):
