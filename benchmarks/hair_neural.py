@@ -51,8 +51,16 @@ def code_version() -> str:
     return h.hexdigest()[:16]
 
 
-def reference(path: str, scene, resolution, spp: int, device: str, seed: int = 12345) -> tuple[np.ndarray, dict]:
-    settings = {"method": "hair-pt", "resolution": list(resolution), "spp": spp, "seed": seed}
+def with_melanin(scene, melanin):
+    """Every hair material's melanin set to (eumelanin, pheomelanin), e.g. 0.05 0.05: blond hair,
+    where long paths carry most of the light (the regime the learned methods target)."""
+    for c in scene.curves:
+        scene.materials[c.material].hair.update(eumelanin=melanin[0], pheomelanin=melanin[1], sigma_a=None)
+    return scene
+
+
+def reference(path: str, scene, resolution, spp: int, device: str, seed: int = 12345, variant: dict | None = None) -> tuple[np.ndarray, dict]:
+    settings = {"method": "hair-pt", "resolution": list(resolution), "spp": spp, "seed": seed, **(variant or {})}
     key = hashlib.sha256(json.dumps([scene_digest(path), code_version(), settings], sort_keys=True).encode()).hexdigest()[:20]
     npy, meta = CACHE / f"{Path(path).stem}-hairpt-{key}.npy", CACHE / f"{Path(path).stem}-hairpt-{key}.json"
     if npy.exists() and meta.exists():
@@ -138,13 +146,18 @@ def main():
     ap.add_argument("--batch", type=int, default=16384)
     ap.add_argument("--warmup-records", type=int, default=None, help="default: 4 batches")
     ap.add_argument("--train-fraction", type=float, default=0.016)
+    ap.add_argument("--melanin", type=float, nargs=2, metavar=("EU", "PHEO"), default=None,
+                    help="override every hair material's melanin (e.g. 0.05 0.05: blond); scenes get a _blond-style suffix")
+    ap.add_argument("--strands", type=int, default=None,
+                    help="N procedural straight strands on hair_small's head in place of its hair (only with --scenes hair_small)")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     res = args.resolution
     extra = {"batch": args.batch, "train_fraction": args.train_fraction}
     if args.warmup_records is not None:
         extra["warmup_records"] = args.warmup_records
-    rec = {**provenance(device), "resolution": list(res), "ref_spp": args.ref_spp, "extra": extra, "scenes": {}}
+    rec = {**provenance(device), "resolution": list(res), "ref_spp": args.ref_spp, "extra": extra, "melanin": args.melanin,
+           "strands": args.strands, "scenes": {}}
     try:
         import torch
 
@@ -155,7 +168,16 @@ def main():
     for name in args.scenes:
         path = f"{data}/{name}.usda"
         scene = usd_scenes.load(path)
-        ref, info = reference(path, scene, res, args.ref_spp, device)
+        variant = {}
+        if args.strands is not None:  # procedural hair in place of the scene's own (as benchmarks.hair_pt)
+            from .hair_pt import hair_scene
+
+            scene, variant["strands"] = hair_scene(args.strands, "straight"), args.strands
+            name = f"{name}_{args.strands}_strands"
+        if args.melanin is not None:
+            scene, variant["melanin"] = with_melanin(scene, args.melanin), list(args.melanin)
+            name = f"{name}_melanin_{args.melanin[0]:g}_{args.melanin[1]:g}"
+        ref, info = reference(path, scene, res, args.ref_spp, device, variant=variant)
         print(f"{name}: reference {args.ref_spp} spp ({info['seconds']:.1f} s when rendered)", flush=True)
         for m in ("hair-pt", "hair-neural", "hair-nrc"):  # compile outside every timing
             render_with_stats(scene, m, RenderOptions(spp=1, device=device, resolution=(8, 8), beta=1, extra={**extra, "warmup_records": 64}))
@@ -185,7 +207,7 @@ def main():
                   f"{best['spp']} spp); hair-pt relMSE at 1024 spp ~ {floor_1024:.2e}", flush=True)
         for k, b in breakdown.items():
             print(f"  {k}: {b['stage_shares']}", flush=True)
-    print("wrote", save(f"hair_neural_{device.replace(':', '')}", rec))
+    print("wrote", save(f"hair_neural_{device.replace(':', '')}{'_melanin' if args.melanin else ''}{'_strands' if args.strands else ''}", rec))
 
 
 if __name__ == "__main__":
