@@ -172,6 +172,27 @@ def test_04_fallback_is_counted_and_finite():
     assert stats["analytic"] + stats["fallback"] + stats["skipped_no_occluder"] == stats["pairs"]
 
 
+def test_04b_occluders_are_built_once_per_upload():
+    """A second frame on the same DeviceScene reuses the occluders and LTC light data; the
+    fallback's shadow rays still follow the frame's seed; the image is the same as a fresh build."""
+    from usd_scenes.device import upload
+    from warp_ltc.methods import render_ltc_shadow_method
+
+    scene = usd_scenes.load(data_path("shadow_box.usda"))
+    scene.meshes.append(box_mesh("/post", (0.3, 2.5, -0.2), (0.5, 3.5, 0.2), material=0))  # some fallback pairs
+    ds = upload(scene, "cpu")
+    opts = lambda seed: RenderOptions(spp=1, seed=seed, device="cpu", resolution=(24, 24), max_depth=1)  # noqa: E731
+    a, _ = render_ltc_shadow_method(scene, ds, opts(0))
+    keys = set(ds.derived)
+    b, _ = render_ltc_shadow_method(scene, ds, opts(0))
+    c, _ = render_ltc_shadow_method(scene, ds, opts(1))
+    fresh, _ = render_ltc_shadow_method(scene, upload(scene, "cpu"), opts(1))
+    assert {k[0] for k in keys} == {"ltc_light_data", "occluders"} and set(ds.derived) == keys
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(c, fresh)
+    assert not np.array_equal(a, c)  # another seed, other fallback rays
+
+
 def test_05_rays_converge_to_analytic():
     """--visibility rays:N: the RMS distance to the analytic image halves per 4x N."""
     scene = usd_scenes.load(data_path("shadow_box.usda"))

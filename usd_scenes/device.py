@@ -28,6 +28,15 @@ class DeviceScene:
     has_aniso: bool
     has_curves: bool
     stats: dict = field(default_factory=dict)
+    derived: dict = field(default_factory=dict, repr=False)  # see cached()
+
+    def cached(self, key: tuple, build):
+        """What a method derives from the scene alone (LTC light data, occluders), built on the
+        first call and reused, as the BVH is: later frames of the same upload pay only shading.
+        `key` names the data and every setting it depends on."""
+        if key not in self.derived:
+            self.derived[key] = build()
+        return self.derived[key]
 
 
 def fallback_tangent(n: np.ndarray) -> np.ndarray:

@@ -31,15 +31,26 @@ def hair_depth(opts: RenderOptions) -> int:
     return int(opts.extra.get("hair_max_depth", max(opts.max_depth, HAIR_MIN_DEPTH)))
 
 
+def _hair(scene, dscene, split_aspect):
+    """The curve segments and their BVH, built once per DeviceScene (DeviceScene.cached)."""
+    from .hair_device import upload_hair
+
+    def build():
+        h = upload_hair(scene, dscene.device, split_aspect)
+        wp.synchronize_device(dscene.device)
+        return h
+
+    return dscene.cached(("hair", split_aspect), build)
+
+
 @register("hair-pt", "hair path tracing (Chiang 2016 BSDF, curves + meshes, NEE + MIS, deep paths, L / L' / E)")
 def render_hair_pt_method(scene, dscene, opts: RenderOptions):
     from . import pathtrace
-    from .hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
+    from .hair_device import DEFAULT_SPLIT_ASPECT
 
     stages, skipped = {}, {}
     t0 = time.perf_counter()
-    hair = upload_hair(scene, dscene.device, opts.extra.get("split_aspect", DEFAULT_SPLIT_ASPECT))
-    wp.synchronize_device(dscene.device)
+    hair = _hair(scene, dscene, opts.extra.get("split_aspect", DEFAULT_SPLIT_ASPECT))
     stages["curve_bvh"] = time.perf_counter() - t0
     if not scene.curves:
         skipped["curves"] = "no curves in the scene: curve queries are switched off"
@@ -66,7 +77,7 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
 
     from . import neural_trace as nt
     from . import pathtrace
-    from .hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
+    from .hair_device import DEFAULT_SPLIT_ASPECT
     from .trainer import OnlineTrainer
 
     depth = hair_depth(opts)
@@ -79,8 +90,7 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
     ex = opts.extra
     stages = {}
     t0 = time.perf_counter()
-    hair = upload_hair(scene, dscene.device, ex.get("split_aspect", DEFAULT_SPLIT_ASPECT))
-    wp.synchronize_device(dscene.device)
+    hair = _hair(scene, dscene, ex.get("split_aspect", DEFAULT_SPLIT_ASPECT))
     stages["curve_bvh"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     wp.load_module(pathtrace, device=dscene.device)

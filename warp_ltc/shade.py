@@ -366,7 +366,8 @@ def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False
     if not dscene.has_aniso:
         skipped["aniso_table"] = "every material is isotropic"
     t = time.perf_counter()
-    ltc = shade_data.build(scene, dscene, force_triangles=force_triangles or opts.extra.get("mesh_triangles", False))
+    tri = bool(force_triangles or opts.extra.get("mesh_triangles", False))
+    ltc = dscene.cached(("ltc_light_data", tri), lambda: shade_data.build(scene, dscene, force_triangles=tri))
     stages["ltc_light_data"] = time.perf_counter() - t
     t = time.perf_counter()
     wp.load_module(shade_kernel(dscene.has_aniso).module, device=dscene.device)

@@ -323,12 +323,15 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     tabs = shade.load_tables(dscene.device, dscene.has_aniso, scene.source)
     stages["ltc_tables"] = time.perf_counter() - t
     t = time.perf_counter()
-    ltc = shade_data.build(scene, dscene, force_triangles=opts.extra.get("mesh_triangles", False))
+    tri = bool(opts.extra.get("mesh_triangles", False))
+    ltc = dscene.cached(("ltc_light_data", tri), lambda: shade_data.build(scene, dscene, force_triangles=tri))
     stages["ltc_light_data"] = time.perf_counter() - t
     t = time.perf_counter()
-    shd = shadow_data.build(scene, dscene.device, rays=rays, fallback_rays=int(opts.extra.get("fallback_rays", 64)),
-                            cull=bool(opts.extra.get("cull", True)), seed=opts.seed,
-                            decompose=bool(opts.extra.get("decompose", True)))
+    cfg = (rays, int(opts.extra.get("fallback_rays", 64)), bool(opts.extra.get("cull", True)),
+           bool(opts.extra.get("decompose", True)))
+    shd = dscene.cached(("occluders", *cfg), lambda: shadow_data.build(
+        scene, dscene.device, rays=cfg[0], fallback_rays=cfg[1], cull=cfg[2], decompose=cfg[3]))
+    shd = shadow_data.with_seed(shd, opts.seed)
     stages["occluders"] = time.perf_counter() - t
     t = time.perf_counter()
     wp.load_module(shading_kernel(dscene.has_aniso, VIS_SHADOWS).module, device=dscene.device)

@@ -93,6 +93,15 @@ def mesh_parts(points: np.ndarray, triangles: np.ndarray, max_parts: int | None 
     return MeshParts(_per_triangle(pts, tri, closed), "per_triangle", closed, time.perf_counter() - t0)
 
 
+def with_seed(shd: ShadowScene, seed: int) -> ShadowScene:
+    """The same occluders with another seed for the shadow-ray fallback (a new struct: the
+    cached ShadowScene stays as built)."""
+    d = ShadowData()
+    d.sets, d.light_set = shd.data.sets, shd.data.light_set
+    d.rays, d.fallback_rays, d.cull, d.seed = shd.data.rays, shd.data.fallback_rays, shd.data.cull, int(seed)
+    return ShadowScene(d, keep=shd.keep, stats=shd.stats)
+
+
 def _no_cull_bvh(occ: Occluders) -> wp.Bvh:
     n = max(occ.num_parts, 1)
     lo = wp.array(np.full((n, 3), -NO_CULL_HALF, np.float32), dtype=wp.vec3, device=occ.device)
