@@ -189,3 +189,43 @@ def test_10_aniso_refit_matches_shipped(aniso):
     shipped = tables.read_table("aniso")["stage1_minv"][idx].astype(np.float64)
     fit_error = gt.lobe_l1(shipped, wo, ax, ay)
     assert (ltc_l1(m, shipped) < 0.5 * fit_error).all()
+
+
+@needs_aniso
+def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
+    # Stage 2 (the joint refit through the quadrilinear lookup) rerun from the shipped stage-1
+    # nodes on one interior 4D cell: its 16 nodes and 160 random points inside it. The full
+    # stage 2 is not bitwise reproducible on CPU torch (its objective agrees to 4e-4, but flat
+    # directions drift), so lobes are compared, not matrices: inside the cell the refit's LTC
+    # is nearer the shipped one than stage 1 was, and its distance to it is a small fraction
+    # of the table's own error against GGX, which the refit does not make worse.
+    import torch
+
+    from warp_ltc.fit.anisotropic import canonical_forward, interpolate, refine_table, table_coords, table_symmetries
+
+    f = tables.read_table("aniso")
+    s1 = canonical_forward(f["stage1_minv"].astype(np.float64))
+    lo = np.array([3, 3, 2, 2]) / 7.0
+    corners = np.array(np.meshgrid(*[[0, 1]] * 4, indexing="ij")).reshape(4, -1).T / 7.0 + lo
+    inside = lo + np.random.default_rng(5).random((160, 4)) / 7.0
+
+    def points(u):
+        ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
+        return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
+
+    refit, _, _ = refine_table(s1, iters=200, progress=False, points=points(np.concatenate([corners, inside])))
+
+    def minv_at(tab, wo, ax, ay):
+        u = torch.from_numpy(table_coords(wo, ax, ay)).float()
+        phi = torch.from_numpy(np.arctan2(wo[:, 1], wo[:, 0])).float()
+        return torch.linalg.inv(interpolate(table_symmetries(torch.from_numpy(tab).float()), u, phi)).double().numpy()
+
+    q = points(inside)
+    m_refit, m_shipped, m_stage1 = (minv_at(t, *q) for t in (refit, f["m"].astype(np.float64), s1))
+    d_refit, d_stage1 = ltc_l1(m_refit, m_shipped), ltc_l1(m_stage1, m_shipped)
+    e_shipped, e_refit = gt.lobe_l1(m_shipped, *q), gt.lobe_l1(m_refit, *q)
+    print(f"L1 to shipped: refit median {np.median(d_refit):.4f} max {d_refit.max():.4f}, stage 1 median "
+          f"{np.median(d_stage1):.4f}; L1 to GGX: shipped {np.median(e_shipped):.4f}, refit {np.median(e_refit):.4f}")
+    assert np.median(d_refit) < 0.6 * np.median(d_stage1)
+    assert np.median(d_refit) < 0.2 * np.median(e_shipped) and d_refit.max() < 0.5 * np.median(e_shipped)
+    assert np.median(e_refit) < 1.05 * np.median(e_shipped)
