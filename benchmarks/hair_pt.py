@@ -129,8 +129,8 @@ def secondary(scene, device, w, h, reps, aspect, bvh_spec="sah:1"):
            "closest_hit_rays_per_second": n_hair / max(times[1] - times[0], 1e-12),
            "any_hit_rays_per_second": n_hair / max(times[2] - times[0], 1e-12)}
     print(f"secondary (split {aspect}, bvh {bvh_spec}, build {build:.2f} s): {n_hair:.0f} hair pixels, "
-          f"camera {row['camera_rays_per_second'] / 1e6:.1f} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.1f} M rays/s, "
-          f"any-hit {row['any_hit_rays_per_second'] / 1e6:.1f} M rays/s", flush=True)
+          f"camera {row['camera_rays_per_second'] / 1e6:.3g} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.3g} M rays/s, "
+          f"any-hit {row['any_hit_rays_per_second'] / 1e6:.3g} M rays/s", flush=True)
     return row
 
 

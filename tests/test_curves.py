@@ -155,6 +155,50 @@ def test05_bvh_matches_brute_force_and_splitting_keeps_hits(style):
 
 
 @wp.kernel
+def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec4]):
+    """Camera ray, then from its fibre's axis an exit ray in a random direction: the BVH's
+    closest hit (staged search) against every segment tested, with the same ignore rule."""
+    i = wp.tid()
+    out[i] = wp.vec4(-1.0)
+    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
+    if hit.seg < 0:
+        return
+    st = wp.rand_init(11, i)
+    wi = wp.sample_unit_sphere_surface(st)
+    nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.strand, 2.0 * hit.radius)
+    best = float(1.0e30)
+    for s in range(n):
+        r = ray_segment(hit.axis, wi, g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+        if r[0] >= 0.0 and r[0] < best and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
+            best = r[0]
+    out[i] = wp.vec4(nxt.t, float(nxt.seg), best, 1.0)
+
+
+def test05b_exit_rays_in_dense_hair_match_brute_force():
+    """Dense hair, where the staged closest-hit search of exit rays matters: the same closest
+    fibre as brute force for rays that hit near (first pass), farther and nothing at all."""
+    c = hair_on_sphere(400, style="curly", width_root=0.01, width_tip=0.01, seed=8)
+    seg = curves_to_segments([c])
+    bvh = CurveBVH(seg, DEVICE, split_aspect=8.0)
+    rng = np.random.default_rng(9)
+    o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.0, 1.0, (3000, 3)) * [1, 1, 0]
+    d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (3000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    g = bvh.geometry
+    out = wp.empty(len(o), dtype=wp.vec4, device=DEVICE)
+    wp.launch(exit_vs_brute_kernel, len(o), [g, len(bvh.segments.p0), wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE),
+                                             wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), out], device=DEVICE)
+    t, s, ref, valid = out.numpy().T
+    v = valid > 0
+    hit_ref = ref < 1e30
+    near = hit_ref & (ref < 8.0 * 2 * 0.005)  # found by the first pass (8 diameters)
+    print(f"exit rays {v.sum()}, hitting {hit_ref[v].mean():.2f}, near {near[v].mean():.2f}")
+    assert v.sum() > 500 and near[v].mean() > 0.05 and (v & hit_ref & ~near).sum() > 50 and (v & ~hit_ref).sum() > 50
+    assert np.array_equal(s[v] >= 0, hit_ref[v])
+    assert np.allclose(t[v & hit_ref], ref[v & hit_ref], rtol=0, atol=1e-6)
+
+
+@wp.kernel
 def exit_kernel(g: CurveGeometry, o: wp.array[wp.vec3], d: wp.array[wp.vec3], seed: int, out: wp.array[wp.vec2]):
     i = wp.tid()
     hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)

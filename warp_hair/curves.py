@@ -19,6 +19,9 @@ import warp as wp
 from .tessellate import tessellate_curves
 
 
+NEAR_FIBRES = wp.constant(8.0)  # first closest-hit search range of exit rays, in fibre diameters
+
+
 @wp.struct
 class CurveGeometry:
     bvh: wp.uint64
@@ -107,14 +110,28 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     hit.seg = -1
     hit.t = t_max
     best = wp.vec4(0.0)
-    q = wp.bvh_query_ray(g.bvh, o, d)
-    i = int(0)
-    while wp.bvh_query_next(q, i, hit.t):
-        r = ray_segment(o, d, g.p0[i], g.p1[i], g.r0[i], g.r1[i])
-        if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[i] != ignore_strand):
-            hit.t = r[0]
-            hit.seg = i
-            best = r
+    # wp.Bvh visits children in a fixed order, so a ray leaving a fibre inside dense hair would
+    # test far fibres before finding its near one. Search [t_min, t_end) first, with t_end
+    # NEAR_FIBRES diameters, then 16x that, then all: a hit in a pass is the closest, and a
+    # pass visits only the boxes its segment crosses. Camera rays (ignore_t = 0) take one pass.
+    t_end = wp.where(ignore_t > 0.0, wp.min(NEAR_FIBRES * ignore_t, t_max), t_max)
+    passes = int(0)
+    while hit.seg < 0:
+        hit.t = t_end
+        q = wp.bvh_query_ray(g.bvh, o, d)
+        i = int(0)
+        while wp.bvh_query_next(q, i, hit.t):
+            r = ray_segment(o, d, g.p0[i], g.p1[i], g.r0[i], g.r1[i])
+            if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[i] != ignore_strand):
+                hit.t = r[0]
+                hit.seg = i
+                best = r
+        if t_end >= t_max:
+            break
+        passes += 1
+        t_end = wp.where(passes == 1 and t_end * 16.0 < t_max, t_end * 16.0, t_max)
+    if hit.seg < 0:
+        hit.t = t_max
     if hit.seg >= 0:
         a = g.p1[hit.seg] - g.p0[hit.seg]
         hit.h = best[1]
