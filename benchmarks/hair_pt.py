@@ -69,6 +69,20 @@ def hair_scene(strands: int, style: str, melanin=None):
     return scene
 
 
+def timed_launch(kernel, n, inputs, device, reps) -> float:
+    """Median seconds of one synchronised launch, after a warm-up launch."""
+    wp.launch(kernel, n, inputs, device=device)
+    wp.synchronize_device(device)
+
+    def run():
+        t0 = time.perf_counter()
+        wp.launch(kernel, n, inputs, device=device)
+        wp.synchronize_device(device)
+        return time.perf_counter() - t0
+
+    return median_time(run, reps)[0]
+
+
 def primary(scene, device, w, h, reps, aspects):
     seg = curves_to_segments(scene.curves)
     cam = camera_data(scene.camera, w, h)
@@ -76,17 +90,7 @@ def primary(scene, device, w, h, reps, aspects):
     for a in aspects:
         bvh = CurveBVH(seg, device, a)
         hits = wp.zeros(w * h, dtype=wp.int32, device=device)
-        launch = lambda: wp.launch(primary_kernel, w * h, [bvh.geometry, cam, w, h, hits], device=device)  # noqa: E731
-        launch()
-        wp.synchronize_device(device)
-
-        def run():
-            t0 = time.perf_counter()
-            launch()
-            wp.synchronize_device(device)
-            return time.perf_counter() - t0
-
-        med, _ = median_time(run, reps)
+        med = timed_launch(primary_kernel, w * h, [bvh.geometry, cam, w, h, hits], device, reps)
         rows.append({"split_aspect": a, "segments": len(bvh.segments.p0), "seconds": med,
                      "rays_per_second": w * h / med, "hit_fraction": float(hits.numpy().mean())})
         print(f"primary split {a}: {rows[-1]['segments']} segments, {rows[-1]['rays_per_second'] / 1e6:.2f} M rays/s", flush=True)
@@ -112,22 +116,13 @@ def secondary(scene, device, w, h, reps, aspect, bvh_spec="sah:1"):
     hits = wp.zeros(w * h, dtype=wp.int32, device=device)
     times = {}
     for mode in (0, 1, 2):
-        launch = lambda: wp.launch(secondary_kernel, w * h, [bvh.geometry, cam, w, h, mode, hits], device=device)  # noqa: E731
-        launch()
-        wp.synchronize_device(device)
-
-        def run():
-            t0 = time.perf_counter()
-            launch()
-            wp.synchronize_device(device)
-            return time.perf_counter() - t0
-
-        times[mode], _ = median_time(run, reps)
+        times[mode] = timed_launch(secondary_kernel, w * h, [bvh.geometry, cam, w, h, mode, hits], device, reps)
     n_hair = float(np.count_nonzero(_hair_mask(bvh, cam, w, h, device)))
     row = {"split_aspect": aspect, "bvh": bvh_spec, "build_seconds": build, "camera_seconds": times[0],
            "camera_rays_per_second": w * h / times[0], "hair_pixels": int(n_hair),
-           "closest_hit_rays_per_second": n_hair / max(times[1] - times[0], 1e-12),
-           "any_hit_rays_per_second": n_hair / max(times[2] - times[0], 1e-12)}
+           # nan where the difference is lost in timing noise (tiny CPU runs)
+           "closest_hit_rays_per_second": n_hair / (times[1] - times[0]) if times[1] > times[0] else float("nan"),
+           "any_hit_rays_per_second": n_hair / (times[2] - times[0]) if times[2] > times[0] else float("nan")}
     print(f"secondary (split {aspect}, bvh {bvh_spec}, build {build:.2f} s): {n_hair:.0f} hair pixels, "
           f"camera {row['camera_rays_per_second'] / 1e6:.3g} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.3g} M rays/s, "
           f"any-hit {row['any_hit_rays_per_second'] / 1e6:.3g} M rays/s", flush=True)
