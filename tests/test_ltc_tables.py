@@ -150,8 +150,6 @@ def test_07_aniso_continuous_across_folds(aniso, fold):
 
 
 @needs_aniso
-@pytest.mark.xfail(strict=True, reason="known defect: median L1 0.019 passes, but the stage-2 refit "
-                   "moves some grazing isotropic nodes (max L1 0.12 at alpha 0.18, t 6/7); RESULTS.md")
 def test_08_aniso_isotropic_limit_matches_iso(aniso, iso):
     # With alpha_x = alpha_y the 4D table must describe the iso table's lobe. Compared at the
     # aniso nodes (where neither table interpolates in alpha, theta) for L1 < 0.1: both fits

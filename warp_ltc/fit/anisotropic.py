@@ -23,7 +23,10 @@ coordinates) evaluated through that lookup, with the symmetries built into the
 parameterisation (`table_symmetries`): phi_v = 0 and pi/2 nodes mirror-symmetric about the
 view plane, lambda = 1 nodes the same for every phi_v (isotropy in the view frame), theta_v = 0
 nodes diagonal and phi-independent. This trades a little accuracy at the nodes for much less
-between them. Magnitude and Fresnel are 4D tables as in isotropic.py.
+between them. The lambda = 1 slice itself is held at its stage-1 values (since v1.2): refitted
+with the rest, its grazing nodes drifted from the isotropic lobe (L1 0.12 against the iso table
+at alpha 0.18), while holding it costs 2-3 % in off-grid L1 and p99 irradiance error.
+Magnitude and Fresnel are 4D tables as in isotropic.py.
 """
 
 import math
@@ -283,9 +286,14 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     m0 = torch.from_numpy(view0).float().to(device)
     delta = torch.zeros_like(m0, requires_grad=True)
     eye = torch.eye(3, device=device)
+    # The isotropic slice (lambda = 1, alpha_y = alpha_x) keeps its per-node fits: refitted, it
+    # drifted from the isotropic lobe at grazing views (L1 0.12 against the iso table at
+    # alpha 0.18), and its neighbours interpolate towards it, so it anchors them to GGX.
+    free = torch.ones(view0.shape[:4] + (1, 1), device=device)
+    free[:, -1] = 0.0
 
     def objective():
-        m = interpolate(table_symmetries(m0 @ (eye + delta)), u, phi)
+        m = interpolate(table_symmetries(m0 @ (eye + delta * free)), u, phi)
         loss = triangular_discrimination(ltc_density(torch.linalg.inv(m), dirs), weight, p)
         return torch.where(torch.linalg.det(m) > 0, loss, torch.full_like(loss, 2.0))[ok]
 
@@ -299,7 +307,7 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
         opt.step()
         sched.step()
     with torch.no_grad():
-        out = m0 @ (eye + delta)
+        out = m0 @ (eye + delta * free)
         # A node the refit turned singular or inside-out (a degenerate, alpha_y ~ 0 corner that
         # no in-range query uses alone) goes back to its stage-1 value; lookups need det > 0.
         bad = ~(torch.linalg.det(out) > 0) | ~torch.isfinite(out).all(-1).all(-1)
