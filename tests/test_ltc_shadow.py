@@ -193,6 +193,26 @@ def test_04b_occluders_are_built_once_per_upload():
     assert not np.array_equal(a, c)  # another seed, other fallback rays
 
 
+def test_04c_max_loop_edges_trades_exactness_for_the_fallback():
+    """default.usda's UV sphere has silhouettes of dozens of edges: exact by default, and with
+    max_loop_edges = 12 those pairs take the shadow-ray fallback (counted, FLAG_LOOP), which
+    agrees with the exact image to its noise. Bad values are refused by name."""
+    from warp_ltc.shadow import parse_max_loop_edges
+    from warp_ltc.visibility import FLAG_LOOP
+
+    scene = usd_scenes.load(data_path("default.usda"))
+    exact, se = render(scene, "ltc-shadow", 1)
+    capped, sc = render(scene, "ltc-shadow", 1, max_loop_edges=12)
+    print(f"fallback pairs: exact {se['fallback']}, capped {sc['fallback']} of {sc['pairs']}")
+    assert sc["fallback"] > se["fallback"] + 20 and sc["flags_or"] & FLAG_LOOP and not se["flags_or"] & FLAG_LOOP
+    assert np.isfinite(capped).all()
+    assert abs(capped.mean() - exact.mean()) < 0.02 * exact.mean()
+    assert parse_max_loop_edges("0") == 0 and parse_max_loop_edges(24) == 24
+    for bad in (1, -4, "many"):
+        with pytest.raises(ValueError, match="max-loop-edges"):
+            parse_max_loop_edges(bad)
+
+
 def test_05_rays_converge_to_analytic():
     """--visibility rays:N: the RMS distance to the analytic image halves per 4x N."""
     scene = usd_scenes.load(data_path("shadow_box.usda"))

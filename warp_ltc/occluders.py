@@ -31,6 +31,7 @@ class OccluderData:
     lower: wp.array[wp.vec3]  # part bounds (the same as the BVH's)
     upper: wp.array[wp.vec3]
     num_parts: int
+    max_loop_edges: int  # 0: silhouettes of any length; N: longer ones take the caller's fallback
 
 
 @wp.struct
@@ -74,9 +75,11 @@ def inside_part(occ: OccluderData, part: int, x: wp.vec3) -> bool:
 class Occluders:
     """Host owner of the device arrays and the BVH (keep it alive while kernels use `data`)."""
 
-    def __init__(self, parts, device=None):
+    def __init__(self, parts, device=None, max_loop_edges: int = 0):
         """parts: iterable of (points (V, 3), triangles (T, 3)) convex meshes, counter-clockwise
-        seen from outside. An empty list gives a valid structure that culls everything."""
+        seen from outside. An empty list gives a valid structure that culls everything.
+        max_loop_edges > 0 sends pairs whose occluder silhouette is longer to the fallback:
+        exact long loops (a finely tessellated sphere) can cost more than shadow rays."""
         parts = [(np.asarray(p, np.float32), np.asarray(t, np.int32)) for p, t in parts]
         self.device = wp.get_device(device)
         self.num_parts = len(parts)
@@ -133,5 +136,6 @@ class Occluders:
         d.vert_start = arr(np.array(v_start, np.int32), int)
         d.lower, d.upper = self.lower, self.upper
         d.num_parts = self.num_parts
+        d.max_loop_edges = int(max_loop_edges)
         self.data = d
         self.edges = m  # keep the arrays referenced

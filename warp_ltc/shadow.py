@@ -301,6 +301,17 @@ def parse_visibility(value) -> int:
     raise ValueError(f"--visibility must be 'analytic' or 'rays:N' with N >= 1, got {v!r}")
 
 
+def parse_max_loop_edges(value) -> int:
+    """RenderOptions.extra["max_loop_edges"]: 0 (exact silhouettes of any length) or N >= 3."""
+    try:
+        n = int(value)
+    except (TypeError, ValueError):
+        n = -1
+    if n != 0 and n < 3:
+        raise ValueError(f"--max-loop-edges must be 0 (no limit) or an integer >= 3, got {value!r}")
+    return n
+
+
 def summarise(counts: np.ndarray) -> dict:
     """Counter totals, plus the pixels where some pair took the shadow-ray fallback."""
     tot = counts.reshape(-1, counts.shape[-1]).astype(np.int64).sum(0)
@@ -313,7 +324,8 @@ def summarise(counts: np.ndarray) -> dict:
 def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     """The registered `ltc-shadow` method. opts.extra: visibility ("analytic" | "rays:N"),
     fallback_rays (default 64), cull (default True; False: no BVH and no per-light skip),
-    decompose (default True; False: per-triangle occluder parts)."""
+    decompose (default True; False: per-triangle occluder parts), max_loop_edges (default 0;
+    N: occluder silhouettes longer than N edges take the fallback, trading exactness for time)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
 
@@ -328,9 +340,10 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     stages["ltc_light_data"] = time.perf_counter() - t
     t = time.perf_counter()
     cfg = (rays, int(opts.extra.get("fallback_rays", 64)), bool(opts.extra.get("cull", True)),
-           bool(opts.extra.get("decompose", True)))
+           bool(opts.extra.get("decompose", True)), parse_max_loop_edges(opts.extra.get("max_loop_edges", 0)))
     shd = dscene.cached(("occluders", *cfg), lambda: shadow_data.build(
-        scene, dscene.device, rays=cfg[0], fallback_rays=cfg[1], cull=cfg[2], decompose=cfg[3]))
+        scene, dscene.device, rays=cfg[0], fallback_rays=cfg[1], cull=cfg[2], decompose=cfg[3],
+        max_loop_edges=cfg[4]))
     shd = shadow_data.with_seed(shd, opts.seed)
     stages["occluders"] = time.perf_counter() - t
     t = time.perf_counter()

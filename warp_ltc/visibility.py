@@ -53,7 +53,8 @@ AREA_EPS = 1.0e-12  # pieces below this x radius^2 are dropped (slivers of no me
 COS_MIN = 1.0e-3  # the light's vertices must make at least this cosine with the projection axis
 
 FLAG_PIECES = 1  # more than MAX_PIECES pieces, or a piece of more than PIECE_VERTS vertices
-FLAG_LOOP = 2  # a silhouette walk that does not close (non-convex part, or x on an edge's line)
+FLAG_LOOP = 2  # a silhouette walk that does not close (non-convex part, x on an edge's line), or
+#               one longer than OccluderData.max_loop_edges when that is set
 FLAG_STRADDLE = 4  # an overlapping occluder has a vertex beyond the light's far plane
 FLAG_OCCLUDERS = 8  # more than MAX_OVERLAP overlapping occluders or MAX_LINES half-planes in all
 FLAG_AXIS = 16  # no projection axis with every light vertex at cosine > COS_MIN
@@ -305,6 +306,8 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
             elif n_lines == MAX_LINES:
                 status = LOOP_OVERFLOW
                 break
+            elif occ.max_loop_edges > 0 and n_lines - first == occ.max_loop_edges:
+                break  # longer than the user's bound: LOOP_BROKEN, so FLAG_LOOP and the fallback
             else:
                 lines[n_lines] = l
                 n_lines += 1
