@@ -151,6 +151,9 @@ def main():
     ap.add_argument("--strands", type=int, default=None,
                     help="N procedural straight strands on hair_small's head in place of its hair (only with --scenes hair_small)")
     args = ap.parse_args()
+    if args.strands is not None and args.scenes != ["hair_small"]:
+        raise SystemExit(f"benchmarks.hair_neural: --strands replaces hair_small's hair; pass --scenes hair_small "
+                         f"(got {' '.join(args.scenes)})")
     device = str(wp.get_device(args.device))
     res = args.resolution
     extra = {"batch": args.batch, "train_fraction": args.train_fraction}
