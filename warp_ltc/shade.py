@@ -111,15 +111,33 @@ def triangle_pair(R: wp.mat33, minv: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec
     return loop_pair_end(lp, True)
 
 
+@wp.struct
+class EmittingFace:
+    emits: wp.bool  # False: the face sends x nothing
+    a: wp.vec3  # its corners relative to x, wound so that the face integrates positive
+    b: wp.vec3
+    c: wp.vec3
+
+
 @wp.func
-def emitting_side(ml: MeshLight, f: int, x: wp.vec3) -> int:
-    """1 where face f of a mesh light emits towards x as wound, -1 where it does only with its
-    winding reversed (the back of a two-sided open mesh), 0 where it sends x nothing."""
-    if faces_point(ml.edges, f, x):
-        return 1
-    if ml.two_sided != 0 and wp.dot(ml.edges.face_normal[f], x) < ml.edges.face_offset[f]:
-        return -1
-    return 0
+def emitting_face(ml: MeshLight, f: int, x: wp.vec3) -> EmittingFace:
+    """Face f of a mesh light as seen from x: as wound where it emits towards x, reversed where
+    only its back does (a two-sided open mesh), `emits` False where it sends x nothing."""
+    m = ml.edges
+    t = m.triangles[f]
+    r = EmittingFace()
+    r.a = m.points[t[0]] - x
+    r.b = m.points[t[1]] - x
+    r.c = m.points[t[2]] - x
+    r.emits = True
+    if not faces_point(m, f, x):
+        if ml.two_sided != 0 and wp.dot(m.face_normal[f], x) < m.face_offset[f]:
+            b = r.b
+            r.b = r.c
+            r.c = b
+        else:
+            r.emits = False
+    return r
 
 
 @wp.func
@@ -131,15 +149,9 @@ def mesh_light_pair(R: wp.mat33, minv: wp.mat33, ml: MeshLight, x: wp.vec3) -> w
         return silhouette_pair(R, minv, m, x)
     s = wp.vec2(0.0)
     for f in range(m.triangles.shape[0]):
-        t = m.triangles[f]
-        a = m.points[t[0]] - x
-        b = m.points[t[1]] - x
-        c = m.points[t[2]] - x
-        side = emitting_side(ml, f, x)
-        if side > 0:
-            s += triangle_pair(R, minv, a, b, c)
-        elif side < 0:
-            s += triangle_pair(R, minv, a, c, b)
+        e = emitting_face(ml, f, x)
+        if e.emits:
+            s += triangle_pair(R, minv, e.a, e.b, e.c)
     return s
 
 

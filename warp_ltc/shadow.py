@@ -33,7 +33,7 @@ from .material import has_specular
 from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, OccluderData, PartLoop
 from .polygon import CAPACITY, polygon_add, polygon_empty, polygon_triangle
 from .shade import (
-    camera_emission, emitting_side, light_above, light_colour, light_polygon, shade_hit, specular_scale,
+    camera_emission, emitting_face, light_above, light_colour, light_polygon, shade_hit, specular_scale,
     unshadowed_pair,
 )
 from .shade_data import LtcData, LtcScene
@@ -126,15 +126,9 @@ def light_visible(occ: OccluderData, ltc: LtcData, li: int, light: LightData, x:
         return s
     s = shadowed_light_integral(occ, x, R, minv, polygon_empty(), spec)
     for f in range(m.triangles.shape[0]):
-        t = m.triangles[f]
-        a = m.points[t[0]] - x
-        b = m.points[t[1]] - x
-        c = m.points[t[2]] - x
-        side = emitting_side(ml, f, x)
-        if side > 0:
-            s = add_integral(s, shadowed_light_integral(occ, x, R, minv, polygon_triangle(a, b, c), spec))
-        elif side < 0:
-            s = add_integral(s, shadowed_light_integral(occ, x, R, minv, polygon_triangle(a, c, b), spec))
+        e = emitting_face(ml, f, x)
+        if e.emits:
+            s = add_integral(s, shadowed_light_integral(occ, x, R, minv, polygon_triangle(e.a, e.b, e.c), spec))
     return s
 
 
