@@ -32,6 +32,7 @@ import usd_scenes
 from usd_scenes.render import RenderOptions, render_with_stats
 
 from .common import median_time, provenance, save
+from .hair_pt import hair_scene, with_melanin
 from .metrics import bias, mse, rel_mse
 from .references import CACHE, scene_digest
 from .report import pt_time_for
@@ -49,14 +50,6 @@ def code_version() -> str:
             h.update(f.relative_to(ROOT).as_posix().encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
-
-
-def with_melanin(scene, melanin):
-    """Every hair material's melanin set to (eumelanin, pheomelanin), e.g. 0.05 0.05: blond hair,
-    where long paths carry most of the light (the regime the learned methods target)."""
-    for c in scene.curves:
-        scene.materials[c.material].hair.update(eumelanin=melanin[0], pheomelanin=melanin[1], sigma_a=None)
-    return scene
 
 
 def reference(path: str, scene, resolution, spp: int, device: str, seed: int = 12345, variant: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -173,8 +166,6 @@ def main():
         scene = usd_scenes.load(path)
         variant = {}
         if args.strands is not None:  # procedural hair in place of the scene's own (as benchmarks.hair_pt)
-            from .hair_pt import hair_scene
-
             scene, variant["strands"] = hair_scene(args.strands, "straight"), args.strands
             name = f"{name}_{args.strands}_strands"
         if args.melanin is not None:

@@ -63,9 +63,15 @@ def hair_scene(strands: int, style: str, melanin=None):
     scene = usd_scenes.load(usd_scenes.default_scene_path().rsplit("/", 1)[0] + "/hair_small.usda")
     c = hair_on_sphere(strands, style=style, points=8 if style == "straight" else 24, seed=0)
     c.material = scene.curves[0].material
-    if melanin is not None:  # e.g. 0.05 0.05 for blond hair, where high orders dominate
-        scene.materials[c.material].hair.update(eumelanin=melanin[0], pheomelanin=melanin[1], sigma_a=None)
     scene.curves = [c]
+    return with_melanin(scene, melanin) if melanin is not None else scene
+
+
+def with_melanin(scene, melanin):
+    """Every hair material's melanin set to (eumelanin, pheomelanin), e.g. 0.05 0.05: blond hair,
+    where long paths carry most of the light (the regime the learned methods target)."""
+    for c in scene.curves:
+        scene.materials[c.material].hair.update(eumelanin=melanin[0], pheomelanin=melanin[1], sigma_a=None)
     return scene
 
 
