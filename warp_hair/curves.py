@@ -132,7 +132,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
         t_end = wp.where(passes == 1 and t_end * 16.0 < t_max, t_end * 16.0, t_max)
     if hit.seg < 0:
         hit.t = t_max
-    if hit.seg >= 0:
+    else:
         a = g.p1[hit.seg] - g.p0[hit.seg]
         hit.h = best[1]
         hit.radius = best[3]
