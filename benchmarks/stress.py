@@ -3,7 +3,8 @@
     python -m benchmarks.stress                  # 1e7 polygon queries, all sections
     python -m benchmarks.stress --quick          # 1e5, what tests/test_stress.py runs
 
-Sections: LTC polygon integration in float32 against a float64 reference (grazing views,
+Sections: LTC polygon integration in float32 against the float64 instantiation of the same
+generic Warp code, and both against an independent float64 formula (grazing views,
 polygons touching or crossing the horizon, tiny and huge polygons, near-singular matrices);
 LTC table lookups at and beyond their clamps; analytic visibility on random and degenerate
 occluder configurations; the hair BSDF at extreme h, theta and beta; scene scale and offset
@@ -13,6 +14,7 @@ invariance of the reference PT.
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 import numpy as np
 import warp as wp
@@ -26,12 +28,27 @@ FF_FLOOR = 1e-2  # errors are relative above this integral value and absolute be
 
 
 @wp.kernel
-def ltc_polygon_kernel(verts: wp.array3d[float], minv: wp.array[wp.mat33], out: wp.array[float]):
+def ltc_polygon_kernel(verts: wp.array3d(dtype=Any), minv: wp.array(dtype=Any), out: wp.array(dtype=Any)):
+    """Generic: the float32 overload is what the renderer runs, the float64 one its ground truth."""
     i = wp.tid()
-    p = polygon_empty()
+    m = minv[i]
+    p = polygon_empty(m[0])
     for k in range(verts.shape[1]):
-        p = polygon_add(p, wp.vec3(verts[i, k, 0], verts[i, k, 1], verts[i, k, 2]))
-    out[i] = ltc_evaluate(minv[i], p)
+        p = polygon_add(p, type(m[0])(verts[i, k, 0], verts[i, k, 1], verts[i, k, 2]))
+    out[i] = ltc_evaluate(m, p)
+
+
+for _t, _m in ((wp.float32, wp.mat33), (wp.float64, wp.mat33d)):
+    wp.overload(ltc_polygon_kernel, [wp.array3d(dtype=_t), wp.array(dtype=_m), wp.array(dtype=_t)])
+
+
+def ltc_polygon(v: np.ndarray, m: np.ndarray, dtype, device: str) -> np.ndarray:
+    """ltc_evaluate of polygons v (B, n, 3) under matrices m (B, 3, 3) in float32 or float64."""
+    mat = wp.mat33 if dtype == np.float32 else wp.mat33d
+    out = wp.zeros(len(v), dtype=wp.float32 if dtype == np.float32 else wp.float64, device=device)
+    wp.launch(ltc_polygon_kernel, len(v), device=device, inputs=[
+        wp.array(v.astype(dtype), device=device), wp.array(m.astype(dtype), dtype=mat, device=device), out])
+    return out.numpy().astype(np.float64)
 
 
 def random_minv(rng, count: int) -> np.ndarray:
@@ -59,28 +76,39 @@ def polygon_batch(rng, count: int) -> np.ndarray:
     return (v * scale).astype(np.float32)
 
 
+def scaled_error(got, ref):
+    return np.abs(got - ref) / np.maximum(np.abs(ref), FF_FLOOR)
+
+
+def error_summary(e: np.ndarray) -> dict:
+    return {"max_scaled_error": float(e.max()), "p99_9_scaled_error": float(np.quantile(e, 0.999)),
+            "p99_scaled_error": float(np.quantile(e, 0.99)), "count_error_over_0.1": int((e > 0.1).sum())}
+
+
 def stress_polygons(total: int, batch: int, seed: int, device: str) -> dict:
+    """float32 ltc_evaluate against the float64 instantiation of the same code on the same
+    (float32) inputs; and, as a check on the code itself, both against the independent float64
+    formula of benchmarks.polygon64."""
     rng = np.random.default_rng(seed)
-    errs, bad, done = [], 0, 0
+    e_same, e_ind, e_64, bad, done = [], [], [], 0, 0
     while done < total:
         k = min(batch, total - done)
-        v, m = polygon_batch(rng, k), random_minv(rng, k)
-        out = wp.zeros(k, dtype=float, device=device)
-        wp.launch(ltc_polygon_kernel, k, device=device, inputs=[
-            wp.array(v, dtype=float, device=device), wp.array(m.astype(np.float32), dtype=wp.mat33, device=device), out])
-        got = out.numpy().astype(np.float64)
-        # The reference sees exactly the float32 inputs the kernel saw, promoted to float64.
-        ref = form_factor_ref(np.einsum("bij,bnj->bni", m.astype(np.float32).astype(np.float64), v.astype(np.float64)))
-        bad += int((~np.isfinite(got)).sum())
-        ok = np.isfinite(got)
-        errs.append(np.abs(got[ok] - ref[ok]) / np.maximum(np.abs(ref[ok]), FF_FLOOR))
+        v, m = polygon_batch(rng, k), random_minv(rng, k).astype(np.float32)
+        got = ltc_polygon(v, m, np.float32, device)
+        same = ltc_polygon(v, m, np.float64, device)
+        ind = form_factor_ref(np.einsum("bij,bnj->bni", m.astype(np.float64), v.astype(np.float64)))
+        bad += int((~np.isfinite(got)).sum()) + int((~np.isfinite(same)).sum())
+        ok = np.isfinite(got) & np.isfinite(same)
+        e_same.append(scaled_error(got[ok], same[ok]))
+        e_ind.append(scaled_error(got[ok], ind[ok]))
+        e_64.append(scaled_error(same[ok], ind[ok]))
         done += k
-    e = np.concatenate(errs)
     # Errors near 1 are whole-hemisphere flips: a transformed edge passing within float32
     # rounding of the shading point (nearly antipodal vertices) has an ill-defined arc.
-    return {"queries": total, "nan_or_inf": bad, "max_scaled_error": float(e.max()),
-            "p99_9_scaled_error": float(np.quantile(e, 0.999)), "p99_scaled_error": float(np.quantile(e, 0.99)),
-            "count_error_over_0.1": int((e > 0.1).sum()), "error_floor": FF_FLOOR}
+    return {"queries": total, "nan_or_inf": bad, "error_floor": FF_FLOOR,
+            **error_summary(np.concatenate(e_same)),
+            "vs_independent_formula": error_summary(np.concatenate(e_ind)),
+            "float64_kernel_vs_independent_formula": error_summary(np.concatenate(e_64))}
 
 
 def main(argv=None):

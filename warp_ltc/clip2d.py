@@ -10,7 +10,7 @@ Both halves of a split come from one pass over the same side values, and every c
 interpolated from the edge's inside end, so the two halves (and two pieces sharing that edge,
 which traverse it in opposite directions) get bit-identical vertices: no gaps, no overlaps.
 
-A convex n-gon split by a line gives two convex pieces of at most n + 1 vertices each. Adds
+A convex n-gon split by a line gives two convex pieces of at most n + 1 vertices each. Vertices
 beyond PIECE_VERTS are dropped and recorded in `lost`; callers turn that into an overflow flag.
 """
 
@@ -31,25 +31,6 @@ class Piece:
 class PieceSplit:
     inside: Piece  # the part where the side value is >= 0
     outside: Piece  # the part where it is <= 0
-
-
-@wp.func
-def piece_empty() -> Piece:
-    p = Piece()
-    p.n = 0
-    p.lost = 0
-    return p
-
-
-@wp.func
-def piece_add(p: Piece, x: wp.vec2) -> Piece:
-    q = p
-    if q.n < PIECE_VERTS:
-        q.v[q.n] = x
-        q.n = q.n + 1
-    else:
-        q.lost = 1
-    return q
 
 
 @wp.func
@@ -99,11 +80,12 @@ def crossing(a: wp.vec2, sa: float, b: wp.vec2, sb: float) -> wp.vec2:
 
 
 @wp.func
-def split_piece(p: Piece, l: wp.vec3, eps: float) -> PieceSplit:
-    """Sutherland-Hodgman against both sides of l at once."""
+def split_piece(p: Piece, l: wp.vec3, eps: float, want_outside: bool) -> PieceSplit:
+    """Sutherland-Hodgman against both sides of l at once (the outside only if want_outside).
+    Vertices are written in place and counted past PIECE_VERTS: appending through a function
+    would pass and return the Piece by value, copying all its storage per vertex (on the GPU a
+    264-byte round trip through local memory each time)."""
     r = PieceSplit()
-    r.inside = piece_empty()
-    r.outside = piece_empty()
     if p.n == 0:
         return r
     n_pos = int(0)
@@ -118,27 +100,43 @@ def split_piece(p: Piece, l: wp.vec3, eps: float) -> PieceSplit:
         r.inside = p  # wholly inside (or on the line): no split, no new vertices
         return r
     if n_pos == 0:
-        r.outside = p
+        if want_outside:
+            r.outside = p
         return r
+    ni = int(0)
+    no = int(0)
     a = p.v[p.n - 1]
     sa = side(l, a, eps)
     for i in range(p.n):
         b = p.v[i]
         sb = side(l, b, eps)
         if sa >= 0.0:
-            r.inside = piece_add(r.inside, a)
-        if sa <= 0.0:
-            r.outside = piece_add(r.outside, a)
+            if ni < PIECE_VERTS:
+                r.inside.v[ni] = a
+            ni += 1
+        if want_outside and sa <= 0.0:
+            if no < PIECE_VERTS:
+                r.outside.v[no] = a
+            no += 1
         if (sa > 0.0 and sb < 0.0) or (sa < 0.0 and sb > 0.0):
             h = crossing(a, sa, b, sb)
-            r.inside = piece_add(r.inside, h)
-            r.outside = piece_add(r.outside, h)
+            if ni < PIECE_VERTS:
+                r.inside.v[ni] = h
+            ni += 1
+            if want_outside:
+                if no < PIECE_VERTS:
+                    r.outside.v[no] = h
+                no += 1
         a = b
         sa = sb
+    r.inside.n = wp.min(ni, PIECE_VERTS)
+    r.inside.lost = wp.where(ni > PIECE_VERTS, 1, 0)
+    r.outside.n = wp.min(no, PIECE_VERTS)
+    r.outside.lost = wp.where(no > PIECE_VERTS, 1, 0)
     return r
 
 
 @wp.func
 def clip_piece(p: Piece, l: wp.vec3, eps: float) -> Piece:
     """The part of p inside l."""
-    return split_piece(p, l, eps).inside
+    return split_piece(p, l, eps, False).inside

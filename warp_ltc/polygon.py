@@ -14,7 +14,14 @@ winding take abs() of the result for a two-sided light and max(0, .) for a one-s
 Clipping assumes the polygon lies in an open hemisphere (true for any planar polygon and any
 convex body seen from outside), so that each piece of horizon between an exit and the next
 entry is the shorter great-circle arc.
+
+Precision. The functions are generic (Warp generics): the renderer instantiates them with the
+float32 Polygon and ClippedLoop, and benchmarks.stress with Polygon64 and ClippedLoop64, which
+makes a float64 evaluation of the very same code the ground truth for the float32 one.
+Literals are therefore written type(x)(c), so that they take the type of the data.
 """
+
+from typing import Any
 
 import warp as wp
 
@@ -24,13 +31,23 @@ CAPACITY = 24  # clipping adds one vertex per below-horizon run: at most 16 + 8
 # matches a float64 evaluation of the same float32 vertices to 1e-6 relative even for nearly
 # parallel or antiparallel vertices, where a float32 cross product cancels.
 PRECISE_CROSS = True
+TWO_PI = 6.283185307179586  # as a float64 literal: 2 * wp.pi would be rounded to float32 first
 
 Vertices = wp.types.matrix(shape=(CAPACITY, 3), dtype=wp.float32)
+Vertices64 = wp.types.matrix(shape=(CAPACITY, 3), dtype=wp.float64)
 
 
 @wp.struct
 class Polygon:
     v: Vertices  # rows 0..n-1 are the vertices, in order
+    n: wp.int32
+
+
+@wp.struct
+class Polygon64:
+    """Polygon in float64: the ground-truth instantiation of this module's functions."""
+
+    v: Vertices64
     n: wp.int32
 
 
@@ -46,15 +63,33 @@ class ClippedLoop:
     has_first_entry: wp.int32
 
 
+@wp.struct
+class ClippedLoop64:
+    sum: wp.float64
+    exit: wp.vec3d
+    first_entry: wp.vec3d
+    has_exit: wp.int32
+    has_first_entry: wp.int32
+
+
 @wp.func
 def polygon_empty() -> Polygon:
-    p = Polygon()
-    p.n = 0
-    return p
+    return Polygon()  # zero-initialised: n = 0
 
 
 @wp.func
-def polygon_add(p: Polygon, x: wp.vec3) -> Polygon:
+def polygon_empty(like: wp.vec3) -> Polygon:
+    """The empty polygon for vertices of like's type (this float32 one, or the float64 overload)."""
+    return Polygon()
+
+
+@wp.func
+def polygon_empty(like: wp.vec3d) -> Polygon64:
+    return Polygon64()
+
+
+@wp.func
+def polygon_add(p: Any, x: Any):
     """Append a vertex; vertices beyond CAPACITY are dropped."""
     q = p
     if q.n < CAPACITY:
@@ -69,39 +104,39 @@ def polygon_triangle(a: wp.vec3, b: wp.vec3, c: wp.vec3) -> Polygon:
 
 
 @wp.func
-def cross_precise(a: wp.vec3, b: wp.vec3) -> wp.vec3:
+def cross_precise(a: Any, b: Any):
     if wp.static(PRECISE_CROSS):
         ax, ay, az = wp.float64(a[0]), wp.float64(a[1]), wp.float64(a[2])
         bx, by, bz = wp.float64(b[0]), wp.float64(b[1]), wp.float64(b[2])
-        return wp.vec3(wp.float32(ay * bz - az * by), wp.float32(az * bx - ax * bz), wp.float32(ax * by - ay * bx))
+        return type(a)(type(a[0])(ay * bz - az * by), type(a[0])(az * bx - ax * bz), type(a[0])(ax * by - ay * bx))
     else:
         return wp.cross(a, b)
 
 
 @wp.func
-def edge_integral_vec(v1: wp.vec3, v2: wp.vec3) -> wp.vec3:
+def edge_integral_vec(v1: Any, v2: Any):
     """theta * unit normal of the great arc v1 -> v2 (the edge's share of 2 pi x the form-factor
     vector). theta = atan2(|c|, v1.v2) and theta/|c| stay exact as theta -> 0 and theta -> pi,
     where acos(x)/sqrt(1 - x^2) loses all precision."""
     c = cross_precise(v2, v1)
     s = wp.length(c)
     if s == 0.0:
-        return wp.vec3(0.0)
+        return c  # the zero vector
     return c * (wp.atan2(s, wp.dot(v1, v2)) / s)
 
 
 @wp.func
-def edge_integral(v1: wp.vec3, v2: wp.vec3) -> float:
+def edge_integral(v1: Any, v2: Any):
     """The z component of edge_integral_vec: this edge's term of 2 pi x the form factor."""
     c = cross_precise(v2, v1)
     s = wp.length(c)
     if s == 0.0:
-        return 0.0
+        return s
     return c[2] * (wp.atan2(s, wp.dot(v1, v2)) / s)
 
 
 @wp.func
-def horizon_point(a: wp.vec3, b: wp.vec3) -> wp.vec3:
+def horizon_point(a: Any, b: Any):
     """Where the great arc a -> b meets z = 0, for a and b on opposite sides (or on it)."""
     if a[2] == 0.0:
         return a
@@ -119,14 +154,15 @@ def horizon_point(a: wp.vec3, b: wp.vec3) -> wp.vec3:
         k = wp.pow(wp.float64(2.0), -wp.floor(wp.log2(m)))
         hx = hx * k
         hy = hy * k
-    return wp.vec3(wp.float32(hx), wp.float32(hy), 0.0)
+    return type(a)(type(a[0])(hx), type(a[0])(hy), type(a[0])(0.0))
 
 
 @wp.func
-def clip_to_horizon(p: Polygon) -> Polygon:
+def clip_to_horizon(p: Any):
     """Sutherland-Hodgman against z >= 0. Vertices on the horizon are kept and add no crossing,
     so touching polygons gain no duplicate vertices."""
-    q = polygon_empty()
+    q = p
+    q.n = 0
     if p.n == 0:
         return q
     a = p.v[p.n - 1]
@@ -142,15 +178,22 @@ def clip_to_horizon(p: Polygon) -> Polygon:
 
 @wp.func
 def clipped_loop_begin() -> ClippedLoop:
-    acc = ClippedLoop()
-    acc.sum = wp.float64(0.0)
-    acc.has_exit = 0
-    acc.has_first_entry = 0
-    return acc
+    return ClippedLoop()  # zero-initialised: no edges, no exit, no entry
 
 
 @wp.func
-def clipped_loop_edge(acc: ClippedLoop, a: wp.vec3, b: wp.vec3) -> ClippedLoop:
+def clipped_loop_begin(like: wp.vec3) -> ClippedLoop:
+    """The loop for vertices of like's type (this float32 one, or the float64 overload)."""
+    return ClippedLoop()
+
+
+@wp.func
+def clipped_loop_begin(like: wp.vec3d) -> ClippedLoop64:
+    return ClippedLoop64()
+
+
+@wp.func
+def clipped_loop_edge(acc: Any, a: Any, b: Any):
     """Add edge a -> b of the loop clipped to z >= 0: its part above the horizon, plus the
     horizon arc from the previous exit when the edge comes back up."""
     r = acc
@@ -173,16 +216,16 @@ def clipped_loop_edge(acc: ClippedLoop, a: wp.vec3, b: wp.vec3) -> ClippedLoop:
 
 
 @wp.func
-def clipped_loop_end(acc: ClippedLoop) -> float:
-    """The clipped loop's form factor (cosine-weighted solid angle / pi)."""
+def clipped_loop_end(acc: Any):
+    """The clipped loop's form factor (cosine-weighted solid angle / pi), in the vertices' type."""
     s = acc.sum
     if acc.has_first_entry != 0 and acc.has_exit != 0:
         s = s + wp.float64(edge_integral(acc.exit, acc.first_entry))
-    return wp.float32(s / wp.float64(2.0 * wp.pi))
+    return type(acc.exit[0])(s / wp.float64(TWO_PI))
 
 
 @wp.func
-def direction(v: wp.vec3) -> wp.vec3:
+def direction(v: Any):
     """v, or v scaled by a power of two into [1, 2) when it is tiny or huge. Only directions matter to
     the integral; the scaling is exact, so it costs no precision, and it keeps the cross
     products of tiny or huge polygons (1e-4 across, or 1e4 away) clear of float32 underflow
@@ -192,18 +235,18 @@ def direction(v: wp.vec3) -> wp.vec3:
     # [1e-8, 1e8], so the common case costs one comparison and no transcendental.
     if m == 0.0 or (m > 1.0e-8 and m < 1.0e8):
         return v
-    return v * wp.pow(2.0, -wp.floor(wp.log2(m)))
+    return v * wp.pow(type(m)(2.0), -wp.floor(wp.log2(m)))
 
 
 @wp.func
-def ltc_evaluate(Minv: wp.mat33, p: Polygon) -> float:
+def ltc_evaluate(Minv: Any, p: Any):
     """Integral of the LTC distribution with inverse matrix Minv over polygon p: transform the
     vertices by Minv, clip at the horizon, apply Lambert's formula. Flip the sign if
     det(Minv) < 0 (a mirroring transform reverses the winding)."""
-    acc = clipped_loop_begin()
     if p.n < 3:
-        return 0.0
+        return type(Minv[0, 0])(0.0)
     a = direction(Minv * p.v[p.n - 1])
+    acc = clipped_loop_begin(a)
     for i in range(p.n):
         b = direction(Minv * p.v[i])
         acc = clipped_loop_edge(acc, a, b)
@@ -212,16 +255,16 @@ def ltc_evaluate(Minv: wp.mat33, p: Polygon) -> float:
 
 
 @wp.func
-def polygon_form_factor(p: Polygon) -> float:
+def polygon_form_factor(p: Any):
     """Lambert: the cosine-weighted solid angle / pi of p clipped to the upper hemisphere."""
-    return ltc_evaluate(wp.identity(n=3, dtype=wp.float32), p)
+    return ltc_evaluate(wp.identity(n=3, dtype=type(p.v[0, 0])), p)
 
 
 @wp.func
-def polygon_form_factor_vector(p: Polygon) -> wp.vec3:
+def polygon_form_factor_vector(p: Any):
     """Unclipped form-factor vector F (Heitz 2017): F.z is the form factor when p is wholly
     above the horizon, |F| is that of p's equivalent sphere cap."""
-    f = wp.vec3(0.0)
+    f = p.v[0] * type(p.v[0, 0])(0.0)
     if p.n < 3:
         return f
     a = p.v[p.n - 1]
@@ -229,4 +272,4 @@ def polygon_form_factor_vector(p: Polygon) -> wp.vec3:
         b = p.v[i]
         f = f + edge_integral_vec(a, b)
         a = b
-    return f / (2.0 * wp.pi)
+    return f / type(p.v[0, 0])(TWO_PI)

@@ -37,7 +37,7 @@ use its fallback (e.g. shadow rays) for that pixel and light; the integrals are 
 import warp as wp
 
 from .clip2d import (
-    PIECE_VERTS, Piece, bounds_overlap, piece_add, piece_area, piece_bounds, piece_empty, split_piece,
+    PIECE_VERTS, Piece, bounds_overlap, clip_piece, piece_area, piece_bounds, split_piece,
 )
 from .occluders import LOOP_BROKEN, LOOP_OK, LOOP_OVERFLOW, OccluderData, inside_part, part_loop_first
 from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise, ltc_evaluate
@@ -191,6 +191,54 @@ def straddles(occ: OccluderData, part: int, x: wp.vec3, ell: wp.vec3, far: float
     return False
 
 
+@wp.struct
+class LightHull:
+    """Step 1's bounds of the light seen from x: planes[i] is the inward plane through x and
+    light edge i, ell.(p - x) = far the light's far plane (ell points away from x), and lo, hi
+    the box of x and the light."""
+
+    planes: Vertices
+    ell: wp.vec3
+    far: float
+    lo: wp.vec3
+    hi: wp.vec3
+
+
+@wp.func
+def light_hull(x: wp.vec3, light: Polygon, f: GnomonicFrame) -> LightHull:
+    h = LightHull()
+    newell = wp.vec3(0.0)
+    h.lo = x
+    h.hi = x
+    a = light.v[light.n - 1]
+    for i in range(light.n):
+        b = light.v[i]
+        h.planes[i] = cross_precise(b, a)
+        newell += cross_precise(a, b)  # Newell normal: exact for planar lights
+        h.lo = wp.min(h.lo, x + b)
+        h.hi = wp.max(h.hi, x + b)
+        a = b
+    h.ell = f.d
+    if wp.length(newell) > 0.0:
+        h.ell = -wp.normalize(newell)  # the winding's normal faces x: ell points away from it
+    h.far = 0.0
+    for i in range(light.n):
+        h.far = wp.max(h.far, wp.dot(h.ell, light.v[i]))
+    return h
+
+
+@wp.func
+def hull_culls(occ: OccluderData, part: int, x: wp.vec3, f: GnomonicFrame, h: LightHull, n: int) -> bool:
+    """The part's box lies wholly outside the hull of x and the light."""
+    plo = occ.lower[part]
+    phi = occ.upper[part]
+    culled = box_outside(plo, phi, x, f.d, 0.0) or box_outside(plo, phi, x, -h.ell, -h.far)
+    for i in range(n):
+        if box_outside(plo, phi, x, h.planes[i], 0.0):
+            culled = True
+    return culled
+
+
 @wp.func
 def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon,
                             spec: bool) -> ShadowedIntegral:
@@ -198,14 +246,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     x in world axes, positively wound (light_shapes.py); R: world -> shading frame; minv: the
     LTC's M^-1 times R. Returns e = (form factor, LTC integral) of the visible part; e[1] is 0
     unless spec. Valid only where flags == 0."""
-    res = ShadowedIntegral()
-    res.e = wp.vec2(0.0)
-    res.unshadowed = wp.vec2(0.0)
-    res.flags = 0
-    res.tested = 0
-    res.culled = 0
-    res.overlapping = 0
-    res.pieces = 0
+    res = ShadowedIntegral()  # zero-initialised: e = 0, no flags, no counts
     if light.n < 3:
         return res
     # Positively wound light: clamp rounding-level negatives (seen: -4e-11).
@@ -214,34 +255,36 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
         res.unshadowed[1] = wp.max(ltc_evaluate(minv, light), 0.0)
     res.e = res.unshadowed
 
-    # Step 1: hull of x and the light. Inward edge planes through x, the far plane (Newell
-    # normal: exact for planar lights), and the box for the BVH.
-    planes = Vertices()
-    newell = wp.vec3(0.0)
-    lo = x
-    hi = x
-    a = light.v[light.n - 1]
-    for i in range(light.n):
-        b = light.v[i]
-        planes[i] = cross_precise(b, a)
-        newell += cross_precise(a, b)
-        lo = wp.min(lo, x + b)
-        hi = wp.max(hi, x + b)
-        a = b
+    # Step 1: cull against the hull of x and the light. Most pairs end here, so the storage of
+    # steps 2-5 (kilobytes, zero-filled on entry) lives in visible_integrals, called only when a
+    # part survives; that call repeats the query.
     f = gnomonic_frame(light)
-    ell = f.d
-    if wp.length(newell) > 0.0:
-        ell = -wp.normalize(newell)  # the winding's normal faces x: ell points away from it
-    far = float(0.0)
-    for i in range(light.n):
-        far = wp.max(far, wp.dot(ell, light.v[i]))
+    h = light_hull(x, light, f)
+    query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
+    part = int(0)
+    while wp.bvh_query_next(query, part):
+        if part < occ.num_parts:
+            if not hull_culls(occ, part, x, f, h, light.n):
+                return visible_integrals(occ, x, R, minv, light, spec, f, h, res)
+            res.tested += 1
+            res.culled += 1
+    return res
 
+
+@wp.func
+def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon, spec: bool,
+                      f: GnomonicFrame, h: LightHull, unshadowed: ShadowedIntegral) -> ShadowedIntegral:
+    """Steps 2-5 of shadowed_light_integral, from its unshadowed result (counters restart)."""
+    res = unshadowed
+    res.tested = 0
+    res.culled = 0
     # The light on the plane, its scale, and the running state.
-    lp = piece_empty()
+    lp = Piece()  # pieces are filled in place: passing one by value copies all its storage
+    lp.n = light.n  # <= polygon.CAPACITY < PIECE_VERTS
     radius = float(0.0)
     for i in range(light.n):
         uv = gnomonic(f, light.v[i])
-        lp = piece_add(lp, uv)
+        lp.v[i] = uv
         radius = wp.max(radius, wp.length(uv))
     eps = EPS_SNAP * radius
     area_eps = AREA_EPS * radius * radius
@@ -255,19 +298,13 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     counts = PoolCounts()
     occluded = wp.vec2(0.0)
 
-    query = wp.bvh_query_aabb(occ.bvh, lo, hi)
+    query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
     part = int(0)
     while wp.bvh_query_next(query, part):
         if part >= occ.num_parts:
             continue
         res.tested += 1
-        plo = occ.lower[part]
-        phi = occ.upper[part]
-        culled = box_outside(plo, phi, x, f.d, 0.0) or box_outside(plo, phi, x, -ell, -far)
-        for i in range(light.n):
-            if box_outside(plo, phi, x, planes[i], 0.0):
-                culled = True
-        if culled:
+        if hull_culls(occ, part, x, f, h, light.n):
             res.culled += 1
             continue
 
@@ -311,7 +348,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
             else:
                 lines[n_lines] = l
                 n_lines += 1
-                p0 = split_piece(p0, l, eps).inside
+                p0 = clip_piece(p0, l, eps)
             if v == v0:
                 status = LOOP_OK
                 break
@@ -322,7 +359,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
         if never or p0.n < 3 or piece_area(p0) <= area_eps:
             n_lines = first
             continue
-        if straddles(occ, part, x, ell, far):
+        if straddles(occ, part, x, h.ell, h.far):
             res.flags = res.flags | FLAG_STRADDLE
             n_lines = first
             continue
@@ -355,7 +392,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
         ok = order[rank]
         p0 = lp
         for t in range(line_start[ok], line_start[ok + 1]):
-            p0 = split_piece(p0, lines[t], eps).inside
+            p0 = clip_piece(p0, lines[t], eps)
         b0 = wp.vec4(bounds[ok, 0], bounds[ok, 1], bounds[ok, 2], bounds[ok, 3])
 
         # U_k = (O_k n L) minus the occluders before it.
@@ -370,15 +407,16 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
                 continue
             n0 = n_pieces
             for i in range(n0):
-                p = piece_empty()
-                for k in range(counts[i]):
-                    p = piece_add(p, pool[i * PIECE_VERTS + k])
+                p = Piece()
+                p.n = counts[i]
+                for k in range(p.n):
+                    p.v[k] = pool[i * PIECE_VERTS + k]
                 if not bounds_overlap(piece_bounds(p), bj):
                     continue
                 counts[i] = 0  # slot i takes the first piece outside O_j, if any
                 rem = p
                 for t in range(line_start[j], line_start[j + 1]):
-                    sp = split_piece(rem, lines[t], eps)
+                    sp = split_piece(rem, lines[t], eps, True)
                     if sp.inside.lost != 0 or sp.outside.lost != 0:
                         res.flags = res.flags | FLAG_PIECES
                     out = sp.outside
@@ -413,9 +451,10 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
 
         # Step 5: integrate U_k.
         for i in range(n_pieces):
-            p = piece_empty()
-            for k in range(counts[i]):
-                p = piece_add(p, pool[i * PIECE_VERTS + k])
+            p = Piece()
+            p.n = counts[i]
+            for k in range(p.n):
+                p.v[k] = pool[i * PIECE_VERTS + k]
             occluded += piece_pair(f, R, minv, p, spec)
         res.pieces += n_pieces
 
