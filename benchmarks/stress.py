@@ -2,6 +2,7 @@
 
     python -m benchmarks.stress                  # 1e7 polygon queries, all sections
     python -m benchmarks.stress --quick          # 1e5, what tests/test_stress.py runs
+    python -m benchmarks.stress --sections polygons visibility   # some sections only
 
 Sections: LTC polygon integration in float32 against the float64 instantiation of the same
 generic Warp code, and both against an independent float64 formula (grazing views,
@@ -24,6 +25,7 @@ from warp_ltc.polygon import ltc_evaluate, polygon_add, polygon_empty
 from .common import provenance, save
 from .polygon64 import form_factor_ref, random_polygons
 
+SECTIONS = ("polygons", "hair_bsdf", "ltc_tables", "visibility", "scenes")
 FF_FLOOR = 1e-2  # errors are relative above this integral value and absolute below (see test_polygon)
 
 
@@ -117,21 +119,26 @@ def main(argv=None):
     ap.add_argument("--queries", type=int, default=10_000_000)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--sections", nargs="+", choices=SECTIONS, default=None,
+                    help="run only these (default: all; --quick leaves out scenes)")
     args = ap.parse_args(argv)
     device = str(wp.get_device(args.device))
     n = 100_000 if args.quick else args.queries
     from .stress_more import stress_hair, stress_scenes, stress_tables, stress_visibility
 
-    report = {**provenance(device), "polygons": stress_polygons(n, min(n, 1_000_000), args.seed, device),
-              "hair_bsdf": stress_hair(n, args.seed, device), "ltc_tables": stress_tables(min(n, 1_000_000), args.seed, device),
-              "visibility": stress_visibility(min(n // 20, 100_000), args.seed, device)}
+    runs = {"polygons": lambda: stress_polygons(n, min(n, 1_000_000), args.seed, device),
+            "hair_bsdf": lambda: stress_hair(n, args.seed, device),
+            "ltc_tables": lambda: stress_tables(min(n, 1_000_000), args.seed, device),
+            "visibility": lambda: stress_visibility(min(n // 20, 100_000), args.seed, device),
+            "scenes": lambda: stress_scenes(device)}
+    sections = args.sections or [k for k in runs if not (args.quick and k == "scenes")]
+    report = provenance(device)
+    for k in sections:
+        report[k] = runs[k]()
+        print(k, report[k], flush=True)
     if not args.quick:
-        report["scenes"] = stress_scenes(device)
-    for k in ("polygons", "hair_bsdf", "ltc_tables", "visibility", "scenes"):
-        if k in report:
-            print(k, report[k])
-    if not args.quick:
-        save(f"stress_{device.replace(':', '')}", report)
+        tag = "" if args.sections is None else "_" + "_".join(sections)
+        save(f"stress_{device.replace(':', '')}{tag}", report)
     return report
 
 
