@@ -8,6 +8,9 @@ rotation R into the LTC: ltc_evaluate(Minv * R, polygon).
 Every polygon is wound positively (counter-clockwise seen from the point, see polygon.py), so
 ltc_evaluate returns >= 0. A one-sided light seen from behind returns the empty polygon (n = 0).
 
+Polygons are filled in place (p.v[k] = ...), not through polygon_add: a Polygon passed and
+returned by value is copied whole, per vertex.
+
 Curved shapes are polygonised with n vertices (n <= CAPACITY, the caller's choice, e.g. more
 for sharp lobes), scaled to the shape's area. Errors against float64 references (tests/
 test_light_shapes.py), as max |error| / max(FF, 0.01) over random configurations:
@@ -19,7 +22,7 @@ test_light_shapes.py), as max |error| / max(FF, 0.01) over random configurations
 
 import warp as wp
 
-from .polygon import Polygon, polygon_add, polygon_empty
+from .polygon import CAPACITY, Polygon, polygon_empty
 
 
 @wp.func
@@ -32,10 +35,12 @@ def rect_polygon(c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int) -> Polygo
         return p
     if front < 0.0:
         ey = -ey  # seen from behind: mirror the winding
-    p = polygon_add(p, c - ex - ey)
-    p = polygon_add(p, c - ex + ey)
-    p = polygon_add(p, c + ex + ey)
-    return polygon_add(p, c + ex - ey)
+    p.v[0] = c - ex - ey
+    p.v[1] = c - ex + ey
+    p.v[2] = c + ex + ey
+    p.v[3] = c + ex - ey
+    p.n = 4
+    return p
 
 
 @wp.func
@@ -54,8 +59,9 @@ def disk_polygon(c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int, n: int) -
         w = -w  # clockwise in (ex, ey), as rect_polygon: counter-clockwise from the point
     cs = wp.cos(step)
     sn = wp.sin(step)
-    for k in range(n):
-        p = polygon_add(p, c + u)
+    p.n = wp.min(n, CAPACITY)
+    for k in range(p.n):
+        p.v[k] = c + u
         u_next = cs * u + sn * w  # rotate the (u, w) pair by one step
         w = cs * w - sn * u
         u = u_next
@@ -102,12 +108,13 @@ def cylinder_polygon(c: wp.vec3, ax: wp.vec3, radius: float, k: int) -> Polygon:
     # Interior arc vertices sit further out so that the chords match the arc's area; the two
     # ends stay on the tangent generators.
     r_in = radius * wp.sqrt(step / wp.sin(step))
-    for i in range(k + 1):  # rim at +ax, phi from +alpha down to -alpha
+    p.n = wp.min(2 * k + 2, CAPACITY)
+    for i in range(k + 1):  # rim at +ax, phi from +alpha down to -alpha; rim at -ax, back up
         phi = alpha - step * float(i)
         r = wp.where(i == 0 or i == k, radius, r_in)
-        p = polygon_add(p, c + ax + r * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
-    for i in range(k + 1):  # rim at -ax, phi back up
-        phi = -alpha + step * float(i)
-        r = wp.where(i == 0 or i == k, radius, r_in)
-        p = polygon_add(p, c - ax + r * (wp.cos(phi) * e1 + wp.sin(phi) * e2))
+        w = r * (wp.cos(phi) * e1 + wp.sin(phi) * e2)
+        if i < p.n:
+            p.v[i] = c + ax + w
+        if 2 * k + 1 - i < p.n:
+            p.v[2 * k + 1 - i] = c - ax + w  # the same phi on the other rim, in reverse order
     return p
