@@ -27,8 +27,9 @@ Steps, in shadowed_light_integral:
 5. Pieces are reprojected (the points d + u e1 + v e2 are directions) and integrated with the
    streamed horizon-clipped loop of polygon.py, for Lambert (R) and the LTC (M^-1 R).
 
-Storage (per call, local): MAX_LINES occluder half-planes of MAX_OVERLAP overlapping occluders,
-MAX_PIECES pieces of clip2d.PIECE_VERTS vertices for one U_k. Exceeding any bound, a silhouette
+Storage (local, in visible_integrals, which runs only for pairs where a part survives step 1's
+hull test): MAX_LINES occluder half-planes of MAX_OVERLAP overlapping occluders, MAX_PIECES
+pieces of clip2d.PIECE_VERTS vertices for one U_k. Exceeding any bound, a silhouette
 that does not close, an occluder reaching behind the light's far plane (its cone
 would over-occlude), or a light too wide to project sets a bit in `flags`: the caller must then
 use its fallback (e.g. shadow rays) for that pixel and light; the integrals are not to be used.
