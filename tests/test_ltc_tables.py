@@ -177,13 +177,13 @@ def test_09_aniso_magnitude_matches_float64(aniso):
 def test_10_aniso_refit_matches_shipped(aniso):
     # As test_01 for three interior 4D cells of stage 1 (the per-node fits that stage 2 starts
     # from, shipped as stage1_minv): SW fit with 400 instead of 576 samples, then the polish with
-    # 576 instead of 1024; closer to the shipped LTC than half its L1 to GGX.
-    from warp_ltc.fit.anisotropic import fit_cells, polish
+    # 576 instead of 1024 (kept where it keeps the SW distance); closer to the shipped LTC than
+    # half its L1 to GGX.
+    from warp_ltc.fit.anisotropic import stage1_cells
 
     idx = tuple(np.array([[4, 4, 3, 3], [6, 5, 2, 5], [3, 6, 4, 2]]).T)
     wo, ax, ay = (a[idx] for a in grid.aniso_grid())
-    m, _ = fit_cells(wo, ax, ay, samples=400, progress=False)
-    m, _, _ = polish(wo, ax, ay, m, side=24, progress=False)
+    m, _, _ = stage1_cells(wo, ax, ay, samples=400, polish_side=24, polish_iters=200, progress=False)
     shipped = tables.read_table("aniso")["stage1_minv"][idx].astype(np.float64)
     fit_error = gt.lobe_l1(shipped, wo, ax, ay)
     assert (ltc_l1(m, shipped) < 0.5 * fit_error).all()

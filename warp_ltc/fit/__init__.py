@@ -7,4 +7,4 @@ density, sampling and alignment in torch), isotropic.py, anisotropic.py, groundt
 """
 
 # Bump whenever a change to the fitting code changes the tables' values.
-FIT_VERSION = "1.2"
+FIT_VERSION = "1.3"

@@ -5,7 +5,8 @@ normalize(M c) for fixed stratified cosine samples c, and exact samples of the G
 (VNDF proposals accepted with probability G2/G1). All cells are fitted at once with Adam on
 M = M0 (I + Delta), M0 from the lobe's mean and spread, so that Delta is in cosine-space units.
 
-Stage 1 (per node): the SW fit, a triangular-discrimination polish (see `polish`), then
+Stage 1 (per node, `stage1_cells`): the SW fit, a triangular-discrimination polish (see
+`polish`) kept only where it does not move the lobe's mass (the SW distance, v1.3), then
 Minv = M^-1 aligned (ltc_torch.align) with the symmetries imposed (impose_symmetries).
 
 Stage 2 (the whole table, `refine_table`): what ships is what the lookup interpolates, so the
@@ -25,7 +26,9 @@ view plane, lambda = 1 nodes the same for every phi_v (isotropy in the view fram
 nodes diagonal and phi-independent. This trades a little accuracy at the nodes for much less
 between them. The lambda = 1 slice itself is held at its stage-1 values (since v1.2): refitted
 with the rest, its grazing nodes drifted from the isotropic lobe (L1 0.12 against the iso table
-at alpha 0.18), while holding it costs 2-3 % in off-grid L1 and p99 irradiance error.
+at alpha 0.18), while holding it costs 2-3 % in off-grid L1 and p99 irradiance error. So are the
+thin-lobe nodes (lambda < 2/7, since v1.3), and points with alpha_y / alpha_x < THIN_RATIO are
+left out of the objective: the discrimination estimated from 256 samples misjudges such lobes.
 Magnitude and Fresnel are 4D tables as in isotropic.py.
 """
 
@@ -38,6 +41,12 @@ from tqdm import tqdm
 from . import grid
 from .ltc_torch import align, cosine_samples, ltc_density, moment_init, triangular_discrimination
 from .targets import accepted_lobe, magnitude_fresnel, stratified_lobe
+
+
+POLISH_SW_TOLERANCE = 1.5  # a polish may raise the SW distance by at most this factor (stage1_cells)
+POLISH_GUARD_RATIO = 0.25  # ... where alpha_y / alpha_x is below this
+THIN_RATIO = 0.05  # stage 2 leaves out points with alpha_y / alpha_x below this ...
+THIN_NODES = 2  # ... and holds the lambda nodes j < 2 (alpha_y / alpha_x <= 1/49) at stage 1
 
 
 def sliced_wasserstein(x: torch.Tensor, y_sorted_fn, d: torch.Tensor) -> torch.Tensor:
@@ -114,6 +123,38 @@ def polish(wo, ax, ay, minv0: np.ndarray, side=32, iters=200, lr=0.02, seed=1, d
     return out.double().cpu().numpy(), before.cpu().numpy(), after.cpu().numpy()
 
 
+def sw_distance(minv: np.ndarray, wo, ax, ay, samples=1024, n_dirs=64, seed=7, device="cpu") -> np.ndarray:
+    """Per-cell sliced-W2 of the LTC (local Minv) against fresh exact lobe samples, over n_dirs
+    fixed random directions: the check that a polished fit did not move the lobe's mass."""
+    gen = torch.Generator().manual_seed(seed)
+    side = math.isqrt(samples)
+    y = accepted_lobe(wo.reshape(-1, 3), ax.reshape(-1), ay.reshape(-1), side * side, seed, device)
+    c = cosine_samples(side, gen, torch.float32).to(y.device)
+    d = torch.nn.functional.normalize(torch.randn(n_dirs, 3, generator=gen), dim=-1).to(y.device)
+    m = torch.linalg.inv(torch.from_numpy(minv).double()).float().to(y.device)
+    x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m, c), dim=-1)
+    return sliced_wasserstein(x, lambda dd: torch.sort(y @ dd.T, dim=1).values, d).cpu().numpy()
+
+
+def stage1_cells(wo, ax, ay, samples=576, iters=400, polish_side=32, polish_iters=300, seed=1,
+                 device="cpu", progress=True):
+    """Stage 1 for flattened cells: the SW fit, then the polish where it keeps the lobe's mass
+    in place. For very thin lobes (alpha_y / alpha_x < 0.05) the polish's 1024 stratified
+    samples misjudge the lobe: it lowers their estimated discrimination while moving the LTC
+    off the lobe (SW x5, polygon-irradiance median error 8 % -> 17 % at lambda = 1/7), so
+    where alpha_y / alpha_x < POLISH_GUARD_RATIO a polish that raises the SW distance above
+    POLISH_SW_TOLERANCE x the SW fit's is dropped. Wider lobes are always polished: there the
+    discrimination is well estimated (it is the iso table's objective) and SW the cruder fit.
+    Returns (Minv (B, 3, 3), discrimination objective (B,), polished (B,) bool)."""
+    m_sw, _ = fit_cells(wo, ax, ay, samples, iters, seed=seed, device=device, progress=progress)
+    m_pol, t_sw, t_pol = polish(wo, ax, ay, m_sw, side=polish_side, iters=polish_iters, seed=seed + 2,
+                                device=device, progress=progress)
+    sw = sw_distance(np.stack([m_sw, m_pol]).reshape(-1, 3, 3), np.concatenate([wo, wo]),
+                     np.concatenate([ax, ax]), np.concatenate([ay, ay]), seed=seed + 3, device=device)
+    keep = (sw[len(wo):] <= POLISH_SW_TOLERANCE * sw[:len(wo)]) | (ay / ax >= POLISH_GUARD_RATIO)
+    return np.where(keep[:, None, None], m_pol, m_sw), np.where(keep, t_pol, t_sw), keep
+
+
 def _rot_z(phi: np.ndarray) -> np.ndarray:
     c, s = np.cos(phi), np.sin(phi)
     r = np.zeros(np.shape(phi) + (3, 3))
@@ -155,15 +196,14 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
         fit[:, :, 0, 1:] = False
         fit[:, -1, :, 1:] = False
         minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
-        m, sw = fit_cells(wo[fit], ax[fit], ay[fit], samples, iters, seed=seed, device=device,
-                          progress=progress)
-        m, t_sw, t_polished = polish(wo[fit], ax[fit], ay[fit], m, iters=polish_iters,
-                                     seed=seed + 2, device=device, progress=progress)
+        m, t, polished = stage1_cells(wo[fit], ax[fit], ay[fit], samples, iters, polish_iters=polish_iters,
+                                      seed=seed, device=device, progress=progress)
         minv[fit] = align(torch.from_numpy(m)).numpy()
-        loss[fit] = t_polished
+        loss[fit] = t
         minv = impose_symmetries(minv)
-        settings.update(triangular_before_polish_median=float(np.median(t_sw)),
-                        triangular_after_polish_median=float(np.median(t_polished)))
+        settings.update(triangular_median=float(np.median(t)), polished_fraction=float(polished.mean()),
+                        polish_sw_tolerance=POLISH_SW_TOLERANCE, polish_guard_ratio=POLISH_GUARD_RATIO,
+                        stage2_thin_ratio=THIN_RATIO, stage2_thin_nodes=THIN_NODES)
     else:
         minv, loss = stage1
         settings["stage1"] = "taken from an earlier fit's stage1_minv (same stage-1 code)"
@@ -283,6 +323,10 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     dirs, weight = t["dirs"], t["weight"]
     p = t["value"] / weight.mean(1, keepdim=True).clamp(min=1e-30)
     ok = torch.isfinite(p).all(1) & (weight.sum(1) > 0)
+    # Very thin lobes are left out of the objective: 256 stratified samples misjudge them (as
+    # the stage-1 polish's 1024 do), and refitted, their LTC left the lobe (polygon irradiance
+    # median error 3 % -> 19 % where alpha_y / alpha_x < 0.03 and the polygon has >= 10 % of it).
+    ok &= torch.from_numpy(ay / ax >= THIN_RATIO).to(device)
     m0 = torch.from_numpy(view0).float().to(device)
     delta = torch.zeros_like(m0, requires_grad=True)
     eye = torch.eye(3, device=device)
@@ -291,6 +335,7 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     # alpha 0.18), and its neighbours interpolate towards it, so it anchors them to GGX.
     free = torch.ones(view0.shape[:4] + (1, 1), device=device)
     free[:, -1] = 0.0
+    free[:, :THIN_NODES] = 0.0  # and the thin-lobe nodes keep theirs (see `ok` above)
 
     def objective():
         m = interpolate(table_symmetries(m0 @ (eye + delta * free)), u, phi)
