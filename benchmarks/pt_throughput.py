@@ -33,12 +33,14 @@ def uv_sphere(center, radius, rings: int, segments: int) -> Mesh:
 
 
 def dense_scene(min_triangles: int):
+    """The default scene plus a finely tessellated sphere resting on the floor behind the two
+    objects, lit like them. (Until 2026-12-13 the sphere had radius 2.4 about the scene centre:
+    it hid the objects and left the lights just outside its surface, so only 3 % of its hits
+    cast a shadow ray.)"""
     scene = usd_scenes.load(usd_scenes.default_scene_path())
     need = max(min_triangles - scene.triangle_count, 0)
     rings = int(np.ceil(np.sqrt(need / 4)))
-    lo, hi = scene.bounds()
-    centre = 0.5 * (lo + hi)
-    scene.meshes.append(uv_sphere(centre + [0, 0.25 * (hi - lo)[1], 0], 0.15 * float(np.max(hi - lo)), rings, 2 * rings))
+    scene.meshes.append(uv_sphere([0.0, 0.6, -1.2], 0.6, rings, 2 * rings))
     return scene
 
 
@@ -58,6 +60,8 @@ def measure(scene, device, w, h, spp, max_depth, reps, bvh=None, leaf=None):
         "triangles": scene.triangle_count, "max_depth": max_depth, "spp": spp, "resolution": [w, h],
         "median_seconds": med, "times": times, "rays_per_frame": stats["rays"],
         "rays_per_second": stats["rays"] / med, "samples_per_second": w * h * spp / med,
+        "rays_by_kind": stats["rays_by_kind"],
+        "camera_shadow_rays_per_second": (stats["rays_by_kind"]["camera"] + stats["rays_by_kind"]["shadow"]) / med,
     }
 
 
@@ -80,7 +84,8 @@ def main():
             r["scene"], r["bvh"] = label, build
             rows.append(r)
             print(f"{label:8s} {build:7s} {r['triangles']:7d} tris depth {depth}: {r['median_seconds']*1e3:9.2f} ms/frame  "
-                  f"{r['rays_per_second']/1e9:7.3f} G rays/s  {r['samples_per_second']/1e6:8.2f} M samples/s", flush=True)
+                  f"{r['rays_per_second']/1e9:7.3f} G rays/s ({r['camera_shadow_rays_per_second']/1e9:.3f} G camera + shadow)  "
+                  f"{r['samples_per_second']/1e6:8.2f} M samples/s", flush=True)
     path = save(f"pt_throughput_{device.replace(':', '')}", {**provenance(device), "rows": rows})
     print("wrote", path)
 

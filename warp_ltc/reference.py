@@ -30,46 +30,58 @@ MIS_BSDF_ONLY = 2
 RR_START = 3
 
 
+@wp.struct
+class DirectSample:
+    L: wp.vec3  # the MIS-weighted light sample's contribution
+    traced: wp.int32  # 1 if a shadow ray was cast (counted in the ray statistics)
+
+
 @wp.func
-def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: wp.vec4, mis_mode: int) -> wp.vec3:
+def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: wp.vec4, mis_mode: int) -> DirectSample:
     """One light sample, MIS-weighted, for a surface hit (Warp funcs take the RNG state by
     value, so the caller passes the uniforms)."""
+    r = DirectSample()  # zero: no contribution, no ray
     li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
     # Sample from the hit itself so the estimate is for that point; only the shadow ray
     # starts from the offset origin.
     ls = sample_one_light(scene, li, hit.p, u[1], u[2], u[3])
     if ls.pdf <= 0.0 or wp.dot(ls.wi, hit.ng) <= 0.0:
-        return wp.vec3(0.0, 0.0, 0.0)
+        return r
     m = scene.materials[m_idx]
     wi = to_local(hit, ls.wi)
     f = preview_eval(m, wo, wi)
     if f[0] + f[1] + f[2] <= 0.0:
-        return wp.vec3(0.0, 0.0, 0.0)
+        return r
     # The shadow ray starts at the offset origin, so measure the distance from there and
     # stop short of the light's own surface (mesh lights are geometry in the BVH).
     o = spawn_origin(hit)
     t_max = wp.where(ls.dist >= INF, INF, (ls.dist - wp.dot(o - hit.p, ls.wi)) * (1.0 - 1.0e-4))
+    r.traced = 1
     if wp.mesh_query_ray_anyhit(scene.mesh, o, ls.wi, t_max):
-        return wp.vec3(0.0, 0.0, 0.0)
+        return r
     pdf_l = light_select_pdf(scene, li) * ls.pdf
     w = float(1.0)
     if mis_mode == MIS_BOTH:
         w = power_heuristic(pdf_l, preview_pdf(m, wo, wi))
-    return wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l)
+    r.L = wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l)
+    return r
 
 
 @wp.kernel
 def pt_kernel(
     scene: SceneData, cam: CameraData, width: int, height: int, spp_total: int, sample0: int,
     samples: int, seed: int, max_depth: int, mis_mode: int,
-    accum: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3], rays: wp.array[wp.int64], rejected: wp.array[wp.int32],
+    accum: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3], rays: wp.array2d[wp.int64], rejected: wp.array[wp.int32],
 ):
+    """rays[pix] counts the rays traced: camera, shadow (only those cast), BSDF-sampled."""
     pix = wp.tid()
     px = pix % width
     py = pix // width
     total = wp.vec3(0.0, 0.0, 0.0)
     total_sq = wp.vec3(0.0, 0.0, 0.0)
-    nrays = int(0)
+    n_camera = int(0)
+    n_shadow = int(0)
+    n_bsdf = int(0)
     for s in range(samples):
         rng = wp.rand_init(seed, pix * spp_total + sample0 + s)
         d = camera_ray_dir(cam, float(px) + wp.randf(rng), float(py) + wp.randf(rng), width, height)
@@ -84,7 +96,10 @@ def pt_kernel(
             use_mis = wp.where(bounce > 0 and mis_mode == MIS_BOTH, 1, 0)
             skip_emit = bounce > 0 and mis_mode == MIS_LIGHT_ONLY
             q = wp.mesh_query_ray(scene.mesh, o, d, wp.where(bounce == 0, t_far, INF))
-            nrays += 1
+            if bounce == 0:
+                n_camera += 1
+            else:
+                n_bsdf += 1
             t_hit = wp.where(q.result, q.t, INF)
             if not skip_emit:
                 L += wp.cw_mul(beta, emission_along_ray(scene, o, d, t_hit, pdf_prev, use_mis))
@@ -109,8 +124,9 @@ def pt_kernel(
             p = spawn_origin(hit)
             if scene.num_lights > 0 and mis_mode != MIS_BSDF_ONLY:
                 u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
-                L += wp.cw_mul(beta, direct_light(scene, hit, m_idx, wo, u, mis_mode))
-                nrays += 1
+                ds = direct_light(scene, hit, m_idx, wo, u, mis_mode)
+                L += wp.cw_mul(beta, ds.L)
+                n_shadow += ds.traced
             bn = preview_bounce(scene.materials[m_idx], wo, hit.t, hit.b, hit.ns, hit.ng, wp.randf(rng), wp.randf(rng), wp.randf(rng))
             if bn.pdf <= 0.0:
                 break
@@ -130,7 +146,9 @@ def pt_kernel(
             wp.atomic_add(rejected, 0, 1)
     accum[pix] = accum[pix] + total
     accum_sq[pix] = accum_sq[pix] + total_sq
-    rays[pix] = rays[pix] + wp.int64(nrays)
+    rays[pix, 0] = rays[pix, 0] + wp.int64(n_camera)
+    rays[pix, 1] = rays[pix, 1] + wp.int64(n_shadow)
+    rays[pix, 2] = rays[pix, 2] + wp.int64(n_bsdf)
 
 
 def progress_bar(total: int, desc: str, enabled: bool):
@@ -161,7 +179,7 @@ def render_pt(
     n = width * height
     accum = wp.zeros(n, dtype=wp.vec3, device=device)
     accum_sq = wp.zeros(n, dtype=wp.vec3, device=device)
-    rays = wp.zeros(n, dtype=wp.int64, device=device)
+    rays = wp.zeros((n, 3), dtype=wp.int64, device=device)
     rejected = wp.zeros(1, dtype=wp.int32, device=device)
     cam = camera_data(camera, width, height)
     t0 = time.perf_counter()
@@ -181,9 +199,11 @@ def render_pt(
     # Per-pixel variance of the mean (for error bars); private key, kept out of --json.
     var = np.maximum(accum_sq.numpy() / spp - mean * mean, 0.0) / max(spp - 1, 1)
     img = mean.reshape(height, width, 3).astype(np.float32)
-    total_rays = int(rays.numpy().sum())
+    by_kind = rays.numpy().sum(0)
+    total_rays = int(by_kind.sum())
     stats = {
         "seconds": seconds, "rays": total_rays, "rays_per_second": total_rays / max(seconds, 1e-12),
+        "rays_by_kind": {k: int(v) for k, v in zip(("camera", "shadow", "bsdf"), by_kind)},
         "samples_per_second": n * spp / max(seconds, 1e-12), "rejected_samples": int(rejected.numpy()[0]),
         "_variance_of_mean": var.reshape(height, width, 3),
     }
