@@ -32,6 +32,7 @@ from warp_ltc.emitters import (
     sample_one_light, upper_bound,
 )
 from warp_ltc.light_sampling import INF
+from warp_ltc.light_sampling_base import DirectSample
 from warp_ltc.material import preview_bounce, preview_eval, preview_pdf
 from warp_ltc.sampling import power_heuristic
 from warp_ltc.surface import SurfaceHit, spawn_origin, surface_hit, to_local
@@ -57,7 +58,7 @@ class PathResult:
     lp: wp.vec3  # L': depth <= beta
     e: wp.vec3  # E: depth > beta (L = lp + e)
     depth: int  # scattering vertices visited
-    rays: int  # closest-hit + shadow queries
+    rays: int  # closest-hit queries (mesh and curves along one ray count once) + shadow rays cast
     first: int  # HIT_MISS, HIT_MESH or HIT_HAIR for the camera ray
     rr_killed: int  # 1 when Russian roulette ended the path
     # The hit found at bounce prm.record (bounce 0: the camera ray's hit x1), for the learned
@@ -82,35 +83,47 @@ def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: fl
 
 
 @wp.func
-def nee_mesh(scene: SceneData, hair: HairData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: wp.vec4) -> wp.vec3:
-    """One MIS-weighted light sample at a mesh vertex (the caller passes the uniforms)."""
+def nee_mesh(scene: SceneData, hair: HairData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: wp.vec4) -> DirectSample:
+    """One MIS-weighted light sample at a mesh vertex (the caller passes the uniforms); traced
+    is 1 where a shadow ray was cast."""
+    r = DirectSample()
     li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
     ls = sample_one_light(scene, li, hit.p, u[1], u[2], u[3])
     if ls.pdf <= 0.0 or wp.dot(ls.wi, hit.ng) <= 0.0:
-        return wp.vec3(0.0)
+        return r
     m = scene.materials[m_idx]
     wi = to_local(hit, ls.wi)
     f = preview_eval(m, wo, wi)
-    if f[0] + f[1] + f[2] <= 0.0 or occluded(scene, hair, spawn_origin(hit), ls.wi, ls.dist, -1, 0.0):
-        return wp.vec3(0.0)
+    if f[0] + f[1] + f[2] <= 0.0:
+        return r
+    r.traced = 1
+    if occluded(scene, hair, spawn_origin(hit), ls.wi, ls.dist, -1, 0.0):
+        return r
     pdf_l = light_select_pdf(scene, li) * ls.pdf
     w = power_heuristic(pdf_l, preview_pdf(m, wo, wi))
-    return wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l)
+    r.L = wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l)
+    return r
 
 
 @wp.func
-def nee_hair(scene: SceneData, hair: HairData, ch: CurveHit, b: HairBSDF, frame: wp.mat33, wo: wp.vec3, u: wp.vec4) -> wp.vec3:
+def nee_hair(scene: SceneData, hair: HairData, ch: CurveHit, b: HairBSDF, frame: wp.mat33, wo: wp.vec3,
+             u: wp.vec4) -> DirectSample:
     """One MIS-weighted light sample at a fibre vertex; f already includes the cosine."""
+    r = DirectSample()
     li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
     ls = sample_one_light(scene, li, ch.axis, u[1], u[2], u[3])
     if ls.pdf <= 0.0:
-        return wp.vec3(0.0)
+        return r
     fp = hair_bsdf_eval_pdf(b, wo, frame * ls.wi)
     f = wp.vec3(fp[0], fp[1], fp[2])
-    if f[0] + f[1] + f[2] <= 0.0 or occluded(scene, hair, ch.axis, ls.wi, ls.dist, ch.strand, 2.0 * ch.radius):
-        return wp.vec3(0.0)
+    if f[0] + f[1] + f[2] <= 0.0:
+        return r
+    r.traced = 1
+    if occluded(scene, hair, ch.axis, ls.wi, ls.dist, ch.strand, 2.0 * ch.radius):
+        return r
     pdf_l = light_select_pdf(scene, li) * ls.pdf
-    return wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (power_heuristic(pdf_l, fp[3]) / pdf_l)
+    r.L = wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (power_heuristic(pdf_l, fp[3]) / pdf_l)
+    return r
 
 
 @wp.func
@@ -182,8 +195,9 @@ def trace_path(scene: SceneData, hair: HairData, prm: PathParams, o_in: wp.vec3,
             m_idx = scene.tri_material[q.face]
             if scene.num_lights > 0:
                 u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
-                r = add_at_depth(r, wp.cw_mul(thr, nee_mesh(scene, hair, hit, m_idx, wo, u)), bounce + 1, prm.beta)
-                r.rays += 1
+                ds = nee_mesh(scene, hair, hit, m_idx, wo, u)
+                r = add_at_depth(r, wp.cw_mul(thr, ds.L), bounce + 1, prm.beta)
+                r.rays += ds.traced
             bn = preview_bounce(scene.materials[m_idx], wo, hit.t, hit.b, hit.ns, hit.ng, wp.randf(rng), wp.randf(rng), wp.randf(rng))
             if bn.pdf <= 0.0:
                 break
@@ -201,8 +215,9 @@ def trace_path(scene: SceneData, hair: HairData, prm: PathParams, o_in: wp.vec3,
             b = hair_bsdf_setup(hair.materials[ch.prim], ch.h)
             if scene.num_lights > 0:
                 u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
-                r = add_at_depth(r, wp.cw_mul(thr, nee_hair(scene, hair, ch, b, frame, wo, u)), bounce + 1, prm.beta)
-                r.rays += 1
+                ds = nee_hair(scene, hair, ch, b, frame, wo, u)
+                r = add_at_depth(r, wp.cw_mul(thr, ds.L), bounce + 1, prm.beta)
+                r.rays += ds.traced
             hs = hair_bsdf_sample(b, wo, wp.randf(rng), wp.vec2(wp.randf(rng), wp.randf(rng)))
             if hs.pdf <= 0.0:
                 break

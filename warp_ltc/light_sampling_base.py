@@ -1,4 +1,5 @@
-"""What every light sampler returns, and the area-to-solid-angle change of measure."""
+"""What every light sampler returns (and a next-event estimate), and the area-to-solid-angle change
+of measure."""
 
 import warp as wp
 
@@ -11,6 +12,15 @@ class LightSample:
     dist: float  # distance to the sampled point (INF for the dome)
     pdf: float  # solid-angle density; 0 marks an invalid sample
     n: wp.vec3  # light normal at the sample (for triangle lights)
+
+
+@wp.struct
+class DirectSample:
+    """What a path tracer's next-event estimate returns: the MIS-weighted light sample's
+    contribution, and traced = 1 where it cast a shadow ray (ray statistics count only those)."""
+
+    L: wp.vec3
+    traced: wp.int32
 
 
 @wp.func

@@ -19,7 +19,7 @@ from .emitters import (
     dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf,
     mesh_light_pdf, sample_one_light, upper_bound,
 )
-from .light_sampling_base import INF
+from .light_sampling_base import INF, DirectSample
 from .material import preview_bounce, preview_eval, preview_pdf
 from .sampling import power_heuristic
 from .surface import SurfaceHit, spawn_origin, surface_hit, to_local
@@ -28,12 +28,6 @@ MIS_BOTH = 0  # light sampling + BSDF sampling, power heuristic
 MIS_LIGHT_ONLY = 1
 MIS_BSDF_ONLY = 2
 RR_START = 3
-
-
-@wp.struct
-class DirectSample:
-    L: wp.vec3  # the MIS-weighted light sample's contribution
-    traced: wp.int32  # 1 if a shadow ray was cast (counted in the ray statistics)
 
 
 @wp.func
