@@ -87,10 +87,10 @@ def error_summary(e: np.ndarray) -> dict:
             "p99_scaled_error": float(np.quantile(e, 0.99)), "count_error_over_0.1": int((e > 0.1).sum())}
 
 
-def stress_polygons(total: int, batch: int, seed: int, device: str) -> dict:
+def stress_polygons(total: int, batch: int, seed: int, device: str, independent: int = 1_000_000) -> dict:
     """float32 ltc_evaluate against the float64 instantiation of the same code on the same
     (float32) inputs; and, as a check on the code itself, both against the independent float64
-    formula of benchmarks.polygon64."""
+    formula of benchmarks.polygon64 on the first `independent` queries (numpy, the slow part)."""
     rng = np.random.default_rng(seed)
     e_same, e_ind, e_64, bad, done = [], [], [], 0, 0
     while done < total:
@@ -98,17 +98,21 @@ def stress_polygons(total: int, batch: int, seed: int, device: str) -> dict:
         v, m = polygon_batch(rng, k), random_minv(rng, k).astype(np.float32)
         got = ltc_polygon(v, m, np.float32, device)
         same = ltc_polygon(v, m, np.float64, device)
-        ind = form_factor_ref(np.einsum("bij,bnj->bni", m.astype(np.float64), v.astype(np.float64)))
         bad += int((~np.isfinite(got)).sum()) + int((~np.isfinite(same)).sum())
         ok = np.isfinite(got) & np.isfinite(same)
         e_same.append(scaled_error(got[ok], same[ok]))
-        e_ind.append(scaled_error(got[ok], ind[ok]))
-        e_64.append(scaled_error(same[ok], ind[ok]))
+        j = max(min(k, independent - done), 0)
+        if j > 0:
+            ind = form_factor_ref(np.einsum("bij,bnj->bni", m[:j].astype(np.float64), v[:j].astype(np.float64)))
+            okj = ok[:j]
+            e_ind.append(scaled_error(got[:j][okj], ind[okj]))
+            e_64.append(scaled_error(same[:j][okj], ind[okj]))
         done += k
     # Errors near 1 are whole-hemisphere flips: a transformed edge passing within float32
     # rounding of the shading point (nearly antipodal vertices) has an ill-defined arc.
     return {"queries": total, "nan_or_inf": bad, "error_floor": FF_FLOOR,
             **error_summary(np.concatenate(e_same)),
+            "independent_queries": min(independent, total),
             "vs_independent_formula": error_summary(np.concatenate(e_ind)),
             "float64_kernel_vs_independent_formula": error_summary(np.concatenate(e_64))}
 
