@@ -49,10 +49,16 @@ THIN_RATIO = 0.05  # stage 2 leaves out points with alpha_y / alpha_x below this
 THIN_NODES = 2  # ... and holds the lambda nodes j < 2 (alpha_y / alpha_x <= 1/49) at stage 1
 
 
-def sliced_wasserstein(x: torch.Tensor, y_sorted_fn, d: torch.Tensor) -> torch.Tensor:
-    """Per-cell mean squared 1D Wasserstein-2 over directions d (K, 3)."""
+def sliced_wasserstein(x: torch.Tensor, y: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
+    """Per-cell mean squared 1D Wasserstein-2 between sample sets x and y (B, N, 3) over
+    directions d (K, 3)."""
     xs = torch.sort(x @ d.T, dim=1).values
-    return ((xs - y_sorted_fn(d)) ** 2).mean(dim=(1, 2))
+    return ((xs - torch.sort(y @ d.T, dim=1).values) ** 2).mean(dim=(1, 2))
+
+
+def ltc_samples(m: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+    """Samples of the LTC with forward matrices m (B, 3, 3): normalize(M c) for cosine samples c."""
+    return torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m, c), dim=-1)
 
 
 def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, device="cpu",
@@ -63,7 +69,6 @@ def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, dev
     samples = side * side  # stratified cosine samples: a square count, matched by the targets
     y = accepted_lobe(wo.reshape(-1, 3), ax.reshape(-1), ay.reshape(-1), samples, seed, device)
     c = cosine_samples(side, gen, torch.float32).to(y.device)
-    y_sorted = lambda d: torch.sort(y @ d.T, dim=1).values  # noqa: E731
     m0 = moment_init(y.double()).float()
     delta = torch.zeros_like(m0, requires_grad=True)
     eye = torch.eye(3, device=y.device)
@@ -71,9 +76,9 @@ def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, dev
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iters)
     for _ in tqdm(range(iters), desc="aniso fit", disable=not progress, mininterval=2.0):
         d = torch.nn.functional.normalize(torch.randn(n_dirs, 3, generator=gen), dim=-1).to(y.device)
-        x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m0 @ (eye + delta), c), dim=-1)
+        x = ltc_samples(m0 @ (eye + delta), c)
         opt.zero_grad()
-        sliced_wasserstein(x, y_sorted, d).sum().backward()
+        sliced_wasserstein(x, y, d).sum().backward()
         opt.step()
         sched.step()
     with torch.no_grad():
@@ -81,8 +86,7 @@ def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, dev
         bad = ~torch.isfinite(m).all(-1).all(-1) | ~(torch.linalg.det(m).abs() > 1e-12)
         m[bad] = m0[bad]  # degenerate cells (a delta on the horizon): keep the initial guess
         d = torch.nn.functional.normalize(torch.randn(64, 3, generator=gen), dim=-1).to(y.device)
-        x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m, c), dim=-1)
-        loss = sliced_wasserstein(x, y_sorted, d)
+        loss = sliced_wasserstein(ltc_samples(m, c), y, d)
     return torch.linalg.inv(m.double()).cpu().numpy(), loss.cpu().numpy()
 
 
@@ -132,8 +136,7 @@ def sw_distance(minv: np.ndarray, wo, ax, ay, samples=1024, n_dirs=64, seed=7, d
     c = cosine_samples(side, gen, torch.float32).to(y.device)
     d = torch.nn.functional.normalize(torch.randn(n_dirs, 3, generator=gen), dim=-1).to(y.device)
     m = torch.linalg.inv(torch.from_numpy(minv).double()).float().to(y.device)
-    x = torch.nn.functional.normalize(torch.einsum("bij,nj->bni", m, c), dim=-1)
-    return sliced_wasserstein(x, lambda dd: torch.sort(y @ dd.T, dim=1).values, d).cpu().numpy()
+    return sliced_wasserstein(ltc_samples(m, c), y, d).cpu().numpy()
 
 
 def stage1_cells(wo, ax, ay, samples=576, iters=400, polish_side=32, polish_iters=300, seed=1,
