@@ -66,10 +66,10 @@ def scene_tables(scene: str, rows: list) -> list[str]:
 
 def device_slug(record: dict) -> str:
     """'cpu', or 'cuda0' plus the card (cuda0-h100): runs on different cards keep their own
-    tables and plots. Records of the H200 written before the card was added keep 'cuda0'."""
+    tables and plots."""
     dev = record["device"].replace(":", "")
     card = re.search(r"\b([A-Z]\d{2,4})\b", record.get("device_name", ""))
-    if not dev.startswith("cuda") or card is None or card.group(1) == "H200":
+    if not dev.startswith("cuda") or card is None:
         return dev
     return f"{dev}-{card.group(1).lower()}"
 
