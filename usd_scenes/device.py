@@ -136,6 +136,7 @@ def upload(scene: Scene, device: str | None = None, bvh: str | None = None, leaf
     cdf = np.concatenate([[0.0], np.cumsum(power) / total]) if total > 0 else np.linspace(0, 1, len(power) + 1)
     d.light_cdf = arr(cdf.astype(np.float32), float)
     d.emit_tris = arr(np.asarray(emit_tris or [0], np.int32), wp.int32)
+    d.num_emit_tris = len(emit_tris)
     d.emit_cdf = arr(np.asarray(emit_cdf or [1.0], np.float32), float)
     d.dome = dome
     d.dome_to_local = wp.mat33(np.eye(3, dtype=np.float32))

@@ -42,6 +42,7 @@ class SceneData:
     light_cdf: wp.array(dtype=float)  # num_lights + 1 entries, light selection by power
     num_lights: int
     emit_tris: wp.array(dtype=wp.int32)
+    num_emit_tris: int  # 0: no mesh lights (emit_tris then holds one unused entry)
     emit_cdf: wp.array(dtype=float)  # per mesh light: cumulative area share, last entry 1
     dome: int  # index of the DomeLight, or -1
     dome_to_local: wp.mat33  # world direction -> dome-local direction

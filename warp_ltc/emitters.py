@@ -188,6 +188,20 @@ def analytic_light_pdf(light: LightData, p: wp.vec3, wi: wp.vec3, t: float) -> f
 
 
 @wp.func
+def farthest_light_hit(scene: SceneData, o: wp.vec3, d: wp.vec3) -> float:
+    """The largest distance at which the ray meets an analytic light; 0 when it meets none."""
+    t_far = float(0.0)
+    for li in range(scene.num_lights):
+        light = scene.lights[li]
+        if light.kind == DOME or light.kind == MESH:
+            continue
+        t = intersect_light(light, o, d)
+        if t < INF:
+            t_far = wp.max(t_far, t)
+    return t_far
+
+
+@wp.func
 def emission_along_ray(scene: SceneData, o: wp.vec3, d: wp.vec3, t_max: float, pdf_bsdf: float, use_mis: int) -> wp.vec3:
     """Radiance from the analytic lights a ray passes before t_max, MIS-weighted when the ray
     was BSDF-sampled (use_mis != 0) against the light-sampling density."""

@@ -16,7 +16,7 @@ import warp as wp
 from usd_scenes.device import DeviceScene, SceneData
 from .camera import CameraData, camera_data, camera_ray_dir
 from .emitters import (
-    dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf,
+    dome_pdf, dome_radiance, emission_along_ray, farthest_light_hit, light_radiance, light_select_pdf,
     mesh_light_pdf, sample_one_light, upper_bound,
 )
 from .light_sampling_base import INF, DirectSample
@@ -28,6 +28,18 @@ MIS_BOTH = 0  # light sampling + BSDF sampling, power heuristic
 MIS_LIGHT_ONLY = 1
 MIS_BSDF_ONLY = 2
 RR_START = 3
+
+
+@wp.func
+def dome_along_ray(scene: SceneData, d: wp.vec3, pdf_bsdf: float, use_mis: int) -> wp.vec3:
+    """The dome's radiance for an escaping ray (zero without a dome), MIS-weighted as
+    emission_along_ray."""
+    if scene.dome < 0:
+        return wp.vec3(0.0, 0.0, 0.0)
+    w = float(1.0)
+    if use_mis != 0:
+        w = power_heuristic(pdf_bsdf, light_select_pdf(scene, scene.dome) * dome_pdf(scene, d))
+    return dome_radiance(scene, d) * w
 
 
 @wp.func
@@ -89,6 +101,19 @@ def pt_kernel(
             # Weight of emitters found by this ray: 1 for camera rays, else MIS or strategy.
             use_mis = wp.where(bounce > 0 and mis_mode == MIS_BOTH, 1, 0)
             skip_emit = bounce > 0 and mis_mode == MIS_LIGHT_ONLY
+            if bounce > 0 and bounce == max_depth and scene.num_emit_tris == 0:
+                # The last ray only gathers emission, and no triangle emits: a visibility
+                # query to the farthest light it meets (or to infinity under a dome) decides
+                # it; only a blocked ray needs the closest hit below.
+                if skip_emit:
+                    break
+                t_reach = wp.where(scene.dome >= 0, INF, farthest_light_hit(scene, o, d))
+                if t_reach <= 0.0:
+                    break
+                n_bsdf += 1
+                if not wp.mesh_query_ray_anyhit(scene.mesh, o, d, t_reach):
+                    L += wp.cw_mul(beta, emission_along_ray(scene, o, d, INF, pdf_prev, use_mis) + dome_along_ray(scene, d, pdf_prev, use_mis))
+                    break
             q = wp.mesh_query_ray(scene.mesh, o, d, wp.where(bounce == 0, t_far, INF))
             if bounce == 0:
                 n_camera += 1
@@ -98,11 +123,8 @@ def pt_kernel(
             if not skip_emit:
                 L += wp.cw_mul(beta, emission_along_ray(scene, o, d, t_hit, pdf_prev, use_mis))
             if not q.result:
-                if scene.dome >= 0 and not skip_emit:
-                    w = float(1.0)
-                    if use_mis != 0:
-                        w = power_heuristic(pdf_prev, light_select_pdf(scene, scene.dome) * dome_pdf(scene, d))
-                    L += wp.cw_mul(beta, dome_radiance(scene, d)) * w
+                if not skip_emit:
+                    L += wp.cw_mul(beta, dome_along_ray(scene, d, pdf_prev, use_mis))
                 break
             hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
             li = scene.tri_light[q.face]
