@@ -140,7 +140,7 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
     scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", name))
     s = Shadowed(scene, device)
     img, counts, t_ltc = s.timed(w, h, reps, k)
-    wp.load_module(reference, device=device)
+    wp.load_module(reference.pt_kernel().module, device=device)
     ref, rst = reference.render_pt(s.dscene, scene.camera, w, h, spp=ref_spp, seed=1, max_depth=1, progress=False,
                                    samples_per_launch=16)
     t_spp = rst["seconds"] / ref_spp

@@ -46,7 +46,7 @@ def dense_scene(min_triangles: int):
 
 def measure(scene, device, w, h, spp, max_depth, reps, bvh=None, leaf=None):
     dscene = upload(scene, device, bvh, leaf)
-    wp.load_module(reference, device=device)
+    wp.load_module(reference.pt_kernel().module, device=device)
     reference.render_pt(dscene, scene.camera, w, h, spp=1, max_depth=max_depth, progress=False)  # warm-up
     stats = {}
 

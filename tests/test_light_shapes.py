@@ -7,7 +7,8 @@ import warp as wp
 from benchmarks.polygon64 import edge_integral_acos, form_factor_ref
 
 from warp_ltc.light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
-from warp_ltc.polygon import polygon_form_factor
+from warp_ltc import shade
+from warp_ltc.polygon import ltc_evaluate, polygon_form_factor
 
 wp.init()
 RECT, DISK, SPHERE, CYLINDER = 0, 1, 2, 3
@@ -175,3 +176,31 @@ def test_05_cylinder_against_surface_quadrature():
         assert np.all(np.isfinite(err))
         print(f"cylinder k={k}: max rel error {err.max():.2e}")
         assert err.max() <= bound
+
+
+@wp.kernel
+def streamed_kernel(c: wp.array[wp.vec3], a: wp.array[wp.vec3], R: wp.array[wp.mat33], minv: wp.array[wp.mat33],
+                    radius: float, k: int, out: wp.array[wp.vec4]):
+    i = wp.tid()
+    e = shade.cylinder_pair(R[i], minv[i], c[i], a[i], radius, k, True)
+    p = cylinder_polygon(c[i], a[i], radius, k)
+    out[i] = wp.vec4(e[0], e[1], ltc_evaluate(R[i], p), ltc_evaluate(minv[i], p))
+
+
+def test_06_streamed_cylinder_equals_its_polygon():
+    """shade.cylinder_pair walks cylinder_polygon's vertices without storing them: the same
+    integrals, through a rotation and a random LTC matrix, across the horizon too."""
+    rng = np.random.default_rng(16)
+    n = 2000
+    c, ax, _ = random_frames(rng, n, 0.5, 6.0)
+    ax *= rng.uniform(0.2, 2.0, (n, 1))
+    R, _ = np.linalg.qr(rng.normal(size=(n, 3, 3)))
+    minv = (R @ (np.eye(3) + 0.5 * rng.normal(size=(n, 3, 3)))).astype(np.float32)
+    arr = lambda x, t: wp.array(np.asarray(x, np.float32), dtype=t)  # noqa: E731
+    out = wp.zeros(n, dtype=wp.vec4)
+    wp.launch(streamed_kernel, n, inputs=[arr(c, wp.vec3), arr(ax, wp.vec3), arr(R, wp.mat33), arr(minv, wp.mat33),
+                                          0.3, 11, out])
+    o = out.numpy().astype(np.float64)
+    assert np.isfinite(o).all() and (o[:, 2] > 1e-3).sum() > n // 4
+    err = np.abs(o[:, :2] - o[:, 2:]) / np.maximum(np.abs(o[:, 2:]), 1e-3)
+    assert err.max() < 1e-5, err.max()

@@ -55,7 +55,7 @@ def render_hair_pt_method(scene, dscene, opts: RenderOptions):
     if not scene.curves:
         skipped["curves"] = "no curves in the scene: curve queries are switched off"
     t0 = time.perf_counter()
-    wp.load_module(pathtrace, device=dscene.device)
+    wp.load_module(pathtrace.hair_pt_kernel().module, device=dscene.device)
     stages["compile"] = time.perf_counter() - t0
     w, h = image_size(scene, opts)
     img, stats = pathtrace.render_hair_pt(
@@ -93,7 +93,6 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
     hair = _hair(scene, dscene, ex.get("split_aspect", DEFAULT_SPLIT_ASPECT))
     stages["curve_bvh"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    wp.load_module(pathtrace, device=dscene.device)
     wp.load_module(nt, device=dscene.device)
     stages["compile"] = time.perf_counter() - t0
     w, h = image_size(scene, opts)

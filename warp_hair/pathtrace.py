@@ -26,6 +26,7 @@ import numpy as np
 import warp as wp
 
 from usd_scenes.device import SceneData
+from warp_ltc import occupancy
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 from warp_ltc.emitters import (
     dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf, mesh_light_pdf,
@@ -237,8 +238,7 @@ def trace_path(scene: SceneData, hair: HairData, prm: PathParams, o_in: wp.vec3,
     return r
 
 
-@wp.kernel
-def hair_pt_kernel(
+def hair_pt_kernel_body(
     scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int,
     spp_total: int, sample0: int, samples: int, seed: int,
     accum: wp.array[wp.vec3], accum_lp: wp.array[wp.vec3], accum_e: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3],
@@ -266,6 +266,18 @@ def hair_pt_kernel(
             accum_sq[pix] = accum_sq[pix] + wp.cw_mul(L, L)
         else:
             wp.atomic_add(counters, 0, 1)  # rejected samples
+
+
+_KERNELS: dict[tuple, wp.Kernel] = {}
+
+
+def hair_pt_kernel() -> wp.Kernel:
+    """hair_pt_kernel_body compiled with the register cap occupancy.CAPS["hair_pt"] holds now."""
+    opts = occupancy.kernel_options("hair_pt")
+    key = tuple(sorted(opts.items()))
+    if key not in _KERNELS:
+        _KERNELS[key] = wp.kernel(hair_pt_kernel_body, module="unique", enable_backward=False, **opts)
+    return _KERNELS[key]
 
 
 # ------------------------------------------------------------------------------ host API
@@ -296,12 +308,13 @@ def render_hair_pt(
     prm = PathParams()
     prm.max_depth, prm.beta, prm.rr_start = int(max_depth), int(beta), int(rr_start)
     cam = camera_data(camera, width, height)
+    kernel = hair_pt_kernel()
     bar = progress_bar(spp, "hair-pt", progress)
     t0 = time.perf_counter()
     done = 0
     while done < spp:
         k = min(samples_per_launch, spp - done)
-        wp.launch(hair_pt_kernel, dim=n, device=device, inputs=[
+        wp.launch(kernel, dim=n, device=device, inputs=[
             dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed,
             accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
         ])

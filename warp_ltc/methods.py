@@ -14,7 +14,7 @@ def render_pt_method(scene, dscene, opts: RenderOptions):
     from . import reference
 
     t0 = time.perf_counter()
-    wp.load_module(reference, device=dscene.device)
+    wp.load_module(reference.pt_kernel().module, device=dscene.device)
     compile_s = time.perf_counter() - t0
     w, h = image_size(scene, opts)
     img, stats = reference.render_pt(

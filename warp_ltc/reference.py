@@ -15,6 +15,7 @@ import warp as wp
 
 from usd_scenes.device import DeviceScene, SceneData
 from .camera import CameraData, camera_data, camera_ray_dir
+from . import occupancy
 from .emitters import (
     dome_pdf, dome_radiance, emission_along_ray, farthest_light_hit, light_radiance, light_select_pdf,
     mesh_light_pdf, sample_one_light, upper_bound,
@@ -73,8 +74,7 @@ def direct_light(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: 
     return r
 
 
-@wp.kernel
-def pt_kernel(
+def pt_kernel_body(
     scene: SceneData, cam: CameraData, width: int, height: int, spp_total: int, sample0: int,
     samples: int, seed: int, max_depth: int, mis_mode: int,
     accum: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3], rays: wp.array2d[wp.int64], rejected: wp.array[wp.int32],
@@ -167,6 +167,18 @@ def pt_kernel(
     rays[pix, 2] = rays[pix, 2] + wp.int64(n_bsdf)
 
 
+_PT_KERNELS: dict[tuple, wp.Kernel] = {}
+
+
+def pt_kernel() -> wp.Kernel:
+    """pt_kernel_body compiled with the register cap occupancy.CAPS["pt"] holds now."""
+    opts = occupancy.kernel_options("pt")
+    key = tuple(sorted(opts.items()))
+    if key not in _PT_KERNELS:
+        _PT_KERNELS[key] = wp.kernel(pt_kernel_body, module="unique", enable_backward=False, **opts)
+    return _PT_KERNELS[key]
+
+
 def progress_bar(total: int, desc: str, enabled: bool):
     """tqdm when shown; a no-op otherwise, so batch jobs need not import it."""
     if enabled:
@@ -198,12 +210,13 @@ def render_pt(
     rays = wp.zeros((n, 3), dtype=wp.int64, device=device)
     rejected = wp.zeros(1, dtype=wp.int32, device=device)
     cam = camera_data(camera, width, height)
+    kernel = pt_kernel()
     t0 = time.perf_counter()
     bar = progress_bar(spp, "pt", progress)
     done = 0
     while done < spp:
         k = min(samples_per_launch, spp - done)
-        wp.launch(pt_kernel, dim=n, device=device, inputs=[
+        wp.launch(kernel, dim=n, device=device, inputs=[
             dscene.data, cam, width, height, spp, done, k, seed, max_depth, mis_mode, accum, accum_sq, rays, rejected,
         ])
         done += k

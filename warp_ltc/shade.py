@@ -27,7 +27,7 @@ from usd_scenes.scene import LightKind
 from .emitters import CYLINDER, DISK, DOME, MESH, RECT, SPHERE, dome_radiance, emission_along_ray
 from .light_sampling import INF
 from .light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
-from .polygon import ClippedLoop, Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, direction, ltc_evaluate, polygon_empty
+from .polygon import ClippedLoop, Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, direction, polygon_empty
 from .sampling import basis_from_normal
 from .shade_data import LtcData, LtcScene, MeshLight
 from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
@@ -243,6 +243,41 @@ def sphere_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, radius: float, spec: bo
 
 
 @wp.func
+def cylinder_vertex(c: wp.vec3, ax: wp.vec3, e1: wp.vec3, e2: wp.vec3, radius: float, r_in: float, alpha: float,
+                    step: float, k: int, idx: int) -> wp.vec3:
+    """Vertex idx of light_shapes.cylinder_polygon: rim +ax for idx <= k, then rim -ax back."""
+    i = wp.where(idx <= k, idx, 2 * k + 1 - idx)
+    phi = alpha - step * float(i)
+    r = wp.where(i == 0 or i == k, radius, r_in)
+    return c + wp.where(idx <= k, ax, -ax) + r * (wp.cos(phi) * e1 + wp.sin(phi) * e2)
+
+
+@wp.func
+def cylinder_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ax: wp.vec3, radius: float, k: int,
+                  spec: bool) -> wp.vec2:
+    """light_shapes.cylinder_polygon's 2 k + 2 vertices, streamed through the clipped loop."""
+    u = wp.normalize(ax)
+    q = -c - wp.dot(-c, u) * u
+    rho = wp.length(q)
+    if rho <= radius:
+        return wp.vec2(0.0)
+    e1 = q / rho
+    e2 = wp.cross(u, e1)
+    alpha = wp.acos(radius / rho)
+    step = 2.0 * alpha / float(k)
+    r_in = radius * wp.sqrt(step / wp.sin(step))
+    lp = loop_pair_begin()
+    first = cylinder_vertex(c, ax, e1, e2, radius, r_in, alpha, step, k, 0)
+    p = first
+    for idx in range(1, 2 * k + 2):
+        v = cylinder_vertex(c, ax, e1, e2, radius, r_in, alpha, step, k, idx)
+        lp = loop_pair_edge(lp, R, minv, p, v, spec)
+        p = v
+    lp = loop_pair_edge(lp, R, minv, p, first, spec)
+    return loop_pair_end(lp, spec)
+
+
+@wp.func
 def unshadowed_pair(ltc: LtcData, li: int, light: LightData, R: wp.mat33, minv: wp.mat33, x: wp.vec3,
                     spec: bool) -> wp.vec2:
     """(form factor, LTC integral) of light li seen from x, without occluders."""
@@ -256,11 +291,8 @@ def unshadowed_pair(ltc: LtcData, li: int, light: LightData, R: wp.mat33, minv: 
         e = disk_pair(R, minv, c, light.ax * light.radius, light.ay * light.radius, light.two_sided, spec)
     elif light.kind == SPHERE:
         e = sphere_pair(R, minv, c, light.radius, spec)
-    else:
-        poly = light_polygon(light, light.center - x)
-        e[0] = ltc_evaluate(R, poly)
-        if spec:
-            e[1] = ltc_evaluate(minv, poly)
+    elif light.kind == CYLINDER:
+        e = cylinder_pair(R, minv, c, light.ax * light.half_length, light.radius, CYL_CHORDS, spec)
     # Light polygons are positively wound: anything below 0 is float rounding.
     return wp.vec2(wp.max(e[0], 0.0), wp.max(e[1], 0.0))
 

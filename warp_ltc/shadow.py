@@ -42,7 +42,7 @@ from .silhouette import MeshEdges, silhouette_first, silhouette_next
 from .surface import SurfaceHit, spawn_origin, surface_hit, to_local
 from .tables import AnisoTable, IsoTable, LtcLobe
 from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside, shadowed_light_integral
-from . import tables
+from . import occupancy, tables
 
 VIS_NONE, VIS_SHADOWS = 0, 1  # kernel specialisations (wp.static)
 # Per-pixel counters, summed over its camera rays and lights.
@@ -196,18 +196,19 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     return out
 
 
-_KERNELS: dict[tuple[bool, int], wp.Kernel] = {}
+_KERNELS: dict[tuple, wp.Kernel] = {}
 
 
 def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     """The camera-ray kernel: aniso=False compiles no anisotropic lookup; VIS_NONE compiles no
     visibility at all (`ltc`), VIS_SHADOWS the shadowed path of shade_light."""
-    key = (bool(aniso), int(visibility))
+    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
+    key = (bool(aniso), int(visibility), tuple(sorted(opts.items())))
     if key in _KERNELS:
         return _KERNELS[key]
-    ANISO, VIS = key
+    ANISO, VIS = key[:2]
 
-    @wp.kernel(module="unique", enable_backward=False)
+    @wp.kernel(module="unique", enable_backward=False, **opts)
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
                 width: int, height: int, k: int, img: wp.array[wp.vec3], counts: wp.array[Counters]):
         pix = wp.tid()

@@ -7,7 +7,8 @@ the same module hashes the GPU run computes, so Warp there loads them instead of
     WARP_CACHE_PATH=.gpucache/cache python -m benchmarks.gpu.precompile --part 0/2 &
     WARP_CACHE_PATH=.gpucache/cache python -m benchmarks.gpu.precompile --part 1/2
 
-The GPU side must ask for CUBIN (job.sh sets warp.config.cuda_output through sitecustomize).
+`--caps 128 80 64 --only pt_kernel shading hair_pt_kernel` adds the register-capped variants
+that benchmarks/occupancy.py times. The GPU side must ask for CUBIN (job.sh sets warp.config.cuda_output through sitecustomize).
 """
 from __future__ import annotations
 
@@ -28,25 +29,41 @@ def import_all() -> None:
         for info in pkgutil.walk_packages(mod.__path__, pkg + "."):
             if not info.name.startswith(SKIP):
                 importlib.import_module(info.name)
-    from warp_ltc import shadow
+    build_factory_kernels((False, True))
+
+
+def build_factory_kernels(aniso_options) -> None:
+    """The kernels built on demand (under the register caps occupancy.CAPS holds now)."""
+    from warp_hair import pathtrace
+    from warp_ltc import reference, shadow
     from warp_ltc.shadow import VIS_NONE, VIS_SHADOWS
 
-    for aniso in (False, True):
+    for aniso in aniso_options:
         for vis in (VIS_NONE, VIS_SHADOWS):
             shadow.shading_kernel(aniso, vis)
+    reference.pt_kernel()
+    pathtrace.hair_pt_kernel()
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--part", default="0/1", help="i/n: compile every n-th module from i")
     ap.add_argument("--arch", type=int, default=90)
+    ap.add_argument("--caps", type=int, nargs="*", default=[],
+                    help="also build the capped kernels benchmarks/occupancy.py sweeps (isotropic shading only)")
+    ap.add_argument("--only", nargs="*", default=[], help="compile only modules whose name contains one of these")
     args = ap.parse_args()
     i, n = (int(x) for x in args.part.split("/"))
     wp.init()
     import_all()
+    from warp_ltc import occupancy
+
+    for cap in args.caps:
+        occupancy.CAPS.update({k: cap or None for k in occupancy.CAPS})
+        build_factory_kernels((False,))
     from warp._src.context import user_modules
 
-    names = sorted(k for k, m in user_modules.items() if m.kernels)
+    names = sorted(k for k, m in user_modules.items() if m.kernels and (not args.only or any(o in k for o in args.only)))
     for name in names[i::n]:
         t = time.perf_counter()
         wp.compile_aot_module(user_modules[name], arch=args.arch, use_ptx=False)
