@@ -52,6 +52,7 @@ def main() -> None:
     ap.add_argument("--caps", type=int, nargs="*", default=[],
                     help="also build the capped kernels benchmarks/occupancy.py sweeps (isotropic shading only)")
     ap.add_argument("--only", nargs="*", default=[], help="compile only modules whose name contains one of these")
+    ap.add_argument("--exclude", nargs="*", default=[], help="and none whose name contains one of these")
     args = ap.parse_args()
     i, n = (int(x) for x in args.part.split("/"))
     wp.init()
@@ -63,7 +64,8 @@ def main() -> None:
         build_factory_kernels((False,))
     from warp._src.context import user_modules
 
-    names = sorted(k for k, m in user_modules.items() if m.kernels and (not args.only or any(o in k for o in args.only)))
+    names = sorted(k for k, m in user_modules.items() if m.kernels and (not args.only or any(o in k for o in args.only))
+                   and not any(x in k for x in args.exclude))
     for name in names[i::n]:
         t = time.perf_counter()
         wp.compile_aot_module(user_modules[name], arch=args.arch, use_ptx=False)
