@@ -27,7 +27,7 @@ import warp as wp
 
 from usd_scenes.device import SceneData
 from warp_ltc import occupancy
-from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
+from warp_ltc.camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from warp_ltc.emitters import (
     dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf, mesh_light_pdf,
     sample_one_light, upper_bound,
@@ -244,7 +244,9 @@ def hair_pt_kernel_body(
     accum: wp.array[wp.vec3], accum_lp: wp.array[wp.vec3], accum_e: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3],
     hair_hits: wp.array[wp.int32], rays: wp.array[wp.int64], path_len: wp.array[wp.int64], counters: wp.array[wp.int32],
 ):
-    pix = wp.tid()
+    pix = tile_pixel(wp.tid(), width, height)
+    if pix < 0:
+        return
     px = pix % width
     py = pix // width
     for s in range(samples):
@@ -314,7 +316,7 @@ def render_hair_pt(
     done = 0
     while done < spp:
         k = min(samples_per_launch, spp - done)
-        wp.launch(kernel, dim=n, device=device, inputs=[
+        wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, inputs=[
             dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed,
             accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
         ])

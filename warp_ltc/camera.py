@@ -36,3 +36,29 @@ def camera_data(camera, width: int, height: int) -> CameraData:
     c.right, c.up, c.forward = wp.vec3(*(x * tan_x)), wp.vec3(*(y * tan_y)), wp.vec3(*(-z))
     c.near, c.far = float(camera.clipping_range[0]), float(camera.clipping_range[1])
     return c
+
+
+# Threads walk the image in TILE_W x TILE_H tiles, one warp per tile, so that a warp's rays
+# leave neighbouring pixels of a square patch (coherent BVH traversal) rather than a 32-pixel
+# run of one row.
+TILE_W = wp.constant(8)
+TILE_H = wp.constant(4)
+
+
+@wp.func
+def tile_pixel(tid: int, width: int, height: int) -> int:
+    """The pixel (row-major index) thread tid shades, or -1 past the image's edge."""
+    tiles_x = (width + TILE_W - 1) // TILE_W
+    tile = tid // (TILE_W * TILE_H)
+    k = tid % (TILE_W * TILE_H)
+    px = (tile % tiles_x) * TILE_W + k % TILE_W
+    py = (tile // tiles_x) * TILE_H + k // TILE_W
+    if px >= width or py >= height:
+        return -1
+    return py * width + px
+
+
+def tiled_launch_dim(width: int, height: int) -> int:
+    """Threads for tile_pixel to cover a width x height image."""
+    tw, th = int(TILE_W), int(TILE_H)
+    return ((width + tw - 1) // tw) * tw * ((height + th - 1) // th) * th

@@ -14,7 +14,10 @@ import os
 
 # None: no cap. Kernel factories read these when they build a kernel, so a change applies to
 # kernels built afterwards (benchmarks/occupancy.py sweeps them that way).
-CAPS: dict[str, int | None] = {"pt": None, "ltc": None, "ltc_shadow": None, "hair_pt": None}
+# H100, commit 96b318c (RESULTS.md, "Register caps"): pt 64 (1.12x on the 100k-triangle scene),
+# ltc 128 (1.38x), hair_pt 64 (2.27x); ltc_shadow is fastest uncapped (its 17 KB of local
+# storage per thread, not its registers, bound it).
+CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 64}
 ENV = "WARP_PBR_MAX_REGISTERS"  # "pt=128,ltc=80": override CAPS; 0 means no cap
 
 

@@ -14,7 +14,7 @@ import numpy as np
 import warp as wp
 
 from usd_scenes.device import DeviceScene, SceneData
-from .camera import CameraData, camera_data, camera_ray_dir
+from .camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from . import occupancy
 from .emitters import (
     dome_pdf, dome_radiance, emission_along_ray, farthest_light_hit, light_radiance, light_select_pdf,
@@ -80,7 +80,9 @@ def pt_kernel_body(
     accum: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3], rays: wp.array2d[wp.int64], rejected: wp.array[wp.int32],
 ):
     """rays[pix] counts the rays traced: camera, shadow (only those cast), BSDF-sampled."""
-    pix = wp.tid()
+    pix = tile_pixel(wp.tid(), width, height)
+    if pix < 0:
+        return
     px = pix % width
     py = pix // width
     total = wp.vec3(0.0, 0.0, 0.0)
@@ -216,7 +218,7 @@ def render_pt(
     done = 0
     while done < spp:
         k = min(samples_per_launch, spp - done)
-        wp.launch(kernel, dim=n, device=device, inputs=[
+        wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, inputs=[
             dscene.data, cam, width, height, spp, done, k, seed, max_depth, mis_mode, accum, accum_sq, rays, rejected,
         ])
         done += k

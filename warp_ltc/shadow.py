@@ -25,7 +25,7 @@ import numpy as np
 import warp as wp
 
 from usd_scenes.device import DeviceScene, LightData, MaterialData, SceneData
-from .camera import CameraData, camera_data, camera_ray_dir
+from .camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from .emitters import MESH, sample_one_light
 from .ggx import ggx_eval
 from .light_sampling import INF
@@ -211,7 +211,9 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
                 width: int, height: int, k: int, img: wp.array[wp.vec3], counts: wp.array[Counters]):
-        pix = wp.tid()
+        pix = tile_pixel(wp.tid(), width, height)
+        if pix < 0:
+            return
         total = wp.vec3(0.0)
         cnt = Counters()
         for s in range(k * k):
@@ -277,7 +279,7 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
     data = shd.data if shd is not None else ShadowData()
     t0 = time.perf_counter()
-    wp.launch(shading_kernel(aniso, visibility), dim=n, device=dev, inputs=[
+    wp.launch(shading_kernel(aniso, visibility), dim=tiled_launch_dim(width, height), device=dev, inputs=[
         dscene.data, ltc.data, data, camera_data(camera, width, height), tabs.iso, tabs.aniso, width, height, k,
         img, counts])
     wp.synchronize_device(dev)
