@@ -56,59 +56,75 @@ def light_polygon(light: LightData, c: wp.vec3) -> Polygon:
 @wp.struct
 class LoopPair:
     """The two clipped loops every light integral runs: diffuse through R (the identity LTC
-    in the shading frame) and specular through the LTC's M^-1."""
+    in the shading frame) and specular through the LTC's M^-1. Vertices are fed once each
+    (loop_pair_to); the last and first are kept transformed, so no vertex is transformed twice."""
     d: ClippedLoop
     s: ClippedLoop
+    last_d: wp.vec3  # the last vertex through R, and through M^-1
+    last_s: wp.vec3
+    first_d: wp.vec3  # the first, to close the loop
+    first_s: wp.vec3
 
 
 @wp.func
-def loop_pair_begin() -> LoopPair:
+def loop_pair_begin(R: wp.mat33, minv: wp.mat33, first: wp.vec3, spec: bool) -> LoopPair:
     lp = LoopPair()
     lp.d = clipped_loop_begin()
     lp.s = clipped_loop_begin()
+    lp.first_d = direction(R * first)
+    lp.last_d = lp.first_d
+    if spec:
+        lp.first_s = direction(minv * first)
+        lp.last_s = lp.first_s
     return lp
 
 
 @wp.func
-def loop_pair_edge(lp: LoopPair, R: wp.mat33, minv: wp.mat33, p: wp.vec3, q: wp.vec3, spec: bool) -> LoopPair:
+def loop_pair_to(lp: LoopPair, R: wp.mat33, minv: wp.mat33, q: wp.vec3, spec: bool) -> LoopPair:
+    """Add the edge from the last vertex to q."""
     r = lp
-    r.d = clipped_loop_edge(r.d, direction(R * p), direction(R * q))
+    qd = direction(R * q)
+    r.d = clipped_loop_edge(r.d, r.last_d, qd)
+    r.last_d = qd
     if spec:
-        r.s = clipped_loop_edge(r.s, direction(minv * p), direction(minv * q))
+        qs = direction(minv * q)
+        r.s = clipped_loop_edge(r.s, r.last_s, qs)
+        r.last_s = qs
     return r
 
 
 @wp.func
-def loop_pair_end(lp: LoopPair, spec: bool) -> wp.vec2:
-    return wp.vec2(clipped_loop_end(lp.d), wp.where(spec, clipped_loop_end(lp.s), 0.0))
+def loop_pair_close(lp: LoopPair, spec: bool) -> wp.vec2:
+    """Add the edge from the last vertex back to the first; the (diffuse, specular) integrals."""
+    d = clipped_loop_edge(lp.d, lp.last_d, lp.first_d)
+    s = float(0.0)
+    if spec:
+        s = clipped_loop_end(clipped_loop_edge(lp.s, lp.last_s, lp.first_s))
+    return wp.vec2(clipped_loop_end(d), s)
 
 
 @wp.func
 def silhouette_pair(R: wp.mat33, minv: wp.mat33, m: MeshEdges, x: wp.vec3) -> wp.vec2:
     """(diffuse, specular) integrals of a convex mesh's silhouette loop, walked once."""
-    lp = loop_pair_begin()
     v0 = silhouette_first(m, x)
     if v0 < 0:
         return wp.vec2(0.0)
+    lp = loop_pair_begin(R, minv, m.points[v0] - x, True)
     v = v0
-    p = m.points[v0] - x
     for i in range(m.edge_verts.shape[0]):
         v = silhouette_next(m, v, x)
         if v < 0:
             return wp.vec2(0.0)  # no closed loop: x is on a face plane or inside
-        q = m.points[v] - x
-        lp = loop_pair_edge(lp, R, minv, p, q, True)
-        p = q
         if v == v0:
             break
-    return loop_pair_end(lp, True)
+        lp = loop_pair_to(lp, R, minv, m.points[v] - x, True)
+    return loop_pair_close(lp, True)
 
 
 @wp.func
 def triangle_pair(R: wp.mat33, minv: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec2:
-    lp = loop_pair_edge(loop_pair_begin(), R, minv, a, b, True)
-    lp = loop_pair_edge(loop_pair_edge(lp, R, minv, b, c, True), R, minv, c, a, True)
-    return loop_pair_end(lp, True)
+    lp = loop_pair_to(loop_pair_to(loop_pair_begin(R, minv, a, True), R, minv, b, True), R, minv, c, True)
+    return loop_pair_close(lp, True)
 
 
 @wp.struct
@@ -183,19 +199,11 @@ def rect_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
         return wp.vec2(0.0)
     if front < 0.0:
         ey = -ey
-    lp = loop_pair_begin()
-    p = c + ex - ey
-    for k in range(4):
-        q = c - ex - ey
-        if k == 1:
-            q = c - ex + ey
-        elif k == 2:
-            q = c + ex + ey
-        elif k == 3:
-            q = c + ex - ey
-        lp = loop_pair_edge(lp, R, minv, p, q, spec)
-        p = q
-    return loop_pair_end(lp, spec)
+    lp = loop_pair_begin(R, minv, c + ex - ey, spec)
+    lp = loop_pair_to(lp, R, minv, c - ex - ey, spec)
+    lp = loop_pair_to(lp, R, minv, c - ex + ey, spec)
+    lp = loop_pair_to(lp, R, minv, c + ex + ey, spec)
+    return loop_pair_close(lp, spec)
 
 
 @wp.func
@@ -213,19 +221,13 @@ def disk_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
         w = -w
     cs = wp.cos(step)
     sn = wp.sin(step)
-    lp = loop_pair_begin()
-    first = c + u
-    p = first
-    for k in range(DISK_VERTS):
+    lp = loop_pair_begin(R, minv, c + u, spec)
+    for k in range(DISK_VERTS - 1):
         u_next = cs * u + sn * w
         w = cs * w - sn * u
         u = u_next
-        q = c + u
-        if k == DISK_VERTS - 1:
-            q = first  # close the loop on the exact first vertex
-        lp = loop_pair_edge(lp, R, minv, p, q, spec)
-        p = q
-    return loop_pair_end(lp, spec)
+        lp = loop_pair_to(lp, R, minv, c + u, spec)
+    return loop_pair_close(lp, spec)  # on the exact first vertex
 
 
 @wp.func
@@ -266,15 +268,10 @@ def cylinder_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ax: wp.vec3, radius: 
     alpha = wp.acos(radius / rho)
     step = 2.0 * alpha / float(k)
     r_in = radius * wp.sqrt(step / wp.sin(step))
-    lp = loop_pair_begin()
-    first = cylinder_vertex(c, ax, e1, e2, radius, r_in, alpha, step, k, 0)
-    p = first
+    lp = loop_pair_begin(R, minv, cylinder_vertex(c, ax, e1, e2, radius, r_in, alpha, step, k, 0), spec)
     for idx in range(1, 2 * k + 2):
-        v = cylinder_vertex(c, ax, e1, e2, radius, r_in, alpha, step, k, idx)
-        lp = loop_pair_edge(lp, R, minv, p, v, spec)
-        p = v
-    lp = loop_pair_edge(lp, R, minv, p, first, spec)
-    return loop_pair_end(lp, spec)
+        lp = loop_pair_to(lp, R, minv, cylinder_vertex(c, ax, e1, e2, radius, r_in, alpha, step, k, idx), spec)
+    return loop_pair_close(lp, spec)
 
 
 @wp.func
