@@ -28,7 +28,7 @@ import warp as wp
 import usd_scenes
 from usd_scenes.device import SceneData, upload
 from usd_scenes.scene import Camera, Light, LightKind, Material, Mesh, Scene
-from warp_ltc import reference, shade, shade_data, shadow, shadow_data
+from warp_ltc import camera_kernel, reference, shade, shade_data, shadow, shadow_data
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 from warp_ltc.emitters import emission_along_ray
 
@@ -123,12 +123,15 @@ class Shadowed:
         self.kw = kw
         self.shd = {}
 
-    def run(self, w, h, k=1, vis=shadow.VIS_SHADOWS, **kw):
+    def run(self, w, h, k=1, vis=shadow.VIS_SHADOWS, refine=camera_kernel.DEFAULT_EDGE_REFINE, **kw):
+        """(image, counters, seconds); the edge pixels refined land in self.edge_pixels."""
         key = tuple(sorted({**self.kw, **kw}.items()))
         if vis != shadow.VIS_NONE and key not in self.shd:
             self.shd[key] = shadow_data.build(self.scene, self.dscene.device, **dict(key))
-        return shadow.launch_shading(self.dscene, self.ltc, self.shd.get(key), self.tabs, self.scene.camera, w, h, k,
-                                     self.dscene.has_aniso, vis)
+        img, counts, seconds, self.edge_pixels = camera_kernel.launch_shading(
+            self.dscene, self.ltc, self.shd.get(key), self.tabs, self.scene.camera, w, h, k, self.dscene.has_aniso,
+            vis, refine)
+        return img, counts, seconds
 
     def timed(self, w, h, reps, k=1, vis=shadow.VIS_SHADOWS, **kw):
         img, counts, _ = self.run(w, h, k, vis, **kw)  # compile + warm-up
@@ -139,7 +142,13 @@ class Shadowed:
 def equal_time(name, device, w, h, ref_spp, k, reps):
     scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", name))
     s = Shadowed(scene, device)
+    variants = []  # other edge refinements, for comparison: time, MSE and edge pixels of each
+    for r in (1, 2, 4, 8):
+        if r != camera_kernel.DEFAULT_EDGE_REFINE:
+            im, _, t = s.timed(w, h, reps, k, refine=r)
+            variants.append({"edge_refine": r, "seconds": t, "edge_pixels": s.edge_pixels, "image": im})
     img, counts, t_ltc = s.timed(w, h, reps, k)
+    edge_pixels = s.edge_pixels
     wp.load_module(reference.pt_kernel().module, device=device)
     ref, rst = reference.render_pt(s.dscene, scene.camera, w, h, spp=ref_spp, seed=1, max_depth=1, progress=False,
                                    samples_per_launch=16)
@@ -159,7 +168,10 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
             "pt_seconds": pst["seconds"], "ref_spp": ref_spp, "ref_noise_mse": noise, "ltc_shadow": e_ltc, "pt": e_pt,
             "mse_ratio_pt_over_ltc": e_pt["mse"] / max(e_ltc["mse"], 1e-30), "interior_fraction": float(inner.mean()),
             "interior_mse_ratio_pt_over_ltc": e_pt["interior"]["mse"] / max(e_ltc["interior"]["mse"], 1e-30),
-            "fallback_pairs": c["fallback"], "pairs": c["pairs"]}
+            "fallback_pairs": c["fallback"], "pairs": c["pairs"], "edge_refine": camera_kernel.DEFAULT_EDGE_REFINE,
+            "edge_pixels": edge_pixels,
+            "refine_variants": [{**{k_: v for k_, v in r.items() if k_ != "image"}, "mse": mse(r["image"], ref)}
+                                for r in variants]}
 
 
 def frame(device, w, h, reps, rays):
@@ -203,7 +215,11 @@ def main():
               f"PT {r['pt_spp']} spp {r['pt_seconds'] * 1e3:.2f} ms, MSE {r['pt']['mse']:.3e} | ratio "
               f"{r['mse_ratio_pt_over_ltc']:.1f} (ref noise {r['ref_noise_mse']:.1e}); interior ({r['interior_fraction']:.2f}"
               f" of pixels) MSE {r['ltc_shadow']['interior']['mse']:.3e} vs {r['pt']['interior']['mse']:.3e}, ratio "
-              f"{r['interior_mse_ratio_pt_over_ltc']:.1f}; fallback pairs {r['fallback_pairs']} of {r['pairs']}", flush=True)
+              f"{r['interior_mse_ratio_pt_over_ltc']:.1f}; fallback pairs {r['fallback_pairs']} of {r['pairs']}; "
+              f"{r['edge_pixels']} edge pixels refined x{r['edge_refine']}", flush=True)
+        for v in r["refine_variants"]:
+            print(f"    edge refine x{v['edge_refine']}: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e}, "
+                  f"{v['edge_pixels']} edge pixels", flush=True)
     fr = frame(device, fw, fh, reps, (4, 16, 64))
     for k, v in fr["median_seconds"].items():
         print(f"frame {fw}x{fh} {k:32s} {v * 1e3:9.2f} ms")

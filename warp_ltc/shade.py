@@ -338,7 +338,7 @@ def camera_emission(scene: SceneData, o: wp.vec3, d: wp.vec3, hit: bool, t: floa
 def shade_kernel(aniso: bool) -> wp.Kernel:
     """The unshadowed LTC kernel; aniso=False compiles no anisotropic lookup at all. It is the
     shared camera-ray kernel of shadow.py with visibility off."""
-    from .shadow import VIS_NONE, shading_kernel
+    from .camera_kernel import VIS_NONE, shading_kernel
 
     return shading_kernel(aniso, VIS_NONE)
 
@@ -381,18 +381,22 @@ def samples_grid(spp: int) -> int:
 
 
 def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, width: int, height: int,
-               spp: int = 1, aniso: bool | None = None) -> tuple[np.ndarray, dict]:
+               spp: int = 1, aniso: bool | None = None, refine: int | None = None) -> tuple[np.ndarray, dict]:
     """Shade a width x height image; returns ((H, W, 3) float32, stats). aniso defaults to
-    dscene.has_aniso; pass True to force the anisotropic kernel (tabs must hold its table)."""
-    from .shadow import VIS_NONE, launch_shading
+    dscene.has_aniso; pass True to force the anisotropic kernel (tabs must hold its table).
+    refine: edge refinement (camera_kernel; default DEFAULT_EDGE_REFINE, 1 = off)."""
+    from .camera_kernel import VIS_NONE, launch_shading, parse_edge_refine, refined_rays
 
     aniso = dscene.has_aniso if aniso is None else aniso
     k = samples_grid(spp)
-    img, _, seconds = launch_shading(dscene, ltc, None, tabs, camera, width, height, k, aniso, VIS_NONE)
+    refine = parse_edge_refine(refine)
+    img, _, seconds, edges = launch_shading(dscene, ltc, None, tabs, camera, width, height, k, aniso, VIS_NONE, refine)
     n_lights = int(dscene.stats["lights"]) - int(dscene.data.dome >= 0)
-    evals = width * height * k * k * n_lights
-    stats = {"seconds": seconds, "camera_rays": width * height * k * k, "light_pixel_evaluations": evals,
-             "evaluations_per_second": evals / max(seconds, 1e-12), "aniso_kernel": aniso, **ltc.stats}
+    rays = refined_rays(width, height, k, refine, edges)
+    evals = rays * n_lights
+    stats = {"seconds": seconds, "camera_rays": rays, "light_pixel_evaluations": evals, "edge_refine": refine,
+             "edge_pixels": edges, "evaluations_per_second": evals / max(seconds, 1e-12), "aniso_kernel": aniso,
+             **ltc.stats}
     return img, stats
 
 
@@ -414,7 +418,7 @@ def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False
     wp.load_module(shade_kernel(dscene.has_aniso).module, device=dscene.device)
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
-    img, stats = render_ltc(dscene, ltc, tabs, scene.camera, w, h, opts.spp)
+    img, stats = render_ltc(dscene, ltc, tabs, scene.camera, w, h, opts.spp, refine=opts.extra.get("edge_refine"))
     stages["ltc_shade"] = stats["seconds"]
     skipped["shadows"] = "ltc is unshadowed (ltc-shadow adds visibility)"
     if dscene.data.dome >= 0:

@@ -1,5 +1,6 @@
-"""`--method ltc-shadow`: LTC direct lighting with analytic soft shadows (KT et al. 2021), and
-the camera-ray kernel it shares with `ltc` (visibility off: shade.shade_kernel).
+"""`--method ltc-shadow`: LTC direct lighting with analytic soft shadows (KT et al. 2021), per
+camera hit and light (shade_light); camera_kernel.py holds the camera-ray kernel it shares with
+`ltc` (visibility off).
 
 Per camera hit and light above its horizon (shade.light_above):
 1. Cull: a BVH query with the box of the point and the light's bounding sphere. Parts wholly on
@@ -25,24 +26,17 @@ import numpy as np
 import warp as wp
 
 from usd_scenes.device import DeviceScene, LightData, MaterialData, SceneData
-from .camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from .emitters import MESH, sample_one_light
 from .ggx import ggx_eval
 from .light_sampling import INF
-from .material import has_specular
 from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, OccluderData, PartLoop
 from .polygon import CAPACITY, polygon_add, polygon_empty, polygon_triangle
-from .shade import (
-    camera_emission, emitting_face, light_above, light_colour, light_polygon, shade_hit, specular_scale,
-    unshadowed_pair,
-)
-from .shade_data import LtcData, LtcScene
-from .shadow_data import ShadowData, ShadowScene
+from .shade import emitting_face, light_polygon, unshadowed_pair
+from .shade_data import LtcData
+from .shadow_data import ShadowData
 from .silhouette import MeshEdges, silhouette_first, silhouette_next
-from .surface import SurfaceHit, spawn_origin, surface_hit, to_local
-from .tables import AnisoTable, IsoTable, LtcLobe
+from .surface import SurfaceHit, spawn_origin, to_local
 from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside, shadowed_light_integral
-from . import occupancy, tables
 
 VIS_NONE, VIS_SHADOWS = 0, 1  # kernel specialisations (wp.static)
 # Per-pixel counters, summed over its camera rays and lights.
@@ -196,96 +190,7 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     return out
 
 
-_KERNELS: dict[tuple, wp.Kernel] = {}
-
-
-def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
-    """The camera-ray kernel: aniso=False compiles no anisotropic lookup; VIS_NONE compiles no
-    visibility at all (`ltc`), VIS_SHADOWS the shadowed path of shade_light."""
-    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
-    key = (bool(aniso), int(visibility), tuple(sorted(opts.items())))
-    if key in _KERNELS:
-        return _KERNELS[key]
-    ANISO, VIS = key[:2]
-
-    @wp.kernel(module="unique", enable_backward=False, **opts)
-    def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
-                width: int, height: int, k: int, img: wp.array[wp.vec3], counts: wp.array[Counters]):
-        pix = tile_pixel(wp.tid(), width, height)
-        if pix < 0:
-            return
-        total = wp.vec3(0.0)
-        cnt = Counters()
-        for s in range(k * k):
-            x = float(pix % width) + (float(s % k) + 0.5) / float(k)
-            y = float(pix // width) + (float(s // k) + 0.5) / float(k)
-            d = camera_ray_dir(cam, x, y, width, height)
-            cos_f = wp.dot(d, cam.forward)
-            o = cam.origin + (cam.near / cos_f) * d
-            q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
-            total += camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
-            if not q.result:
-                continue
-            hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
-            wo = to_local(hit, -d)
-            if wo[2] <= 0.0:
-                continue  # viewed from below its shading hemisphere: the BSDF is zero
-            m = scene.materials[scene.tri_material[q.face]]
-            spec = has_specular(m)
-            lobe = LtcLobe()
-            if spec:
-                if wp.static(ANISO):
-                    if wp.abs(m.alpha_x - m.alpha_y) > 1.0e-6 * wp.max(m.alpha_x, m.alpha_y):
-                        lobe = tables.ltc_aniso_lookup(atab, wo, m.alpha_x, m.alpha_y)
-                    else:
-                        lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
-                else:
-                    lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
-            if wp.static(VIS == VIS_NONE):
-                total += shade_hit(scene, ltc, hit, m, lobe, spec)
-            else:
-                R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
-                minv = lobe.minv * R
-                f_spec = specular_scale(m, lobe)
-                out = wp.vec3(0.0)  # summed as shade_hit sums, so unoccluded pixels equal `ltc`'s
-                for li in range(scene.num_lights):
-                    light = scene.lights[li]
-                    if light_above(light, ltc.bound[li], hit):
-                        r = shade_light(scene, ltc, shd, li, hit, R, minv, m, wo, spec,
-                                        (pix * k * k + s) * scene.num_lights + li)
-                        out += light_colour(light, m, f_spec, r.e, spec)
-                        fl = cnt[C_FLAGS] | r.c[C_FLAGS]
-                        cnt += r.c
-                        cnt[C_FLAGS] = fl  # flags are or-ed, the rest summed
-                total += out
-        img[pix] = total / float(k * k)
-        if wp.static(VIS != VIS_NONE):
-            counts[pix] = cnt
-
-    _KERNELS[key] = shading
-    return shading
-
-
 # --- host ------------------------------------------------------------------------------------
-
-
-def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
-                   k: int, aniso: bool, visibility: int) -> tuple[np.ndarray, np.ndarray | None, float]:
-    """One launch; returns the (H, W, 3) image, the (H, W, 10) counters (None without
-    visibility) and the kernel's wall time in seconds."""
-    dev = dscene.device
-    n = width * height
-    img = wp.empty(n, dtype=wp.vec3, device=dev)
-    counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
-    data = shd.data if shd is not None else ShadowData()
-    t0 = time.perf_counter()
-    wp.launch(shading_kernel(aniso, visibility), dim=tiled_launch_dim(width, height), device=dev, inputs=[
-        dscene.data, ltc.data, data, camera_data(camera, width, height), tabs.iso, tabs.aniso, width, height, k,
-        img, counts])
-    wp.synchronize_device(dev)
-    seconds = time.perf_counter() - t0
-    c = counts.numpy().reshape(height, width, -1) if visibility != VIS_NONE else None
-    return img.numpy().reshape(height, width, 3), c, seconds
 
 
 def parse_visibility(value) -> int:
@@ -322,11 +227,14 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     """The registered `ltc-shadow` method. opts.extra: visibility ("analytic" | "rays:N"),
     fallback_rays (default 64), cull (default True; False: no BVH and no per-light skip),
     decompose (default True; False: per-triangle occluder parts), max_loop_edges (default 0;
-    N: occluder silhouettes longer than N edges take the fallback, trading exactness for time)."""
+    N: occluder silhouettes longer than N edges take the fallback, trading exactness for time),
+    edge_refine (camera_kernel; default 4, 1 = off)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
+    from .camera_kernel import launch_shading, parse_edge_refine, refined_rays, shading_kernel
 
     rays = parse_visibility(opts.extra.get("visibility"))
+    refine = parse_edge_refine(opts.extra.get("edge_refine"))
     stages, skipped = {}, {}
     t = time.perf_counter()
     tabs = shade.load_tables(dscene.device, dscene.has_aniso, scene.source)
@@ -348,7 +256,8 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
     k = shade.samples_grid(opts.spp)
-    img, counts, seconds = launch_shading(dscene, ltc, shd, tabs, scene.camera, w, h, k, dscene.has_aniso, VIS_SHADOWS)
+    img, counts, seconds, edges = launch_shading(dscene, ltc, shd, tabs, scene.camera, w, h, k, dscene.has_aniso,
+                                                 VIS_SHADOWS, refine)
     stages["shade_visibility"] = seconds
     c = summarise(counts)
     if shd.stats["occluder_parts"] == 0:
@@ -365,7 +274,8 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
                       stacklevel=2)
     if not scene.curves:
         skipped["hair"] = "no curves in the scene"
-    stats = {"seconds": seconds, "camera_rays": w * h * k * k, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
+    stats = {"seconds": seconds, "camera_rays": refined_rays(w, h, k, refine, edges), "edge_refine": refine,
+             "edge_pixels": edges, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
              "aniso_kernel": dscene.has_aniso, **ltc.stats, **shd.stats, **c, "stages": stages, "skipped": skipped,
              "_counts": counts}
     return img, stats

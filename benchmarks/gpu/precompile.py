@@ -35,12 +35,12 @@ def import_all() -> None:
 def build_factory_kernels(aniso_options) -> None:
     """The kernels built on demand (under the register caps occupancy.CAPS holds now)."""
     from warp_hair import pathtrace
-    from warp_ltc import reference, shadow
-    from warp_ltc.shadow import VIS_NONE, VIS_SHADOWS
+    from warp_ltc import camera_kernel, reference
+    from warp_ltc.camera_kernel import VIS_NONE, VIS_SHADOWS
 
     for aniso in aniso_options:
         for vis in (VIS_NONE, VIS_SHADOWS):
-            shadow.shading_kernel(aniso, vis)
+            camera_kernel.shading_kernel(aniso, vis)
     reference.pt_kernel()
     pathtrace.hair_pt_kernel()
 

@@ -1,0 +1,44 @@
+"""Edge refinement of the camera-ray kernel (warp_ltc/camera_kernel.py): pixels whose k x k rays
+straddle a geometric edge are reshaded with a finer grid; the others are untouched."""
+
+import numpy as np
+
+import usd_scenes
+from usd_scenes.render import RenderOptions, render_with_stats
+
+RES = (24, 24)
+
+
+def render(scene, method, spp, refine):
+    opts = RenderOptions(spp=spp, max_depth=1, device="cpu", resolution=RES, extra={"edge_refine": refine})
+    img, stats = render_with_stats(scene, method, opts)
+    return img.astype(np.float64), stats
+
+
+def test_refined_edge_pixels_approach_the_pixel_integral_and_others_are_unchanged():
+    scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "shadow_box.usda"))
+    coarse, s1 = render(scene, "ltc-shadow", 16, 1)
+    fine, s4 = render(scene, "ltc-shadow", 16, 4)
+    ref, _ = render(scene, "ltc-shadow", 48 * 48, 1)  # a 48 x 48 grid everywhere: the pixel integral
+    assert s1["edge_pixels"] == 0 and s4["edge_pixels"] > 0
+    changed = np.any(coarse != fine, axis=-1)
+    assert changed.sum() == s4["edge_pixels"]  # exactly the refined pixels differ
+    assert s4["camera_rays"] == RES[0] * RES[1] * 16 + s4["edge_pixels"] * 16 * 16
+    err = lambda img: float(np.mean((img[changed] - ref[changed]) ** 2))  # noqa: E731
+    assert err(fine) < 0.25 * err(coarse), (err(fine), err(coarse))
+    assert np.isfinite(fine).all()
+
+
+def test_one_ray_per_pixel_has_nothing_to_compare_and_refines_nothing():
+    scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "shadow_box.usda"))
+    a, sa = render(scene, "ltc", 1, 4)
+    b, _ = render(scene, "ltc", 1, 1)
+    assert sa["edge_pixels"] == 0 and np.array_equal(a, b)
+
+
+def test_bad_edge_refine_is_a_clear_error():
+    import pytest
+
+    scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "shadow_box.usda"))
+    with pytest.raises(ValueError, match="edge-refine"):
+        render(scene, "ltc", 4, 0)

@@ -1,0 +1,210 @@
+"""The camera-ray kernel of `ltc` and `ltc-shadow`: per pixel a k x k grid of camera rays, each
+shaded by the LTC integrals (shade.shade_hit) or, with visibility, light by light through
+shadow.shade_light.
+
+Edge refinement. The light integrals are exact per camera ray, so what is left of a pixel's
+error is its footprint: where the grid straddles a geometric edge (two surfaces, a crease, a
+silhouette against the background, an emitter's outline), k x k rays estimate the covered
+fractions coarsely. Such pixels (same_surface fails between two of their rays) are shaded
+again with a (refine k) x (refine k) grid, which replaces the coarse value. Shadow and
+highlight boundaries are not edges: the integrals already resolve them within every ray.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import warp as wp
+
+from usd_scenes.device import DeviceScene, SceneData
+from .camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
+from .material import has_specular
+from .shade import camera_emission, light_above, light_colour, shade_hit, specular_scale
+from .shade_data import LtcData, LtcScene
+from .shadow import C_FLAGS, VIS_NONE, VIS_SHADOWS, Counters, shade_light
+from .shadow_data import ShadowData, ShadowScene
+from .surface import surface_hit, to_local
+from .tables import AnisoTable, IsoTable, LtcLobe
+from . import occupancy, tables
+
+__all__ = ["VIS_NONE", "VIS_SHADOWS", "launch_shading", "shading_kernel"]
+
+EDGE_COS = 0.9  # rays whose geometric normals differ by more (about 26 degrees) see a crease
+EDGE_PLANE = 1.0e-3  # a hit this far (x its distance) off the other's plane is another surface
+
+
+@wp.struct
+class CameraSample:
+    """One camera ray's radiance, its visibility counters, and what it hit (for same_surface)."""
+
+    L: wp.vec3
+    c: Counters
+    hit: wp.int32
+    material: wp.int32
+    emits: wp.int32  # the ray sees an emitter directly
+    p: wp.vec3
+    n: wp.vec3  # geometric normal
+    t: float
+
+
+@wp.func
+def same_surface(a: CameraSample, b: CameraSample) -> bool:
+    if a.hit != b.hit or a.emits != b.emits:
+        return False
+    if a.hit == 0:
+        return True
+    if a.material != b.material or wp.dot(a.n, b.n) < EDGE_COS:
+        return False
+    return wp.abs(wp.dot(a.n, b.p - a.p)) <= EDGE_PLANE * wp.max(a.t, b.t)
+
+
+_KERNELS: dict[tuple, wp.Kernel] = {}
+
+
+def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
+    """aniso=False compiles no anisotropic lookup; VIS_NONE compiles no visibility at all
+    (`ltc`), VIS_SHADOWS the shadowed path of shadow.shade_light."""
+    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
+    key = (bool(aniso), int(visibility), tuple(sorted(opts.items())))
+    if key in _KERNELS:
+        return _KERNELS[key]
+    ANISO, VIS = key[:2]
+
+    @wp.func
+    def camera_sample(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
+                      atab: AnisoTable, width: int, height: int, x: float, y: float, key: int) -> CameraSample:
+        cs = CameraSample()
+        d = camera_ray_dir(cam, x, y, width, height)
+        cos_f = wp.dot(d, cam.forward)
+        o = cam.origin + (cam.near / cos_f) * d
+        q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
+        cs.L = camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
+        cs.emits = wp.where(cs.L[0] + cs.L[1] + cs.L[2] > 0.0, 1, 0)
+        if not q.result:
+            return cs
+        cs.hit = 1
+        cs.t = q.t
+        cs.n = q.normal
+        cs.material = scene.tri_material[q.face]
+        hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
+        cs.p = hit.p
+        wo = to_local(hit, -d)
+        if wo[2] <= 0.0:
+            return cs  # viewed from below its shading hemisphere: the BSDF is zero
+        m = scene.materials[cs.material]
+        spec = has_specular(m)
+        lobe = LtcLobe()
+        if spec:
+            if wp.static(ANISO):
+                if wp.abs(m.alpha_x - m.alpha_y) > 1.0e-6 * wp.max(m.alpha_x, m.alpha_y):
+                    lobe = tables.ltc_aniso_lookup(atab, wo, m.alpha_x, m.alpha_y)
+                else:
+                    lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
+            else:
+                lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
+        if wp.static(VIS == VIS_NONE):
+            cs.L += shade_hit(scene, ltc, hit, m, lobe, spec)
+        else:
+            R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
+            minv = lobe.minv * R
+            f_spec = specular_scale(m, lobe)
+            out = wp.vec3(0.0)  # summed as shade_hit sums, so unoccluded pixels equal `ltc`'s
+            for li in range(scene.num_lights):
+                light = scene.lights[li]
+                if light_above(light, ltc.bound[li], hit):
+                    r = shade_light(scene, ltc, shd, li, hit, R, minv, m, wo, spec, key * scene.num_lights + li)
+                    out += light_colour(light, m, f_spec, r.e, spec)
+                    fl = cs.c[C_FLAGS] | r.c[C_FLAGS]
+                    cs.c += r.c
+                    cs.c[C_FLAGS] = fl  # flags are or-ed, the rest summed
+            cs.L += out
+        return cs
+
+    @wp.func
+    def add_counts(a: Counters, b: Counters) -> Counters:
+        s = a + b
+        s[C_FLAGS] = a[C_FLAGS] | b[C_FLAGS]
+        return s
+
+    @wp.kernel(module="unique", enable_backward=False, **opts)
+    def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
+                width: int, height: int, k: int, refine: int, img: wp.array[wp.vec3], counts: wp.array[Counters],
+                edge_pixels: wp.array[wp.int32]):
+        pix = tile_pixel(wp.tid(), width, height)
+        if pix < 0:
+            return
+        px = float(pix % width)
+        py = float(pix // width)
+        total = wp.vec3(0.0)
+        cnt = Counters()
+        first = CameraSample()
+        edge = bool(False)
+        for s in range(k * k):
+            cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + (float(s % k) + 0.5) / float(k),
+                               py + (float(s // k) + 0.5) / float(k), pix * k * k + s)
+            total += cs.L
+            cnt = add_counts(cnt, cs.c)
+            if s == 0:
+                first = cs
+            elif not same_surface(first, cs):
+                edge = True
+        pixel = total / float(k * k)
+        if edge and refine > 1:
+            wp.atomic_add(edge_pixels, 0, 1)
+            kr = k * refine
+            total = wp.vec3(0.0)
+            base = width * height * k * k  # shadow-ray keys past the first pass's (int32 wraps: only
+            #                               decorrelation matters)
+            for s in range(kr * kr):
+                cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height,
+                                   px + (float(s % kr) + 0.5) / float(kr), py + (float(s // kr) + 0.5) / float(kr),
+                                   base + pix * kr * kr + s)
+                total += cs.L
+                cnt = add_counts(cnt, cs.c)
+            pixel = total / float(kr * kr)
+        img[pix] = pixel
+        if wp.static(VIS != VIS_NONE):
+            counts[pix] = cnt
+
+    _KERNELS[key] = shading
+    return shading
+
+
+DEFAULT_EDGE_REFINE = 4
+
+
+def parse_edge_refine(value) -> int:
+    """RenderOptions.extra["edge_refine"]: 1 (off) or more; default DEFAULT_EDGE_REFINE."""
+    try:
+        n = int(DEFAULT_EDGE_REFINE if value is None else value)
+    except (TypeError, ValueError):
+        n = 0
+    if n < 1:
+        raise ValueError(f"--edge-refine must be an integer >= 1 (1: off), got {value!r}")
+    return n
+
+
+def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int) -> int:
+    """Camera rays a launch traced: the k x k grid everywhere, plus the refined edge pixels'."""
+    return width * height * k * k + edge_pixels * (k * refine) ** 2 * int(refine > 1)
+
+
+def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
+                   k: int, aniso: bool, visibility: int, refine: int = 1) -> tuple[np.ndarray, np.ndarray | None, float, int]:
+    """One launch; returns the (H, W, 3) image, the (H, W, 10) counters (None without
+    visibility), the kernel's wall time in seconds and the number of edge pixels refined."""
+    dev = dscene.device
+    n = width * height
+    img = wp.empty(n, dtype=wp.vec3, device=dev)
+    counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
+    edges = wp.zeros(1, dtype=wp.int32, device=dev)
+    data = shd.data if shd is not None else ShadowData()
+    t0 = time.perf_counter()
+    wp.launch(shading_kernel(aniso, visibility), dim=tiled_launch_dim(width, height), device=dev, inputs=[
+        dscene.data, ltc.data, data, camera_data(camera, width, height), tabs.iso, tabs.aniso, width, height, k,
+        int(refine), img, counts, edges])
+    wp.synchronize_device(dev)
+    seconds = time.perf_counter() - t0
+    c = counts.numpy().reshape(height, width, -1) if visibility != VIS_NONE else None
+    return img.numpy().reshape(height, width, 3), c, seconds, int(edges.numpy()[0])
