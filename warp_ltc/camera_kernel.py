@@ -136,33 +136,41 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             return
         px = float(pix % width)
         py = float(pix // width)
-        total = wp.vec3(0.0)
+        # One call site for camera_sample (it inlines the whole shading path): samples
+        # 0..k^2-1 are the coarse grid, and an edge pixel continues with the fine grid.
+        n_coarse = k * k
+        kr = k * refine
+        n = n_coarse
+        coarse = wp.vec3(0.0)
+        fine = wp.vec3(0.0)
         cnt = Counters()
         first = CameraSample()
         edge = bool(False)
-        for s in range(k * k):
-            cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + (float(s % k) + 0.5) / float(k),
-                               py + (float(s // k) + 0.5) / float(k), pix * k * k + s)
-            total += cs.L
+        base = width * height * n_coarse  # shadow-ray keys of the fine grid follow the coarse grid's
+        #                                   (int32 wraps for huge grids: only decorrelation matters)
+        s = int(0)
+        while s < n:
+            g = wp.where(s < n_coarse, k, kr)
+            i = wp.where(s < n_coarse, s, s - n_coarse)
+            key = wp.where(s < n_coarse, pix * n_coarse + s, base + pix * kr * kr + i)
+            cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + (float(i % g) + 0.5) / float(g),
+                               py + (float(i // g) + 0.5) / float(g), key)
             cnt = add_counts(cnt, cs.c)
-            if s == 0:
-                first = cs
-            elif not same_surface(first, cs):
-                edge = True
-        pixel = total / float(k * k)
-        if edge and refine > 1:
-            wp.atomic_add(edge_pixels, 0, 1)
-            kr = k * refine
-            total = wp.vec3(0.0)
-            base = width * height * k * k  # shadow-ray keys past the first pass's (int32 wraps: only
-            #                               decorrelation matters)
-            for s in range(kr * kr):
-                cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height,
-                                   px + (float(s % kr) + 0.5) / float(kr), py + (float(s // kr) + 0.5) / float(kr),
-                                   base + pix * kr * kr + s)
-                total += cs.L
-                cnt = add_counts(cnt, cs.c)
-            pixel = total / float(kr * kr)
+            if s < n_coarse:
+                coarse += cs.L
+                if s == 0:
+                    first = cs
+                elif not same_surface(first, cs):
+                    edge = True
+            else:
+                fine += cs.L
+            s += 1
+            if s == n_coarse and edge and refine > 1:
+                wp.atomic_add(edge_pixels, 0, 1)
+                n = n_coarse + kr * kr
+        pixel = coarse / float(n_coarse)
+        if n > n_coarse:
+            pixel = fine / float(kr * kr)
         img[pix] = pixel
         if wp.static(VIS != VIS_NONE):
             counts[pix] = cnt
