@@ -24,6 +24,7 @@ def test_refined_edge_pixels_approach_the_pixel_integral_and_others_are_unchange
     changed = np.any(coarse != fine, axis=-1)
     assert changed.sum() == s4["edge_pixels"]  # exactly the refined pixels differ
     assert s4["camera_rays"] == RES[0] * RES[1] * 16 + s4["edge_pixels"] * 16 * 16
+    assert s4["pairs"] > s1["pairs"]  # the fine pass's light pairs are counted too
     err = lambda img: float(np.mean((img[changed] - ref[changed]) ** 2))  # noqa: E731
     assert err(fine) < 0.25 * err(coarse), (err(fine), err(coarse))
     assert np.isfinite(fine).all()

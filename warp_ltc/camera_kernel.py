@@ -6,7 +6,9 @@ Edge refinement. The light integrals are exact per camera ray, so what is left o
 error is its footprint: where the grid straddles a geometric edge (two surfaces, a crease, a
 silhouette against the background, an emitter's outline), k x k rays estimate the covered
 fractions coarsely. Such pixels (same_surface fails between two of their rays) are shaded
-again with a (refine k) x (refine k) grid, which replaces the coarse value. Shadow and
+again with a finer grid (refine k a side, at most FINE_GRID_MAX), which replaces the coarse
+value. That is a second pass over the compacted edge pixels, one thread per row of a pixel's
+fine grid: refined in the first pass, one edge pixel would hold its whole warp. Shadow and
 highlight boundaries are not edges: the integrals already resolve them within every ray.
 """
 
@@ -57,6 +59,41 @@ def same_surface(a: CameraSample, b: CameraSample) -> bool:
     if a.material != b.material or wp.dot(a.n, b.n) < EDGE_COS:
         return False
     return wp.abs(wp.dot(a.n, b.p - a.p)) <= EDGE_PLANE * wp.max(a.t, b.t)
+
+
+PASS_COARSE, PASS_FINE = 0, 1
+FINE_GRID_MAX = 32  # edge pixels get at most a 32 x 32 grid
+
+
+@wp.func
+def add_counts(a: Counters, b: Counters) -> Counters:
+    s = a + b
+    s[C_FLAGS] = a[C_FLAGS] | b[C_FLAGS]  # flags are or-ed, the rest summed
+    return s
+
+
+@wp.kernel(enable_backward=False)
+def compact_edges(flags: wp.array[wp.int32], slot: wp.array[wp.int32], edges: wp.array[wp.int32]):
+    i = wp.tid()
+    if flags[i] != 0:
+        edges[slot[i]] = i
+
+
+@wp.kernel(enable_backward=False)
+def finish_edges(edges: wp.array[wp.int32], kr: int, rows: wp.array[wp.vec3], row_counts: wp.array[Counters],
+                 with_counts: int, img: wp.array[wp.vec3], counts: wp.array[Counters]):
+    """An edge pixel's value: its fine rows summed in order (deterministic), over kr^2."""
+    e = wp.tid()
+    pix = edges[e]
+    acc = wp.vec3(0.0)
+    cnt = Counters()
+    for r in range(kr):
+        acc += rows[e * kr + r]
+        if with_counts != 0:
+            cnt = add_counts(cnt, row_counts[e * kr + r])
+    img[pix] = acc / float(kr * kr)
+    if with_counts != 0:
+        counts[pix] = add_counts(counts[pix], cnt)
 
 
 _KERNELS: dict[tuple, wp.Kernel] = {}
@@ -121,59 +158,54 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             cs.L += out
         return cs
 
-    @wp.func
-    def add_counts(a: Counters, b: Counters) -> Counters:
-        s = a + b
-        s[C_FLAGS] = a[C_FLAGS] | b[C_FLAGS]
-        return s
-
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
-                width: int, height: int, k: int, refine: int, img: wp.array[wp.vec3], counts: wp.array[Counters],
-                edge_pixels: wp.array[wp.int32]):
-        pix = tile_pixel(wp.tid(), width, height)
-        if pix < 0:
-            return
+                width: int, height: int, k: int, kr: int, mode: int, edges: wp.array[wp.int32],
+                img: wp.array[wp.vec3], counts: wp.array[Counters], flags: wp.array[wp.int32],
+                rows: wp.array[wp.vec3], row_counts: wp.array[Counters]):
+        """mode PASS_COARSE: thread -> pixel, its k x k grid, and flags[pix] = 1 on an edge;
+        mode PASS_FINE: thread -> (edge pixel e, row) of its kr x kr grid, row sums in rows."""
+        tid = wp.tid()
+        pix = int(0)
+        g = k
+        i0 = int(0)
+        n = k * k
+        if mode == PASS_COARSE:
+            pix = tile_pixel(tid, width, height)
+            if pix < 0:
+                return
+        else:
+            pix = edges[tid // kr]
+            g = kr
+            i0 = (tid % kr) * kr
+            n = kr
         px = float(pix % width)
         py = float(pix // width)
-        # One call site for camera_sample (it inlines the whole shading path): samples
-        # 0..k^2-1 are the coarse grid, and an edge pixel continues with the fine grid.
-        n_coarse = k * k
-        kr = k * refine
-        n = n_coarse
-        coarse = wp.vec3(0.0)
-        fine = wp.vec3(0.0)
+        base = wp.where(mode == PASS_COARSE, pix * k * k, width * height * k * k + pix * kr * kr)  # shadow-ray keys
+        acc = wp.vec3(0.0)
         cnt = Counters()
         first = CameraSample()
-        edge = bool(False)
-        base = width * height * n_coarse  # shadow-ray keys of the fine grid follow the coarse grid's
-        #                                   (int32 wraps for huge grids: only decorrelation matters)
-        s = int(0)
-        while s < n:
-            g = wp.where(s < n_coarse, k, kr)
-            i = wp.where(s < n_coarse, s, s - n_coarse)
-            key = wp.where(s < n_coarse, pix * n_coarse + s, base + pix * kr * kr + i)
+        edge = int(0)
+        for j in range(n):
+            i = i0 + j
             cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + (float(i % g) + 0.5) / float(g),
-                               py + (float(i // g) + 0.5) / float(g), key)
+                               py + (float(i // g) + 0.5) / float(g), base + i)
+            acc += cs.L
             cnt = add_counts(cnt, cs.c)
-            if s < n_coarse:
-                coarse += cs.L
-                if s == 0:
+            if mode == PASS_COARSE:
+                if j == 0:
                     first = cs
                 elif not same_surface(first, cs):
-                    edge = True
-            else:
-                fine += cs.L
-            s += 1
-            if s == n_coarse and edge and refine > 1:
-                wp.atomic_add(edge_pixels, 0, 1)
-                n = n_coarse + kr * kr
-        pixel = coarse / float(n_coarse)
-        if n > n_coarse:
-            pixel = fine / float(kr * kr)
-        img[pix] = pixel
-        if wp.static(VIS != VIS_NONE):
-            counts[pix] = cnt
+                    edge = 1
+        if mode == PASS_COARSE:
+            img[pix] = acc / float(n)
+            flags[pix] = edge
+            if wp.static(VIS != VIS_NONE):
+                counts[pix] = cnt
+        else:
+            rows[tid] = acc
+            if wp.static(VIS != VIS_NONE):
+                row_counts[tid] = cnt
 
     _KERNELS[key] = shading
     return shading
@@ -193,26 +225,52 @@ def parse_edge_refine(value) -> int:
     return n
 
 
+def fine_grid(k: int, refine: int) -> int:
+    """Side of an edge pixel's fine grid: refine x k, at most FINE_GRID_MAX; k when there is none."""
+    return max(k, min(k * refine, FINE_GRID_MAX)) if refine > 1 and k > 1 else k
+
+
 def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int) -> int:
     """Camera rays a launch traced: the k x k grid everywhere, plus the refined edge pixels'."""
-    return width * height * k * k + edge_pixels * (k * refine) ** 2 * int(refine > 1)
+    kr = fine_grid(k, refine)
+    return width * height * k * k + (edge_pixels * kr * kr if kr > k else 0)
 
 
 def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
                    k: int, aniso: bool, visibility: int, refine: int = 1) -> tuple[np.ndarray, np.ndarray | None, float, int]:
-    """One launch; returns the (H, W, 3) image, the (H, W, 10) counters (None without
-    visibility), the kernel's wall time in seconds and the number of edge pixels refined."""
+    """Shade an image: the coarse pass over every pixel, then (refine > 1) the fine pass over
+    the edge pixels it flagged, compacted so that every thread of the fine pass has work.
+    Returns the (H, W, 3) image, the (H, W, 10) counters (None without visibility), the wall
+    time in seconds of both passes and the number of edge pixels refined."""
     dev = dscene.device
     n = width * height
+    kr = fine_grid(k, refine)
     img = wp.empty(n, dtype=wp.vec3, device=dev)
     counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
-    edges = wp.zeros(1, dtype=wp.int32, device=dev)
+    flags = wp.zeros(n, dtype=wp.int32, device=dev)
     data = shd.data if shd is not None else ShadowData()
+    kernel = shading_kernel(aniso, visibility)
+    cam = camera_data(camera, width, height)
+    none_i, none_v, none_c = (wp.empty(1, dtype=t, device=dev) for t in (wp.int32, wp.vec3, Counters))
+    fixed = [dscene.data, ltc.data, data, cam, tabs.iso, tabs.aniso, width, height, k, kr]
     t0 = time.perf_counter()
-    wp.launch(shading_kernel(aniso, visibility), dim=tiled_launch_dim(width, height), device=dev, inputs=[
-        dscene.data, ltc.data, data, camera_data(camera, width, height), tabs.iso, tabs.aniso, width, height, k,
-        int(refine), img, counts, edges])
+    wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
+              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c])
+    n_edges = 0
+    if kr > k:
+        slot = wp.empty(n, dtype=wp.int32, device=dev)
+        wp.utils.array_scan(flags, slot, inclusive=False)
+        n_edges = int(slot[n - 1: n].numpy()[0] + flags[n - 1: n].numpy()[0])
+        if n_edges > 0:
+            edges = wp.empty(n_edges, dtype=wp.int32, device=dev)
+            wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
+            rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
+            row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
+            wp.launch(kernel, dim=n_edges * kr, device=dev,
+                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts])
+            wp.launch(finish_edges, dim=n_edges, device=dev,
+                      inputs=[edges, kr, rows, row_counts, int(visibility != VIS_NONE), img, counts])
     wp.synchronize_device(dev)
     seconds = time.perf_counter() - t0
     c = counts.numpy().reshape(height, width, -1) if visibility != VIS_NONE else None
-    return img.numpy().reshape(height, width, 3), c, seconds, int(edges.numpy()[0])
+    return img.numpy().reshape(height, width, 3), c, seconds, n_edges

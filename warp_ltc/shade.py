@@ -199,11 +199,23 @@ def rect_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
         return wp.vec2(0.0)
     if front < 0.0:
         ey = -ey
-    lp = loop_pair_begin(R, minv, c + ex - ey, spec)
-    lp = loop_pair_to(lp, R, minv, c - ex - ey, spec)
-    lp = loop_pair_to(lp, R, minv, c - ex + ey, spec)
-    lp = loop_pair_to(lp, R, minv, c + ex + ey, spec)
-    return loop_pair_close(lp, spec)
+    # One loop at a time: a quad's four vertices are cheap to rebuild, and one running loop
+    # holds half the registers of a LoopPair.
+    e = wp.vec2(quad_integral(R, c + ex - ey, c - ex - ey, c - ex + ey, c + ex + ey), 0.0)
+    if spec:
+        e[1] = quad_integral(minv, c + ex - ey, c - ex - ey, c - ex + ey, c + ex + ey)
+    return e
+
+
+@wp.func
+def quad_integral(M: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3, d: wp.vec3) -> float:
+    """The clipped-loop integral of quad a b c d through M (edges a-b, b-c, c-d, d-a)."""
+    pa = direction(M * a)
+    pb = direction(M * b)
+    pc = direction(M * c)
+    pd = direction(M * d)
+    acc = clipped_loop_edge(clipped_loop_edge(clipped_loop_begin(), pa, pb), pb, pc)
+    return clipped_loop_end(clipped_loop_edge(clipped_loop_edge(acc, pc, pd), pd, pa))
 
 
 @wp.func
