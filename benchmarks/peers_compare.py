@@ -4,9 +4,12 @@
     python -m benchmarks.peers_compare --threads 1     # Mitsuba on one thread, as Warp's CPU
 
 1. Equal spp: our `pt` against `mitsuba-path`, same scene, resolution, spp and depth.
-2. Time to equal error: `ltc` against Mitsuba's spp sweep on Lambert scenes, where the LTC is
-   exact, Mitsuba's BSDF equals ours and both converge to the same reference (our cached PT).
-   GGX scenes are left out of (2): Mitsuba's separable Smith G makes it converge elsewhere.
+2. Time to equal error: `ltc` (and `ltc-shadow` on shadow_box) against Mitsuba's spp sweep on
+   Lambert scenes, where the LTC is exact, Mitsuba's BSDF equals ours and both converge to the
+   same reference (our cached PT). Ours run at 1 and 16 camera rays per pixel (the latter with
+   edge refinement); the summary takes the fastest that reaches Mitsuba's largest budget's
+   error, else the most accurate. GGX scenes are left out of (2): Mitsuba's separable Smith G
+   makes it converge elsewhere.
 Times are medians of --reps after a warm-up (compilation) run, for both renderers.
 """
 
@@ -28,7 +31,9 @@ from .references import reference
 
 DATA = Path(usd_scenes.default_scene_path()).parent
 EQUAL_SPP = [("lambert_rect.usda", 1), ("shadow_box.usda", 1), ("default.usda", 1), ("default.usda", 4)]
-EQUAL_ERROR = ["lambert_rect.usda", "lambert_disk.usda", "lambert_sphere.usda"]
+EQUAL_ERROR = {"lambert_rect.usda": "ltc", "lambert_disk.usda": "ltc", "lambert_sphere.usda": "ltc",
+               "shadow_box.usda": "ltc-shadow"}
+OURS_SPP = [1, 16]
 
 
 def timed(name: str, scene, dscene, opts: RenderOptions, reps: int):
@@ -62,12 +67,12 @@ def equal_spp(args) -> list[dict]:
 def equal_error(args) -> list[dict]:
     rows = []
     res = tuple(args.resolution)
-    for file in EQUAL_ERROR:
+    for file, ours in EQUAL_ERROR.items():
         path = str(DATA / file)
         ref, _ = reference(path, res, args.ref_spp, 1, "cpu")
         scene = usd_scenes.load(path)
         dscene = upload(scene, "cpu")
-        for name, budgets in (("ltc", [1]), ("mitsuba-direct", args.sweep)):
+        for name, budgets in ((ours, OURS_SPP), ("mitsuba-direct", args.sweep)):
             for spp in budgets:
                 opts = RenderOptions(spp=spp, max_depth=1, device="cpu", resolution=res)
                 img, t = timed(name, scene, dscene, opts, args.reps if spp <= 256 else 1)
@@ -78,14 +83,18 @@ def equal_error(args) -> list[dict]:
 
 
 def summarise(rows: list[dict]) -> dict:
-    """Per scene: LTC time, Mitsuba time at 4096 spp, and Mitsuba's first spp at LTC's error."""
+    """Per scene: our analytic method's time (the fastest of its rows at or below Mitsuba's
+    largest budget's error, else its most accurate), Mitsuba's time at that budget, and
+    Mitsuba's first spp at our error."""
     out = {}
     for scene in sorted({r["scene"] for r in rows}):
-        ltc = next(r for r in rows if r["scene"] == scene and r["method"] == "ltc")
-        mits = sorted((r for r in rows if r["scene"] == scene and r["method"] != "ltc"), key=lambda r: r["spp"])
+        mits = sorted((r for r in rows if r["scene"] == scene and r["method"] == "mitsuba-direct"), key=lambda r: r["spp"])
+        ours = [r for r in rows if r["scene"] == scene and r["method"] != "mitsuba-direct"]
         top = mits[-1]
+        good = [r for r in ours if r["relmse"] <= top["relmse"]]
+        ltc = min(good, key=lambda r: r["seconds"]) if good else min(ours, key=lambda r: r["relmse"])
         reach = next((r for r in mits if r["relmse"] <= ltc["relmse"]), None)
-        out[scene] = {"ltc_seconds": ltc["seconds"], "ltc_relmse": ltc["relmse"],
+        out[scene] = {"method": ltc["method"], "spp": ltc["spp"], "ltc_seconds": ltc["seconds"], "ltc_relmse": ltc["relmse"],
                       "mitsuba_max_spp": top["spp"], "mitsuba_max_seconds": top["seconds"], "mitsuba_max_relmse": top["relmse"],
                       "speedup_vs_mitsuba_max": top["seconds"] / ltc["seconds"],
                       "ltc_error_not_above_mitsuba_max": ltc["relmse"] <= top["relmse"],
