@@ -80,6 +80,17 @@ def crossing(a: wp.vec2, sa: float, b: wp.vec2, sb: float) -> wp.vec2:
 
 
 @wp.func
+def cuts(p: Piece, l: wp.vec3, eps: float) -> bool:
+    """Some vertex of p lies strictly outside l, i.e. split_piece would change p. Callers test
+    this first: a split constructs and copies whole Pieces (zero-filled local storage), while
+    most half-planes leave most pieces untouched."""
+    for i in range(p.n):
+        if side(l, p.v[i], eps) < 0.0:
+            return True
+    return False
+
+
+@wp.func
 def split_piece(p: Piece, l: wp.vec3, eps: float, want_outside: bool) -> PieceSplit:
     """Sutherland-Hodgman against both sides of l at once (the outside only if want_outside).
     Vertices are written in place and counted past PIECE_VERTS: appending through a function

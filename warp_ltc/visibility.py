@@ -38,7 +38,7 @@ use its fallback (e.g. shadow rays) for that pixel and light; the integrals are 
 import warp as wp
 
 from .clip2d import (
-    PIECE_VERTS, Piece, bounds_overlap, clip_piece, piece_area, piece_bounds, split_piece,
+    PIECE_VERTS, Piece, bounds_overlap, clip_piece, cuts, piece_area, piece_bounds, split_piece,
 )
 from .occluders import LOOP_BROKEN, LOOP_OK, LOOP_OVERFLOW, OccluderData, inside_part, part_loop_first
 from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise, ltc_evaluate
@@ -349,7 +349,8 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
             else:
                 lines[n_lines] = l
                 n_lines += 1
-                p0 = clip_piece(p0, l, eps)
+                if cuts(p0, l, eps):
+                    p0 = clip_piece(p0, l, eps)
             if v == v0:
                 status = LOOP_OK
                 break
@@ -393,7 +394,8 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
         ok = order[rank]
         p0 = lp
         for t in range(line_start[ok], line_start[ok + 1]):
-            p0 = clip_piece(p0, lines[t], eps)
+            if cuts(p0, lines[t], eps):
+                p0 = clip_piece(p0, lines[t], eps)
         b0 = wp.vec4(bounds[ok, 0], bounds[ok, 1], bounds[ok, 2], bounds[ok, 3])
 
         # U_k = (O_k n L) minus the occluders before it.
@@ -417,6 +419,8 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
                 counts[i] = 0  # slot i takes the first piece outside O_j, if any
                 rem = p
                 for t in range(line_start[j], line_start[j + 1]):
+                    if not cuts(rem, lines[t], eps):
+                        continue  # rem wholly inside this half-plane: nothing outside it, rem unchanged
                     sp = split_piece(rem, lines[t], eps, True)
                     if sp.inside.lost != 0 or sp.outside.lost != 0:
                         res.flags = res.flags | FLAG_PIECES
