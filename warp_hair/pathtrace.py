@@ -270,16 +270,9 @@ def hair_pt_kernel_body(
             wp.atomic_add(counters, 0, 1)  # rejected samples
 
 
-_KERNELS: dict[tuple, wp.Kernel] = {}
-
-
 def hair_pt_kernel() -> wp.Kernel:
     """hair_pt_kernel_body compiled with the register cap occupancy.CAPS["hair_pt"] holds now."""
-    opts = occupancy.kernel_options("hair_pt")
-    key = tuple(sorted(opts.items()))
-    if key not in _KERNELS:
-        _KERNELS[key] = wp.kernel(hair_pt_kernel_body, module="unique", enable_backward=False, **opts)
-    return _KERNELS[key]
+    return occupancy.capped_kernel("hair_pt", hair_pt_kernel_body)
 
 
 # ------------------------------------------------------------------------------ host API

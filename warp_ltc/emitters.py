@@ -192,10 +192,7 @@ def farthest_light_hit(scene: SceneData, o: wp.vec3, d: wp.vec3) -> float:
     """The largest distance at which the ray meets an analytic light; 0 when it meets none."""
     t_far = float(0.0)
     for li in range(scene.num_lights):
-        light = scene.lights[li]
-        if light.kind == DOME or light.kind == MESH:
-            continue
-        t = intersect_light(light, o, d)
+        t = intersect_light(scene.lights[li], o, d)  # INF for misses, the dome and mesh lights
         if t < INF:
             t_far = wp.max(t_far, t)
     return t_far

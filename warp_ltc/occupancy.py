@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import os
 
+import warp as wp
+
 # None: no cap. Kernel factories read these when they build a kernel, so a change applies to
 # kernels built afterwards (benchmarks/occupancy.py sweeps them that way).
 # H100, commit 96b318c (RESULTS.md, "Register caps"): pt 64 (1.12x on the 100k-triangle scene),
@@ -38,3 +40,15 @@ def kernel_options(kernel: str) -> dict:
     """Keyword arguments for wp.kernel that apply the cap."""
     cap = register_cap(kernel)
     return {} if cap is None else {"cuda_max_registers": cap}
+
+
+_BUILT: dict[tuple, wp.Kernel] = {}
+
+
+def capped_kernel(kernel: str, body) -> wp.Kernel:
+    """The kernel function `body` compiled under the cap CAPS[kernel] holds now (once per cap)."""
+    opts = kernel_options(kernel)
+    key = (kernel, body, tuple(sorted(opts.items())))
+    if key not in _BUILT:
+        _BUILT[key] = wp.kernel(body, module="unique", enable_backward=False, **opts)
+    return _BUILT[key]

@@ -169,16 +169,9 @@ def pt_kernel_body(
     rays[pix, 2] = rays[pix, 2] + wp.int64(n_bsdf)
 
 
-_PT_KERNELS: dict[tuple, wp.Kernel] = {}
-
-
 def pt_kernel() -> wp.Kernel:
     """pt_kernel_body compiled with the register cap occupancy.CAPS["pt"] holds now."""
-    opts = occupancy.kernel_options("pt")
-    key = tuple(sorted(opts.items()))
-    if key not in _PT_KERNELS:
-        _PT_KERNELS[key] = wp.kernel(pt_kernel_body, module="unique", enable_backward=False, **opts)
-    return _PT_KERNELS[key]
+    return occupancy.capped_kernel("pt", pt_kernel_body)
 
 
 def progress_bar(total: int, desc: str, enabled: bool):
