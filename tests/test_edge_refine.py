@@ -43,3 +43,16 @@ def test_bad_edge_refine_is_a_clear_error():
     scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "shadow_box.usda"))
     with pytest.raises(ValueError, match="edge-refine"):
         render(scene, "ltc", 4, 0)
+
+
+def test_slivers_of_a_visible_emitter_are_refined_too():
+    """A sphere light seen by the camera: a pixel its outline barely touches may have no coarse
+    ray on it (nothing flags it), so the emitter's outline pixels pass the flag to their
+    neighbours. Without that, such pixels keep the floor's value (measured: 0.007 for 0.235)."""
+    scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "lambert_sphere.usda"))
+    opts = lambda spp, r: RenderOptions(spp=spp, max_depth=1, device="cpu", resolution=(64, 64),  # noqa: E731
+                                        extra={"edge_refine": r})
+    fine, st = render_with_stats(scene, "ltc", opts(16, 4))
+    ref, _ = render_with_stats(scene, "ltc", opts(32 * 32, 1))
+    off = np.abs(fine - ref).max(-1) / np.maximum(ref.max(-1), 0.05)
+    assert st["edge_pixels"] > 0 and off.max() < 0.25, off.max()

@@ -8,7 +8,8 @@ silhouette against the background, an emitter's outline), k x k rays estimate th
 fractions coarsely. Such pixels (same_surface fails between two of their rays) are shaded
 again with a finer grid (refine k a side, at most FINE_GRID_MAX), which replaces the coarse
 value. That is a second pass over the compacted edge pixels, one thread per row of a pixel's
-fine grid: refined in the first pass, one edge pixel would hold its whole warp. Shadow and
+fine grid: refined in the first pass, one edge pixel would hold its whole warp. The pixels
+around an emitter's outline are refined too (grow_emitter_edges). Shadow and
 highlight boundaries are not edges: the integrals already resolve them within every ray.
 """
 
@@ -62,6 +63,7 @@ def same_surface(a: CameraSample, b: CameraSample) -> bool:
 
 
 PASS_COARSE, PASS_FINE = 0, 1
+EDGE_SURFACE, EDGE_EMITTER = 1, 2  # coarse-pass flags: an edge between surfaces, an emitter's outline
 FINE_GRID_MAX = 32  # edge pixels get at most a 32 x 32 grid
 
 
@@ -70,6 +72,23 @@ def add_counts(a: Counters, b: Counters) -> Counters:
     s = a + b
     s[C_FLAGS] = a[C_FLAGS] | b[C_FLAGS]  # flags are or-ed, the rest summed
     return s
+
+
+@wp.kernel(enable_backward=False)
+def grow_emitter_edges(flags: wp.array[wp.int32], width: int, height: int, grown: wp.array[wp.int32]):
+    """Edge pixels, plus the 8 neighbours of every emitter-outline pixel: an emitter is tens of
+    times brighter than what it lights, and a sliver of it that no coarse ray met (so nothing
+    flagged that pixel) would be most of the pixel's error."""
+    p = wp.tid()
+    x = p % width
+    y = p // width
+    g = wp.where(flags[p] != 0, 1, 0)
+    for dy in range(-1, 2):
+        for dx in range(-1, 2):
+            if x + dx >= 0 and x + dx < width and y + dy >= 0 and y + dy < height:
+                if flags[(y + dy) * width + x + dx] == EDGE_EMITTER:
+                    g = 1
+    grown[p] = g
 
 
 @wp.kernel(enable_backward=False)
@@ -195,8 +214,10 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             if mode == PASS_COARSE:
                 if j == 0:
                     first = cs
-                elif not same_surface(first, cs):
-                    edge = 1
+                elif first.emits != cs.emits:
+                    edge = EDGE_EMITTER
+                elif edge == 0 and not same_surface(first, cs):
+                    edge = EDGE_SURFACE
         if mode == PASS_COARSE:
             img[pix] = acc / float(n)
             flags[pix] = edge
@@ -258,6 +279,9 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
               inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c])
     n_edges = 0
     if kr > k:
+        grown = wp.empty(n, dtype=wp.int32, device=dev)
+        wp.launch(grow_emitter_edges, dim=n, device=dev, inputs=[flags, width, height, grown])
+        flags = grown
         slot = wp.empty(n, dtype=wp.int32, device=dev)
         wp.utils.array_scan(flags, slot, inclusive=False)
         n_edges = int(slot[n - 1: n].numpy()[0] + flags[n - 1: n].numpy()[0])
