@@ -1,6 +1,7 @@
 """warp_ltc.occupancy: register caps from CAPS and the WARP_PBR_MAX_REGISTERS override."""
 
 import pytest
+import warp as wp
 
 from warp_ltc import occupancy, reference
 
@@ -26,3 +27,28 @@ def test_one_kernel_per_cap(monkeypatch):
     monkeypatch.setitem(occupancy.CAPS, "pt", 128)
     c = reference.pt_kernel()
     assert a is b and c is not a and c.module is not a.module
+
+
+def _matrices(x: wp.array[wp.mat44], y: wp.array[wp.mat44]):
+    i = wp.tid()
+    m = x[i]
+    y[i] = m * m * wp.inverse(m) * m
+
+
+def _resources(kernel, folder):
+    from benchmarks.gpu.kernel_resources import kernel_resources
+
+    paths = wp.compile_aot_module(kernel.module, arch=90, module_dir=folder, use_ptx=False)
+    res = [r for p in paths if str(p).endswith(".cubin") for r in kernel_resources(str(p)).values()]
+    assert len(res) == 1
+    return res[0]
+
+
+def test_kernel_resources_reads_a_cap_from_a_cubin(tmp_path):
+    """benchmarks.gpu.kernel_resources on CUBINs that NVRTC builds here (no GPU needed): a
+    kernel that wants more than 32 registers, uncapped and capped at 32 (which spills)."""
+    free = _resources(wp.kernel(_matrices, module="unique", enable_backward=False), tmp_path / "free")
+    capped = _resources(wp.kernel(_matrices, module="unique", enable_backward=False, cuda_max_registers=32),
+                        tmp_path / "capped")
+    assert free["registers"] > 32 and free["stack_bytes"] == 0
+    assert capped["registers"] <= 32 and capped["stack_bytes"] > 0 and capped["sass_bytes"] > 0
