@@ -211,7 +211,7 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
                                py + (float(i // g) + 0.5) / float(g), base + i)
             acc += cs.L
             cnt = add_counts(cnt, cs.c)
-            if mode == PASS_COARSE:
+            if mode == PASS_COARSE and kr > k:  # kr == k: no fine grid, nothing to flag
                 if j == 0:
                     first = cs
                 elif first.emits != cs.emits:
@@ -220,7 +220,8 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
                     edge = EDGE_SURFACE
         if mode == PASS_COARSE:
             img[pix] = acc / float(n)
-            flags[pix] = edge
+            if kr > k:
+                flags[pix] = edge
             if wp.static(VIS != VIS_NONE):
                 counts[pix] = cnt
         else:
@@ -268,11 +269,11 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     kr = fine_grid(k, refine)
     img = wp.empty(n, dtype=wp.vec3, device=dev)
     counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
-    flags = wp.zeros(n, dtype=wp.int32, device=dev)
     data = shd.data if shd is not None else ShadowData()
     kernel = shading_kernel(aniso, visibility)
     cam = camera_data(camera, width, height)
     none_i, none_v, none_c = (wp.empty(1, dtype=t, device=dev) for t in (wp.int32, wp.vec3, Counters))
+    flags = wp.empty(n, dtype=wp.int32, device=dev) if kr > k else none_i  # the coarse pass writes every pixel's
     fixed = [dscene.data, ltc.data, data, cam, tabs.iso, tabs.aniso, width, height, k, kr]
     t0 = time.perf_counter()
     wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
