@@ -10,7 +10,8 @@ import warp as wp
 
 from warp_ltc.light_shapes import rect_polygon
 from warp_ltc.occluders import OccluderData, Occluders
-from warp_ltc.visibility import ShadowedIntegral, shadowed_light_integral
+from warp_ltc.visibility import ShadowedIntegral, gnomonic_frame, light_hull, visible_integrals
+from warp_ltc.visible_light import shadowed_light_integral
 
 
 def cube():
@@ -118,13 +119,21 @@ def random_config(rng, k_max=4):
 def visibility_kernel(occ: OccluderData, x: wp.array[wp.vec3], nrm: wp.array[wp.vec3], c: wp.array[wp.vec3],
                       ex: wp.array[wp.vec3], ey: wp.array[wp.vec3], minv: wp.array[wp.mat33],
                       e: wp.array[wp.vec2], unshadowed: wp.array[wp.vec2], stats: wp.array[wp.vec4i],
-                      flags: wp.array[int]):
+                      flags: wp.array[int], union_only: int):
+    """union_only: skip visible_light's one-occluder path (visibility.visible_integrals for every
+    pair that survives step 1), to check that path against the general one."""
     i = wp.tid()
     nz = nrm[i]
     t = wp.normalize(wp.cross(wp.where(wp.abs(nz[0]) < 0.9, wp.vec3(1.0, 0.0, 0.0), wp.vec3(0.0, 1.0, 0.0)), nz))
     R = wp.matrix_from_rows(t, wp.cross(nz, t), nz)
     light = rect_polygon(c[i] - x[i], ex[i], ey[i], 0)
     r = shadowed_light_integral(occ, x[i], R, minv[i] * R, light, True)
+    if union_only != 0 and r.tested > r.culled:
+        u = ShadowedIntegral()
+        u.unshadowed = r.unshadowed
+        u.e = r.unshadowed
+        f = gnomonic_frame(light)
+        r = visible_integrals(occ, x[i], R, minv[i] * R, light, True, f, light_hull(x[i], light, f), u)
     e[i] = r.e
     unshadowed[i] = r.unshadowed
     stats[i] = wp.vec4i(r.tested, r.culled, r.overlapping, r.pieces)
@@ -145,9 +154,9 @@ def spread(configs):
     return [cf.shifted(o) for cf, o in zip(configs, grid_offsets(len(configs)))]
 
 
-def evaluate(configs, minv=None, device="cpu"):
+def evaluate(configs, minv=None, device="cpu", union_only=False):
     """Analytic results for configurations (in one BVH: spread them first if there are
-    several): dict of numpy arrays."""
+    several): dict of numpy arrays. union_only: see visibility_kernel."""
     n = len(configs)
     cs = configs
     occ = Occluders([pt for cf in cs for pt in cf.parts], device=device)
@@ -158,7 +167,7 @@ def evaluate(configs, minv=None, device="cpu"):
     wp.launch(visibility_kernel, n, device=device, inputs=[
         occ.data, arr([cf.x for cf in cs], wp.vec3), arr([cf.n for cf in cs], wp.vec3), arr([cf.c for cf in cs], wp.vec3),
         arr([cf.ex for cf in cs], wp.vec3), arr([cf.ey for cf in cs], wp.vec3), arr(minv, wp.mat33),
-        out["e"], out["unshadowed"], out["stats"], out["flags"]])
+        out["e"], out["unshadowed"], out["stats"], out["flags"], int(union_only)])
     return {k: v.numpy() for k, v in out.items()}
 
 

@@ -161,3 +161,16 @@ def test_11_identity_ltc_is_the_form_factor():
     rng = np.random.default_rng(11)
     r = evaluate(spread([random_config(rng) for _ in range(200)]))
     np.testing.assert_array_equal(r["e"][:, 0], r["e"][:, 1])
+
+
+def test_12_one_occluder_path_is_the_general_path_bit_for_bit():
+    """visible_light.one_occluder_integrals (at most one overlapping occluder) against
+    visibility.visible_integrals for every pair: same integrals, flags and counters, exactly."""
+    rng = np.random.default_rng(12)
+    configs = spread([random_config(rng, k_max=2) for _ in range(3000)])
+    fast, general = evaluate(configs), evaluate(configs, union_only=True)
+    overlap = fast["stats"][:, 2]
+    print(f"overlapping occluders per pair: {np.bincount(overlap)}, umbra pairs: {(fast['e'][:, 0] == 0).sum()}")
+    assert (overlap == 1).sum() > 500 and (overlap == 2).sum() > 100 and (fast["e"][:, 0] == 0).sum() > 20
+    for k in ("e", "unshadowed", "stats", "flags"):
+        assert np.array_equal(fast[k], general[k]), k

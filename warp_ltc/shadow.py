@@ -36,7 +36,8 @@ from .shade_data import LtcData
 from .shadow_data import ShadowData
 from .silhouette import MeshEdges, silhouette_first, silhouette_next
 from .surface import SurfaceHit, spawn_origin, to_local
-from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside, shadowed_light_integral
+from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside
+from .visible_light import shadowed_light_integral
 
 VIS_NONE, VIS_SHADOWS = 0, 1  # kernel specialisations (wp.static)
 # Per-pixel counters, summed over its camera rays and lights.

@@ -2,7 +2,8 @@
 Area Lights"): per shading point and light, the LTC and Lambert integrals over the light minus
 the union of the occluders' silhouettes.
 
-Steps, in shadowed_light_integral:
+Steps (entry point: visible_light.shadowed_light_integral, which takes the pairs with at most
+one overlapping occluder itself and hands the rest to `visible_integrals` here):
 1. Potential occluders: a BVH query with the box of the point and the light, then a finer test
    of each part's box against the hull of the point and the light (the planes through the point
    and each light edge, the light's far plane, the plane through the point facing the light).
@@ -41,7 +42,7 @@ from .clip2d import (
     PIECE_VERTS, Piece, bounds_overlap, clip_piece, cuts, piece_area, piece_bounds, split_piece,
 )
 from .occluders import LOOP_BROKEN, LOOP_OK, LOOP_OVERFLOW, OccluderData, inside_part, part_loop_first
-from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise, ltc_evaluate
+from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise
 from .silhouette import silhouette_next
 
 wp.set_module_options({"enable_backward": False})
@@ -240,36 +241,67 @@ def hull_culls(occ: OccluderData, part: int, x: wp.vec3, f: GnomonicFrame, h: Li
     return culled
 
 
-@wp.func
-def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon,
-                            spec: bool) -> ShadowedIntegral:
-    """Visible-light integrals at world point x. light: the light's convex polygon relative to
-    x in world axes, positively wound (light_shapes.py); R: world -> shading frame; minv: the
-    LTC's M^-1 times R. Returns e = (form factor, LTC integral) of the visible part; e[1] is 0
-    unless spec. Valid only where flags == 0."""
-    res = ShadowedIntegral()  # zero-initialised: e = 0, no flags, no counts
-    if light.n < 3:
-        return res
-    # Positively wound light: clamp rounding-level negatives (seen: -4e-11).
-    res.unshadowed[0] = wp.max(ltc_evaluate(R, light), 0.0)
-    if spec:
-        res.unshadowed[1] = wp.max(ltc_evaluate(minv, light), 0.0)
-    res.e = res.unshadowed
+@wp.struct
+class SilhouetteClip:
+    """Step 3 for one part: O_k n L and how its silhouette walk ended."""
+    piece: Piece  # the light on the plane clipped by the part's cone
+    status: int  # LOOP_OK, LOOP_BROKEN or LOOP_OVERFLOW
+    lines: int  # half-planes the loop contributes
+    never: bool  # one of them excludes the whole side w.d > 0
+    cut: bool  # one of them cut the light (False: the cone holds the whole light)
 
-    # Step 1: cull against the hull of x and the light. Most pairs end here, so the storage of
-    # steps 2-5 (kilobytes, zero-filled on entry) lives in visible_integrals, called only when a
-    # part survives; that call repeats the query.
-    f = gnomonic_frame(light)
-    h = light_hull(x, light, f)
-    query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
-    part = int(0)
-    while wp.bvh_query_next(query, part):
-        if part < occ.num_parts:
-            if not hull_culls(occ, part, x, f, h, light.n):
-                return visible_integrals(occ, x, R, minv, light, spec, f, h, res)
-            res.tested += 1
-            res.culled += 1
-    return res
+
+@wp.func
+def silhouette_clip(occ: OccluderData, part: int, v0: int, x: wp.vec3, f: GnomonicFrame, lp: Piece,
+                    eps: float) -> SilhouetteClip:
+    """Walk the part's silhouette loop from vertex v0, one half-plane per edge a -> b, clipping
+    the light lp by each (any length: nothing stores the loop)."""
+    r = SilhouetteClip()
+    r.piece = lp
+    r.status = LOOP_BROKEN
+    v = v0
+    a = occ.edges.points[v0] - x
+    for i in range(occ.edge_start[part + 1] - occ.edge_start[part]):  # a closed loop is shorter
+        v = silhouette_next(occ.edges, v, x)
+        if v < 0:
+            break  # LOOP_BROKEN
+        b = occ.edges.points[v] - x
+        l = plane_line(f, cross_precise(b, a))
+        a = b
+        if l[0] == 0.0 and l[1] == 0.0:
+            if l[2] < 0.0:
+                r.never = True
+        elif r.lines == MAX_LINES:
+            r.status = LOOP_OVERFLOW
+            break
+        elif occ.max_loop_edges > 0 and r.lines == occ.max_loop_edges:
+            break  # longer than the user's bound: LOOP_BROKEN, so FLAG_LOOP and the fallback
+        else:
+            r.lines += 1
+            if cuts(r.piece, l, eps):
+                r.piece = clip_piece(r.piece, l, eps)
+                r.cut = True
+        if v == v0:
+            r.status = LOOP_OK
+            break
+    return r
+
+
+@wp.func
+def light_piece(f: GnomonicFrame, light: Polygon) -> Piece:
+    lp = Piece()
+    lp.n = light.n  # <= polygon.CAPACITY < PIECE_VERTS
+    for i in range(light.n):
+        lp.v[i] = gnomonic(f, light.v[i])
+    return lp
+
+
+@wp.func
+def piece_radius(p: Piece) -> float:
+    r = float(0.0)
+    for i in range(p.n):
+        r = wp.max(r, wp.length(p.v[i]))
+    return r
 
 
 @wp.func
@@ -280,13 +312,8 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
     res.tested = 0
     res.culled = 0
     # The light on the plane, its scale, and the running state.
-    lp = Piece()  # pieces are filled in place: passing one by value copies all its storage
-    lp.n = light.n  # <= polygon.CAPACITY < PIECE_VERTS
-    radius = float(0.0)
-    for i in range(light.n):
-        uv = gnomonic(f, light.v[i])
-        lp.v[i] = uv
-        radius = wp.max(radius, wp.length(uv))
+    lp = light_piece(f, light)
+    radius = piece_radius(lp)
     eps = EPS_SNAP * radius
     area_eps = AREA_EPS * radius * radius
     lines = Lines()
@@ -324,47 +351,32 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
             res.flags = res.flags | FLAG_OCCLUDERS
             continue
 
-        # Step 3: its half-planes on the projection plane, one per silhouette edge a -> b; O_k n L.
-        first = n_lines
-        p0 = lp
-        never = bool(False)
-        status = int(LOOP_BROKEN)
-        v = v0
-        a = occ.edges.points[v0] - x
-        for i in range(occ.edge_start[part + 1] - occ.edge_start[part]):  # a closed loop is shorter
-            v = silhouette_next(occ.edges, v, x)
-            if v < 0:
-                break  # LOOP_BROKEN
-            b = occ.edges.points[v] - x
-            l = plane_line(f, cross_precise(b, a))
-            a = b
-            if l[0] == 0.0 and l[1] == 0.0:
-                if l[2] < 0.0:
-                    never = True
-            elif n_lines == MAX_LINES:
-                status = LOOP_OVERFLOW
-                break
-            elif occ.max_loop_edges > 0 and n_lines - first == occ.max_loop_edges:
-                break  # longer than the user's bound: LOOP_BROKEN, so FLAG_LOOP and the fallback
-            else:
-                lines[n_lines] = l
-                n_lines += 1
-                if cuts(p0, l, eps):
-                    p0 = clip_piece(p0, l, eps)
-            if v == v0:
-                status = LOOP_OK
-                break
-        if status != LOOP_OK:
-            res.flags = res.flags | wp.where(status == LOOP_OVERFLOW, FLAG_OCCLUDERS, FLAG_LOOP)
-            n_lines = first
+        # Step 3: its half-planes on the projection plane, one per silhouette edge; O_k n L.
+        w = silhouette_clip(occ, part, v0, x, f, lp, eps)
+        if w.status == LOOP_OK and n_lines + w.lines > MAX_LINES:
+            w.status = LOOP_OVERFLOW
+        if w.status != LOOP_OK:
+            res.flags = res.flags | wp.where(w.status == LOOP_OVERFLOW, FLAG_OCCLUDERS, FLAG_LOOP)
             continue
-        if never or p0.n < 3 or piece_area(p0) <= area_eps:
-            n_lines = first
+        p0 = w.piece
+        if w.never or p0.n < 3 or piece_area(p0) <= area_eps:
             continue
         if straddles(occ, part, x, h.ell, h.far):
             res.flags = res.flags | FLAG_STRADDLE
-            n_lines = first
             continue
+        first = n_lines  # store the half-planes (the walk again: only overlapping parts get here)
+        v = v0
+        a = occ.edges.points[v0] - x
+        for i in range(occ.edge_start[part + 1] - occ.edge_start[part]):
+            v = silhouette_next(occ.edges, v, x)
+            b = occ.edges.points[v] - x
+            l = plane_line(f, cross_precise(b, a))
+            a = b
+            if l[0] != 0.0 or l[1] != 0.0:
+                lines[n_lines] = l
+                n_lines += 1
+            if v == v0:
+                break
         if p0.lost != 0:
             res.flags = res.flags | FLAG_PIECES
         b0 = piece_bounds(p0)

@@ -1,0 +1,120 @@
+"""The visible-light integrals of one shading point and light (`shadowed_light_integral`): the
+entry point of warp_ltc.visibility's steps, dispatched by how many occluders overlap the light.
+
+- None survives step 1's hull test (most pairs): the unshadowed integrals, no other work.
+- One overlapping occluder (most of the rest: 2.2 M of the 2.7 M surviving pairs of the 1080p
+  shadow frame): visible = I(L) - I(O n L), or 0 where the occluder's cone holds the whole
+  light (umbra), in `one_occluder_integrals`. It needs no half-plane buffer, piece pool or
+  union: its local storage is a few pieces instead of visibility's ~16 KB, which the GPU
+  zero-fills on every call, and it computes what visibility.visible_integrals would, bit for bit.
+- A second overlapping occluder: visibility.visible_integrals, from the start.
+"""
+
+import warp as wp
+
+from .clip2d import Piece, piece_area
+from .occluders import LOOP_OK, LOOP_OVERFLOW, OccluderData, inside_part, part_loop_first
+from .polygon import Polygon, ltc_evaluate
+from .visibility import (
+    AREA_EPS, COS_MIN, EPS_SNAP, FLAG_AXIS, FLAG_LOOP, FLAG_OCCLUDERS, FLAG_PIECES, FLAG_STRADDLE,
+    GnomonicFrame, LightHull, ShadowedIntegral, gnomonic_frame, hull_culls, light_hull, light_piece,
+    piece_pair, piece_radius, silhouette_clip, straddles, visible_integrals,
+)
+
+wp.set_module_options({"enable_backward": False})
+
+
+@wp.func
+def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon,
+                            spec: bool) -> ShadowedIntegral:
+    """Visible-light integrals at world point x. light: the light's convex polygon relative to
+    x in world axes, positively wound (light_shapes.py); R: world -> shading frame; minv: the
+    LTC's M^-1 times R. Returns e = (form factor, LTC integral) of the visible part; e[1] is 0
+    unless spec. Valid only where flags == 0."""
+    res = ShadowedIntegral()  # zero-initialised: e = 0, no flags, no counts
+    if light.n < 3:
+        return res
+    # Positively wound light: clamp rounding-level negatives (seen: -4e-11).
+    res.unshadowed[0] = wp.max(ltc_evaluate(R, light), 0.0)
+    if spec:
+        res.unshadowed[1] = wp.max(ltc_evaluate(minv, light), 0.0)
+    res.e = res.unshadowed
+
+    # Step 1: cull against the hull of x and the light; the rest starts over from the first
+    # surviving part, in functions whose storage is paid only by the pairs that reach them.
+    f = gnomonic_frame(light)
+    h = light_hull(x, light, f)
+    query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
+    part = int(0)
+    while wp.bvh_query_next(query, part):
+        if part < occ.num_parts:
+            if not hull_culls(occ, part, x, f, h, light.n):
+                return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res)
+            res.tested += 1
+            res.culled += 1
+    return res
+
+
+@wp.func
+def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon, spec: bool,
+                           f: GnomonicFrame, h: LightHull, unshadowed: ShadowedIntegral) -> ShadowedIntegral:
+    """Steps 2-5 while at most one occluder overlaps the light; hands over to visible_integrals
+    at the second. Same checks, flags and counters as visible_integrals, in the same order."""
+    res = unshadowed
+    res.tested = 0
+    res.culled = 0
+    lp = light_piece(f, light)
+    radius = piece_radius(lp)
+    eps = EPS_SNAP * radius
+    area_eps = AREA_EPS * radius * radius
+    found = bool(False)
+    umbra = bool(False)
+    covered = Piece()  # O n L of the one overlapping occluder
+
+    query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
+    part = int(0)
+    while wp.bvh_query_next(query, part):
+        if part >= occ.num_parts:
+            continue
+        res.tested += 1
+        if hull_culls(occ, part, x, f, h, light.n):
+            res.culled += 1
+            continue
+        v0 = part_loop_first(occ, part, x)
+        if v0 < 0:
+            if inside_part(occ, part, x):
+                res.e = wp.vec2(0.0)
+                res.flags = 0
+                return res
+            continue
+        if f.cos_min <= COS_MIN:
+            res.flags = res.flags | FLAG_AXIS
+            continue
+        w = silhouette_clip(occ, part, v0, x, f, lp, eps)
+        if w.status != LOOP_OK:
+            res.flags = res.flags | wp.where(w.status == LOOP_OVERFLOW, FLAG_OCCLUDERS, FLAG_LOOP)
+            continue
+        if w.never or w.piece.n < 3 or piece_area(w.piece) <= area_eps:
+            continue
+        if straddles(occ, part, x, h.ell, h.far):
+            res.flags = res.flags | FLAG_STRADDLE
+            continue
+        if found:
+            return visible_integrals(occ, x, R, minv, light, spec, f, h, unshadowed)
+        if w.piece.lost != 0:
+            res.flags = res.flags | FLAG_PIECES
+        found = True
+        umbra = not w.cut
+        covered = w.piece
+
+    if found:
+        res.overlapping = 1
+        res.pieces = 1
+        if umbra:
+            res.e = wp.vec2(0.0)  # what the difference below gives when covered == lp
+        else:
+            occluded = piece_pair(f, R, minv, covered, spec)
+            full = piece_pair(f, R, minv, lp, spec)
+            full = wp.vec2(wp.max(full[0], 0.0), wp.max(full[1], 0.0))
+            res.e = wp.vec2(wp.clamp(full[0] - occluded[0], 0.0, full[0]), wp.clamp(full[1] - occluded[1], 0.0, full[1]))
+    return res
