@@ -199,6 +199,7 @@ def main():
     ap.add_argument("--device", default=None)
     ap.add_argument("--quick", action="store_true", help="small sizes (CPU)")
     ap.add_argument("--reps", type=int, default=None)
+    ap.add_argument("--sections", nargs="+", choices=["equal_time", "frame"], default=["equal_time", "frame"])
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
     device = str(wp.get_device(args.device))
@@ -208,7 +209,7 @@ def main():
     t0 = time.perf_counter()
     scenes = ["shadow_box.usda"] + (["default.usda"] if shade.aniso_table_available() else [])
     eq = []
-    for name in scenes:
+    for name in scenes if "equal_time" in args.sections else []:
         r = equal_time(name, device, *eq_res, ref_spp, 4, reps)
         eq.append(r)
         print(f"{name}: ltc-shadow {r['ltc_shadow_seconds'] * 1e3:.2f} ms (4x4 grid), MSE {r['ltc_shadow']['mse']:.3e} | "
@@ -220,7 +221,7 @@ def main():
         for v in r["refine_variants"]:
             print(f"    edge refine x{v['edge_refine']}: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e}, "
                   f"{v['edge_pixels']} edge pixels", flush=True)
-    fr = frame(device, fw, fh, reps, (4, 16, 64))
+    fr = frame(device, fw, fh, reps, (4, 16, 64)) if "frame" in args.sections else {"median_seconds": {}, "counters": None}
     for k, v in fr["median_seconds"].items():
         print(f"frame {fw}x{fh} {k:32s} {v * 1e3:9.2f} ms")
     print("counters:", fr["counters"])
