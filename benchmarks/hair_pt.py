@@ -109,13 +109,11 @@ def _hair_mask(bvh, cam, w, h, device):
     return hits.numpy()
 
 
-def secondary(scene, device, w, h, reps, aspect, bvh_spec="sah:1"):
+def secondary(scene, device, w, h, reps, aspect):
     """Incoherent rays leaving the fibres (what path tracing traces), against camera rays: their
-    rates are (hair pixels) / (time with them - time of the camera rays alone). bvh_spec is
-    CONSTRUCTOR:LEAF_SIZE of the curve BVH."""
-    constructor, leaf = bvh_spec.split(":")
+    rates are (hair pixels) / (time with them - time of the camera rays alone)."""
     t0 = time.perf_counter()
-    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect, constructor, int(leaf))
+    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect)
     wp.synchronize_device(device)
     build = time.perf_counter() - t0
     cam = camera_data(scene.camera, w, h)
@@ -124,12 +122,12 @@ def secondary(scene, device, w, h, reps, aspect, bvh_spec="sah:1"):
     for mode in (0, 1, 2):
         times[mode] = timed_launch(secondary_kernel, w * h, [bvh.geometry, cam, w, h, mode, hits], device, reps)
     n_hair = float(np.count_nonzero(_hair_mask(bvh, cam, w, h, device)))
-    row = {"split_aspect": aspect, "bvh": bvh_spec, "build_seconds": build, "camera_seconds": times[0],
+    row = {"split_aspect": aspect, "build_seconds": build, "tree_build_seconds": bvh.build_seconds, "tree_depth": bvh.depth, "camera_seconds": times[0],
            "camera_rays_per_second": w * h / times[0], "hair_pixels": int(n_hair),
            # nan where the difference is lost in timing noise (tiny CPU runs)
            "closest_hit_rays_per_second": n_hair / (times[1] - times[0]) if times[1] > times[0] else float("nan"),
            "any_hit_rays_per_second": n_hair / (times[2] - times[0]) if times[2] > times[0] else float("nan")}
-    print(f"secondary (split {aspect}, bvh {bvh_spec}, build {build:.2f} s): {n_hair:.0f} hair pixels, "
+    print(f"secondary (split {aspect}, build {build:.2f} s, tree depth {bvh.depth}): {n_hair:.0f} hair pixels, "
           f"camera {row['camera_rays_per_second'] / 1e6:.3g} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.3g} M rays/s, "
           f"any-hit {row['any_hit_rays_per_second'] / 1e6:.3g} M rays/s", flush=True)
     return row
@@ -173,7 +171,6 @@ def main():
     ap.add_argument("--melanin", type=float, nargs=2, metavar=("EU", "PHEO"), default=None,
                     help="override the hair's melanin concentrations (default: hair_small's 0.3 0.2)")
     ap.add_argument("--sections", nargs="+", default=SECTIONS, choices=SECTIONS)
-    ap.add_argument("--bvh", nargs="+", default=["sah:1"], help="curve BVH builds for `secondary`, CONSTRUCTOR:LEAF_SIZE")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
@@ -184,7 +181,7 @@ def main():
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     if "secondary" in on:
-        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, b) for b in args.bvh]
+        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT)]
     save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
     t0 = time.perf_counter()

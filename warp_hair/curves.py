@@ -1,4 +1,4 @@
-"""USD BasisCurves -> linear segments -> wp.Bvh, and ray-fibre intersection that returns h.
+"""USD BasisCurves -> linear segments -> our BVH (radix_bvh), and ray-fibre hits that return h.
 
 Each segment is a capsule: a cylinder around p0-p1 whose radius is r0..r1 interpolated at the
 ray's closest approach, closed by spheres of radius r0 and r1 at the ends. A hit
@@ -11,20 +11,22 @@ Exit rays (after a BSDF sample or for shadows) start on the axis, at `hit.axis`,
 the fibre itself, so hits on the same strand closer than its diameter are its own surface.
 """
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, fields
 
 import numpy as np
 import warp as wp
 
+from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
-
-
-NEAR_FIBRES = wp.constant(8.0)  # first closest-hit search range of exit rays, in fibre diameters
 
 
 @wp.struct
 class CurveGeometry:
-    bvh: wp.uint64
+    root: int  # the tree of warp_hair.radix_bvh over the segments, in its leaf order
+    child: wp.array[wp.vec2i]
+    lo: wp.array[wp.vec3]
+    hi: wp.array[wp.vec3]
     p0: wp.array[wp.vec3]
     p1: wp.array[wp.vec3]
     r0: wp.array[float]
@@ -105,31 +107,45 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
                        ignore_strand: int, ignore_t: float) -> CurveHit:
     """Closest fibre hit with t in [t_min, t_max) along the unit direction d (seg = -1: none).
 
-    Hits on strand `ignore_strand` closer than `ignore_t` are skipped (pass -1, 0 for camera rays)."""
+    Hits on strand `ignore_strand` closer than `ignore_t` are skipped (pass -1, 0 for camera rays).
+    Nearest child first, and a pushed child whose box starts beyond the best hit is dropped."""
     hit = CurveHit()
     hit.seg = -1
     hit.t = t_max
     best = wp.vec4(0.0)
-    # wp.Bvh visits children in a fixed order, so a ray leaving a fibre inside dense hair would
-    # test far fibres before finding its near one. Search [t_min, t_end) first, with t_end
-    # NEAR_FIBRES diameters, then 16x that, then all: a hit in a pass is the closest, and a
-    # pass visits only the boxes its segment crosses. Camera rays (ignore_t = 0) take one pass.
-    t_end = wp.where(ignore_t > 0.0, wp.min(NEAR_FIBRES * ignore_t, t_max), t_max)
-    passes = int(0)
-    while hit.seg < 0:
-        hit.t = t_end
-        q = wp.bvh_query_ray(g.bvh, o, d)
-        i = int(0)
-        while wp.bvh_query_next(q, i, hit.t):
-            r = ray_segment(o, d, g.p0[i], g.p1[i], g.r0[i], g.r1[i])
-            if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[i] != ignore_strand):
+    inv_d = safe_inverse(d)
+    stack = NodeStack()
+    entry = EntryStack()
+    sp = int(0)
+    node = g.root
+    while node != EMPTY:
+        if node < 0:
+            s = -node - 1
+            r = ray_segment(o, d, g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+            if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
                 hit.t = r[0]
-                hit.seg = i
+                hit.seg = s
                 best = r
-        if t_end >= t_max:
-            break
-        passes += 1
-        t_end = wp.where(passes == 1 and t_end * 16.0 < t_max, t_end * 16.0, t_max)
+            node = EMPTY
+        else:
+            c = g.child[node]
+            tl = ray_box_entry(g.lo[2 * node], g.hi[2 * node], o, inv_d, t_min, hit.t)
+            tr = ray_box_entry(g.lo[2 * node + 1], g.hi[2 * node + 1], o, inv_d, t_min, hit.t)
+            node = EMPTY
+            if tl < 3.0e38 and tr < 3.0e38:
+                near_left = tl <= tr
+                stack[sp] = wp.where(near_left, c[1], c[0])
+                entry[sp] = wp.max(tl, tr)
+                sp += 1
+                node = wp.where(near_left, c[0], c[1])
+            elif tl < 3.0e38:
+                node = c[0]
+            elif tr < 3.0e38:
+                node = c[1]
+        while node == EMPTY and sp > 0:
+            sp -= 1
+            if entry[sp] < hit.t:
+                node = stack[sp]
     if hit.seg < 0:
         hit.t = t_max
     else:
@@ -147,12 +163,33 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
 def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
                    ignore_strand: int, ignore_t: float) -> bool:
     """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
-    q = wp.bvh_query_ray(g.bvh, o, d)
-    i = int(0)
-    while wp.bvh_query_next(q, i, t_max):
-        r = ray_segment(o, d, g.p0[i], g.p1[i], g.r0[i], g.r1[i])
-        if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[i] != ignore_strand):
-            return True
+    inv_d = safe_inverse(d)
+    stack = NodeStack()
+    sp = int(0)
+    node = g.root
+    while node != EMPTY:
+        if node < 0:
+            s = -node - 1
+            r = ray_segment(o, d, g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+            if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
+                return True
+            node = EMPTY
+        else:
+            c = g.child[node]
+            hit_l = ray_box_entry(g.lo[2 * node], g.hi[2 * node], o, inv_d, t_min, t_max) < 3.0e38
+            hit_r = ray_box_entry(g.lo[2 * node + 1], g.hi[2 * node + 1], o, inv_d, t_min, t_max) < 3.0e38
+            node = EMPTY
+            if hit_l and hit_r:
+                stack[sp] = c[1]
+                sp += 1
+                node = c[0]
+            elif hit_l:
+                node = c[0]
+            elif hit_r:
+                node = c[1]
+        if node == EMPTY and sp > 0:
+            sp -= 1
+            node = stack[sp]
     return False
 
 
@@ -163,15 +200,6 @@ def closest_hit_kernel(g: CurveGeometry, origins: wp.array[wp.vec3], dirs: wp.ar
     hit = curves_closest_hit(g, origins[i], dirs[i], 0.0, 1.0e30, -1, 0.0)
     out[i] = wp.vec4(hit.t, hit.h, float(hit.seg), float(hit.strand))
     tangents[i] = hit.tangent
-
-
-@wp.kernel
-def bounds_kernel(p0: wp.array[wp.vec3], p1: wp.array[wp.vec3], r0: wp.array[float], r1: wp.array[float],
-                  lo: wp.array[wp.vec3], hi: wp.array[wp.vec3]):
-    i = wp.tid()
-    r = wp.vec3(wp.max(r0[i], r1[i]))
-    lo[i] = wp.min(p0[i], p1[i]) - r
-    hi[i] = wp.max(p0[i], p1[i]) + r
 
 
 @dataclass
@@ -215,23 +243,28 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
 
 
 class CurveBVH:
-    """Device-side fibre segments and their wp.Bvh; `geometry` is what kernels take."""
+    """Device-side fibre segments and their tree (warp_hair.radix_bvh); `geometry` is what
+    kernels take. `segments` are held in the tree's leaf order, which is how hits index them."""
 
-    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None, constructor: str = "sah",
-                 leaf_size: int = 1):
+    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None):
         if split_aspect is not None:
             seg = split_long_segments(seg, split_aspect)
+        r = np.maximum(seg.r0, seg.r1)[:, None]
+        t0 = time.perf_counter()
+        tree = build_radix_tree(np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r)
+        self.build_seconds = time.perf_counter() - t0
+        self.depth = tree.depth
+        seg = Segments(*(np.ascontiguousarray(getattr(seg, f.name)[tree.order]) for f in fields(Segments)))
         self.segments = seg
+        self.root = tree.root
         self.device = wp.get_device(device)
-        arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)
-        self.p0, self.p1 = arr(seg.p0, wp.vec3), arr(seg.p1, wp.vec3)
-        self.r0, self.r1 = arr(seg.r0, float), arr(seg.r1, float)
-        self.prim, self.strand = arr(seg.prim, int), arr(seg.strand, int)
-        n = len(seg.p0)
-        self.lowers = wp.empty(n, dtype=wp.vec3, device=self.device)
-        self.uppers = wp.empty(n, dtype=wp.vec3, device=self.device)
-        wp.launch(bounds_kernel, n, [self.p0, self.p1, self.r0, self.r1, self.lowers, self.uppers], device=self.device)
-        self.bvh = wp.Bvh(self.lowers, self.uppers, constructor=constructor, leaf_size=leaf_size)
+        arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
+        pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
+        self.child = arr(pad(tree.child), wp.vec2i)
+        self.lo, self.hi = arr(pad(tree.lo), wp.vec3), arr(pad(tree.hi), wp.vec3)
+        self.p0, self.p1 = arr(pad(seg.p0), wp.vec3), arr(pad(seg.p1), wp.vec3)
+        self.r0, self.r1 = arr(pad(seg.r0), float), arr(pad(seg.r1), float)
+        self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
 
     @classmethod
     def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=None):
@@ -240,7 +273,7 @@ class CurveBVH:
     @property
     def geometry(self) -> CurveGeometry:
         g = CurveGeometry()
-        g.bvh = self.bvh.id
+        g.root, g.child, g.lo, g.hi = self.root, self.child, self.lo, self.hi
         g.p0, g.p1, g.r0, g.r1, g.prim, g.strand = self.p0, self.p1, self.r0, self.r1, self.prim, self.strand
         return g
 
