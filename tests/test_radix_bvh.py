@@ -1,0 +1,51 @@
+"""warp_hair.radix_bvh: the tree holds every item once, each stored child box contains its
+subtree, no path is deeper than MAX_DEPTH (also for coincident boxes), and 0 or 1 items work."""
+
+import numpy as np
+import pytest
+
+from warp_hair.radix_bvh import EMPTY, MAX_DEPTH, build_radix_tree
+
+
+def walk(tree):
+    """(leaf items in visit order, depth of each leaf, every (box, item) containment pair)."""
+    items, depths, pairs = [], [], []
+    stack = [(tree.root, 0, [])]
+    while stack:
+        node, d, boxes = stack.pop()
+        if node < 0:
+            items.append(tree.order[-node - 1])
+            depths.append(d)
+            pairs += [(b, tree.order[-node - 1]) for b in boxes]
+            continue
+        for side in (0, 1):
+            stack.append((tree.child[node, side], d + 1, boxes + [2 * node + side]))
+    return np.array(items), np.array(depths), pairs
+
+
+@pytest.mark.parametrize("kind", ["random", "coincident", "line"])
+def test01_every_item_once_boxes_contain_subtrees_depth_bounded(kind):
+    rng = np.random.default_rng(1)
+    n = 3000
+    if kind == "random":
+        lo = rng.uniform(-5, 5, (n, 3))
+    elif kind == "coincident":
+        lo = np.zeros((n, 3)) + 0.25  # one Morton code: median splits only
+    else:
+        lo = np.outer(np.linspace(0, 1, n) ** 8, [1.0, 2.0, 3.0])  # clustered codes
+    hi = lo + (0.05 if kind == "coincident" else rng.uniform(0, 0.1, (n, 3)))
+    tree = build_radix_tree(lo, hi)
+    items, depths, pairs = walk(tree)
+    assert np.array_equal(np.sort(items), np.arange(n))
+    assert depths.max() <= MAX_DEPTH and tree.depth == depths.max()
+    b, it = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+    assert np.all(tree.lo[b] <= lo[it].astype(np.float32)) and np.all(tree.hi[b] >= hi[it].astype(np.float32))
+    if kind == "coincident":
+        assert depths.max() <= int(np.ceil(np.log2(n))) + 1
+
+
+def test02_empty_and_single_item():
+    empty = build_radix_tree(np.zeros((0, 3)), np.zeros((0, 3)))
+    assert empty.root == int(EMPTY) and len(empty.child) == 0
+    one = build_radix_tree(np.zeros((1, 3)), np.ones((1, 3)))
+    assert one.root == -1 and list(one.order) == [0]
