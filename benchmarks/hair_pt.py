@@ -146,7 +146,8 @@ def frame(dscene, hair, camera, w, h, spp, reps, **kw):
     hist = np.asarray(st["path_length_histogram"])
     cdf = np.cumsum(hist) / hist.sum()
     hair = st["_hair_coverage"] > 0.5  # E's share where the camera sees hair, not the dome
-    return {"spp": spp, "resolution": [w, h], "seconds": med, "times": times, "rays": st["rays"],
+    return {"spp": spp, "resolution": [w, h], "seconds": med, "samples_per_launch": kw.get("samples_per_launch"),
+            "times": times, "rays": st["rays"],
             "rays_per_second": st["rays"] / med, "samples_per_second": w * h * spp / med,
             "mean_path_length": st["mean_path_length"], "p99_path_length": int(np.searchsorted(cdf, 0.99)),
             "max_path_length": int(np.nonzero(hist)[0].max()), "rr_kills": st["rr_kills"],
@@ -171,6 +172,8 @@ def main():
     ap.add_argument("--melanin", type=float, nargs=2, metavar=("EU", "PHEO"), default=None,
                     help="override the hair's melanin concentrations (default: hair_small's 0.3 0.2)")
     ap.add_argument("--sections", nargs="+", default=SECTIONS, choices=SECTIONS)
+    ap.add_argument("--samples-per-launch", type=int, default=pathtrace.SAMPLES_PER_LAUNCH,
+                    help="paths per pixel per launch of the frame (1: no path regeneration across samples)")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
@@ -190,7 +193,8 @@ def main():
     rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, curve_bvh_seconds=time.perf_counter() - t0)
     pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1)  # compile + warm-up
     if "frame" in on:
-        rec["frame"] = f = frame(dscene, hair, scene.camera, w, h, args.spp, args.reps)
+        rec["frame"] = f = frame(dscene, hair, scene.camera, w, h, args.spp, args.reps,
+                                 samples_per_launch=args.samples_per_launch)
         print(f"frame {w}x{h} {args.spp} spp: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
               f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']})", flush=True)
         save(name, rec)

@@ -4,7 +4,7 @@ Depth: hair needs deep paths, so `hair-pt` traces max(opts.max_depth, 100) verti
 always passes --max-depth (default 8, tuned for the mesh PT), so only a larger value there
 raises it. `opts.extra["hair_max_depth"]` sets the depth exactly (any value >= 1, e.g. for
 shallow tests). Other `opts.extra` keys: "rr_start" (default 8), "split_aspect" (segment
-splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default 1).
+splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default pathtrace.SAMPLES_PER_LAUNCH).
 
 hair-neural and hair-nrc (torch, imported only when they run) take opts.beta and these
 `opts.extra` keys: "batch" (training records per step, default 16384), "train_fraction"
@@ -61,7 +61,7 @@ def render_hair_pt_method(scene, dscene, opts: RenderOptions):
     img, stats = pathtrace.render_hair_pt(
         dscene, hair, scene.camera, w, h, spp=opts.spp, seed=opts.seed, max_depth=hair_depth(opts),
         beta=opts.beta, rr_start=int(opts.extra.get("rr_start", pathtrace.RR_START)),
-        samples_per_launch=int(opts.extra.get("samples_per_launch", 1)), progress=opts.progress,
+        samples_per_launch=int(opts.extra.get("samples_per_launch", pathtrace.SAMPLES_PER_LAUNCH)), progress=opts.progress,
     )
     stages["path_trace"] = stats["seconds"]
     stats.update(stages=stages, skipped=skipped, segments=hair.segments, strands=hair.strands)

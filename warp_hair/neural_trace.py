@@ -21,7 +21,7 @@ import warp as wp
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 from usd_scenes.device import SceneData
 from .hair_device import DeviceHair, HairData
-from .pathtrace import HIT_HAIR, HIT_MISS, PathParams, PathResult, trace_path
+from .path_vertex import HIT_HAIR, HIT_MISS, PathParams, PathResult, trace_path
 
 MODE_NEURAL = wp.constant(0)  # residual = E, mask = primary hit is a fibre
 MODE_NRC = wp.constant(1)  # residual = E / thr1 (radiance leaving the vertex), mask = a vertex was reached
