@@ -91,6 +91,16 @@ def test06_deterministic_with_a_seed(small):
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
+def test06b_path_regeneration_changes_no_sample(small):
+    """Several samples per launch (a lane starts its next path when one ends) give exactly the
+    image, E and path-length histogram of one sample per launch."""
+    a, sa = _render(small, spp=6, samples_per_launch=1)
+    b, sb = _render(small, spp=6, samples_per_launch=4)  # launches of 4 and 2 samples
+    assert np.array_equal(a, b) and np.array_equal(sa["_E"], sb["_E"])
+    assert sa["path_length_histogram"] == sb["path_length_histogram"] and sa["rays"] == sb["rays"]
+    assert max(i for i, c in enumerate(sa["path_length_histogram"]) if c) >= 3  # paths of unequal length
+
+
 def test07_no_nan_at_roughness_clamps_on_curly_hair():
     s = _scene("hair_curly", width_scale=3.0)
     for m in s.materials:
