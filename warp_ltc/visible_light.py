@@ -49,7 +49,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     while wp.bvh_query_next(query, part):
         if part < occ.num_parts:
             if not hull_culls(occ, part, x, f, h, light.n):
-                return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res)
+                return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res, res.culled)
             res.tested += 1
             res.culled += 1
     return res
@@ -57,9 +57,11 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
 
 @wp.func
 def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon, spec: bool,
-                           f: GnomonicFrame, h: LightHull, unshadowed: ShadowedIntegral) -> ShadowedIntegral:
+                           f: GnomonicFrame, h: LightHull, unshadowed: ShadowedIntegral,
+                           known_culled: int) -> ShadowedIntegral:
     """Steps 2-5 while at most one occluder overlaps the light; hands over to visible_integrals
-    at the second. Same checks, flags and counters as visible_integrals, in the same order."""
+    at the second. Same checks, flags and counters as visible_integrals, in the same order; the
+    query repeats step 1's, whose first `known_culled` parts are not tested again."""
     res = unshadowed
     res.tested = 0
     res.culled = 0
@@ -77,7 +79,7 @@ def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.
         if part >= occ.num_parts:
             continue
         res.tested += 1
-        if hull_culls(occ, part, x, f, h, light.n):
+        if res.tested <= known_culled or hull_culls(occ, part, x, f, h, light.n):
             res.culled += 1
             continue
         v0 = part_loop_first(occ, part, x)
