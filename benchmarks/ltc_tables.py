@@ -8,6 +8,8 @@ Metrics (float64 ground truth; the LTC side goes through warp_ltc.tables' Warp l
             E_ltc = magnitude * |form factor of Minv P clipped to z > 0| (Heitz 2016).
             Polygons receiving < 0.1% of the lobe's energy are left out (relative error is
             meaningless there). "shape" variants divide both sides by the exact magnitude.
+            The polygons (warp_ltc.fit.polygons.random_configs, seeds 3 iso / 4 aniso) are held
+            out: stage 2 of the aniso fit trains on the same distribution with other seeds.
 Usage: python benchmarks/ltc_tables.py [--polygons 10000] [--out benchmarks/plots]
 """
 
@@ -23,6 +25,7 @@ from scipy.stats import qmc
 from warp_ltc import tables
 from warp_ltc.fit import grid
 from warp_ltc.fit import groundtruth as gt
+from warp_ltc.fit.polygons import random_configs  # shared with the fit, which draws other seeds
 
 REF = Path(__file__).resolve().parents[2] / "shared" / "reference"
 MIN_SHARE = 1e-3
@@ -95,36 +98,6 @@ def kt_minv(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
 
 
 # ---- polygons and ground truth -------------------------------------------------------------
-def random_configs(n: int, rng, aniso: bool):
-    """Views, alphas and convex polygons (n, 4, 3) at unit distance; triangles repeat a vertex."""
-    t = rng.random(n)
-    wo = grid.view_dir(grid.cos_from_t(t), rng.random(n) * 2 * np.pi)
-    if aniso:
-        ax, ay = grid.aniso_alphas(rng.random(n), rng.random(n))
-        swap = rng.random(n) < 0.5
-        ax, ay = np.where(swap, ay, ax), np.where(swap, ax, ay)
-    else:
-        ax = ay = np.maximum(rng.random(n) ** 2, grid.ALPHA_MIN)
-    c = rng.normal(size=(n, 3))
-    c /= np.linalg.norm(c, axis=1, keepdims=True)
-    c[:, 2] = np.abs(c[:, 2]) * np.where(rng.random(n) < 0.2, -0.3, 1.0)  # some below
-    c /= np.linalg.norm(c, axis=1, keepdims=True)
-    nrm = -c + 0.6 * rng.normal(size=(n, 3))  # facing the point, tilted
-    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
-    e1 = np.cross(nrm, rng.normal(size=(n, 3)))
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(nrm, e1)
-    size = np.exp(rng.uniform(np.log(0.03), np.log(3.0), (n, 1)))
-    a = rng.uniform(0.3, 1.0, (n, 2)) * size
-    quad = np.stack([-a[:, 0], a[:, 1] * rng.uniform(-0.5, 0.5, n)], -1)
-    corners = np.stack([[-1, -1], [1, -1], [1, 1], [-1, 1]], 0)[None] * a[:, None]
-    corners[:, :, 0] += corners[:, :, 1] * quad[:, 1:2] / a[:, 1:2]  # shear: parallelograms
-    tri = rng.random(n) < 0.5
-    corners[tri, 3] = corners[tri, 2]
-    poly = c[:, None] + corners[..., :1] * e1[:, None] + corners[..., 1:] * e2[:, None]
-    return wo, ax, ay, poly
-
-
 def clip_z(poly: np.ndarray) -> np.ndarray:
     """Sutherland-Hodgman clip of one polygon (m, 3) to z >= 0; may return fewer than 3."""
     out = []

@@ -192,11 +192,15 @@ def test_10_aniso_refit_matches_shipped(aniso):
 @needs_aniso
 def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     # Stage 2 (the joint refit through the quadrilinear lookup) rerun from the shipped stage-1
-    # nodes on one interior 4D cell: its 16 nodes and 160 random points inside it. The full
+    # nodes on one interior 4D cell: its 16 nodes and 640 random points inside it. The full
     # stage 2 is not bitwise reproducible on CPU torch (its objective agrees to 4e-4, but flat
     # directions drift), so lobes are compared, not matrices: inside the cell the refit's LTC
-    # is nearer the shipped one than stage 1 was, and its distance to it is a small fraction
-    # of the table's own error against GGX, which the refit does not make worse.
+    # is nearer the shipped one than stage 1 was, and its distance to it is a fraction of the
+    # table's own error against GGX, which the refit does not make worse. Since v1.4 (polygon
+    # irradiance objective, its 64 polygons per point drawn afresh for these points, while the
+    # shipped nodes also answer to the 15 neighbouring cells) a one-cell refit lands less close
+    # than v1.3's did (median 0.043 vs 0.017, stage 1 0.072): the bounds were relaxed from
+    # 0.6x / 0.2x / 0.5x to 0.75x / 0.35x / 1.5x, and points and iterations doubled.
     import torch
 
     from warp_ltc.fit.anisotropic import canonical_forward, interpolate, refine_table, table_coords, table_symmetries
@@ -205,13 +209,13 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     s1 = canonical_forward(f["stage1_minv"].astype(np.float64))
     lo = np.array([3, 3, 2, 2]) / 7.0
     corners = np.array(np.meshgrid(*[[0, 1]] * 4, indexing="ij")).reshape(4, -1).T / 7.0 + lo
-    inside = lo + np.random.default_rng(5).random((160, 4)) / 7.0
+    inside = lo + np.random.default_rng(5).random((640, 4)) / 7.0
 
     def points(u):
         ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
         return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
 
-    refit, _, _ = refine_table(s1, iters=200, progress=False, points=points(np.concatenate([corners, inside])))
+    refit, _, _ = refine_table(s1, iters=400, progress=False, points=points(np.concatenate([corners, inside])))
 
     def minv_at(tab, wo, ax, ay):
         u = torch.from_numpy(table_coords(wo, ax, ay)).float()
@@ -224,6 +228,46 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     e_shipped, e_refit = gt.lobe_l1(m_shipped, *q), gt.lobe_l1(m_refit, *q)
     print(f"L1 to shipped: refit median {np.median(d_refit):.4f} max {d_refit.max():.4f}, stage 1 median "
           f"{np.median(d_stage1):.4f}; L1 to GGX: shipped {np.median(e_shipped):.4f}, refit {np.median(e_refit):.4f}")
-    assert np.median(d_refit) < 0.6 * np.median(d_stage1)
-    assert np.median(d_refit) < 0.2 * np.median(e_shipped) and d_refit.max() < 0.5 * np.median(e_shipped)
+    assert np.median(d_refit) < 0.75 * np.median(d_stage1)
+    assert np.median(d_refit) < 0.35 * np.median(e_shipped) and d_refit.max() < 1.5 * np.median(e_shipped)
     assert np.median(e_refit) < 1.05 * np.median(e_shipped)
+
+
+def test_12_torch_ltc_polygon_matches_float64():
+    # The differentiable LTC polygon integral of stage 2 (fit/polygon_torch.py, fixed-shape
+    # Sutherland-Hodgman with repeated-vertex padding) against the benchmark's per-polygon
+    # numpy clip + edge sum, in float64, on the fit's random triangles and quads under random
+    # matrices: about a third cross the LTC's horizon, a sixth lie wholly below it.
+    import torch
+
+    from benchmarks.ltc_tables import ltc_energy
+    from warp_ltc.fit.polygon_torch import ltc_polygon
+    from warp_ltc.fit.polygons import random_polygons
+
+    rng = np.random.default_rng(12)
+    poly = random_polygons(1000, rng)
+    minv = np.eye(3) + 0.5 * rng.normal(size=(1000, 3, 3))
+    minv[np.linalg.det(minv) < 0, 0] *= -1
+    z = np.einsum("bij,bmj->bmi", minv, poly)[..., 2]
+    crossing, below = (z.min(1) < 0) & (z.max(1) > 0), z.max(1) < 0
+    assert crossing.sum() > 200 and below.sum() > 50
+    m = torch.from_numpy(minv).requires_grad_(True)
+    e = ltc_polygon(m, torch.from_numpy(poly))
+    e.sum().backward()
+    np.testing.assert_allclose(e.detach().numpy(), ltc_energy(minv, poly), rtol=1e-12, atol=1e-14)
+    assert np.isfinite(m.grad.numpy()).all()  # also through padding and empty polygons
+
+
+def test_13_vectorised_polygon_integral_matches_benchmark():
+    # fit/polygons.lobe_integral (the stage-2 training targets) against the benchmark's
+    # per-polygon MIS reference, independent samples: they agree within the estimators' noise.
+    from benchmarks.ltc_tables import reference
+    from warp_ltc.fit.polygons import lobe_integral, random_configs
+
+    wo, ax, ay, poly = random_configs(200, np.random.default_rng(13), True)
+    ref = reference(wo, ax, ay, poly, seed=0)
+    ours = lobe_integral(wo, ax, ay, poly, n_log2=11, seed=5)
+    keep = ref > 1e-3 * gt.magnitude(wo, ax, ay, n=4096)[0]
+    np.testing.assert_array_equal(ours == 0, ref == 0)
+    rel = np.abs(ours - ref)[keep] / ref[keep]
+    assert np.median(rel) < 0.01 and np.percentile(rel, 90) < 0.05

@@ -19,16 +19,26 @@ alone takes the random-point median lobe L1 from 0.32 (blending aligned Minv in 
 frame) to 0.24: the peak direction (M's third column) blends linearly, the widths blend in
 alpha rather than 1/alpha, and for isotropic lobes the view-frame M does not depend on phi at
 all. Then all node values are optimised jointly, M_view = M0 (I + Delta) per node, by Adam on
-the mean triangular discrimination at the nodes and at random points (uniform in the table's
-coordinates) evaluated through that lookup, with the symmetries built into the
-parameterisation (`table_symmetries`): phi_v = 0 and pi/2 nodes mirror-symmetric about the
-view plane, lambda = 1 nodes the same for every phi_v (isotropy in the view frame), theta_v = 0
-nodes diagonal and phi-independent. This trades a little accuracy at the nodes for much less
-between them. The lambda = 1 slice itself is held at its stage-1 values (since v1.2): refitted
-with the rest, its grazing nodes drifted from the isotropic lobe (L1 0.12 against the iso table
-at alpha 0.18), while holding it costs 2-3 % in off-grid L1 and p99 irradiance error. So are the
-thin-lobe nodes (lambda < 2/7, since v1.3), and points with alpha_y / alpha_x < THIN_RATIO are
-left out of the objective: the discrimination estimated from 256 samples misjudges such lobes.
+an objective evaluated *through that lookup* at the nodes and at random points (uniform in the
+table's coordinates), with the symmetries built into the parameterisation (`table_symmetries`):
+phi_v = 0 and pi/2 nodes mirror-symmetric about the view plane, lambda = 1 nodes the same for
+every phi_v (isotropy in the view frame), theta_v = 0 nodes diagonal and phi-independent.
+The objective (v1.4) is mainly what users see, the polygon irradiance error: 64 random
+triangles/quads per point, drawn like the benchmark's lights but with other seeds (polygons.py;
+the benchmark's stay held out), their float64 lobe integrals precomputed once, and the exact
+LTC integral over them written differentiably (polygon_torch.py); per polygon the error is
+sqrt|log(E_ltc / E)| + max(log(E_ltc / E), 0) (`IRRADIANCE_LOSS`): the square root weighs the
+typical polygon (the median) more than |log| does, and the linear term the LTC's overestimates
+at the lobe's tails (the p99). Up to v1.3 the objective was the mean triangular
+discrimination alone; it stays in with weight 0.3 (`LOBE_WEIGHT`) as a regulariser of the
+lobe between the polygons. Fewer polygons overfit: with 4 per point (27 000 kept for 37 000
+free values) the training error fell 40 % and the benchmark's median error not at all.
+The lambda = 1 slice itself is held at its stage-1 values (since v1.2): refitted with the
+rest, its grazing nodes drifted from the isotropic lobe (L1 0.12 against the iso table at
+alpha 0.18), while holding it costs 2-3 % in off-grid L1 and p99 irradiance error. Points with
+alpha_y / alpha_x < THIN_RATIO are left out of the lobe term (the discrimination estimated
+from 256 samples misjudges such lobes); v1.3 also held the thin-lobe nodes (lambda < 2/7) at
+stage 1, which the polygon term made unnecessary (v1.4 frees them: THIN_NODES = 0).
 Magnitude and Fresnel are 4D tables as in isotropic.py.
 """
 
@@ -40,13 +50,23 @@ from tqdm import tqdm
 
 from . import grid
 from .ltc_torch import align, cosine_samples, ltc_density, moment_init, triangular_discrimination
+from .polygon_torch import irradiance_error, ltc_polygon
+from .polygons import polygon_targets
 from .targets import accepted_lobe, magnitude_fresnel, stratified_lobe
 
 
 POLISH_SW_TOLERANCE = 1.5  # a polish may raise the SW distance by at most this factor (stage1_cells)
 POLISH_GUARD_RATIO = 0.25  # ... where alpha_y / alpha_x is below this
 THIN_RATIO = 0.05  # stage 2 leaves out points with alpha_y / alpha_x below this ...
-THIN_NODES = 2  # ... and holds the lambda nodes j < 2 (alpha_y / alpha_x <= 1/49) at stage 1
+THIN_NODES = 0  # ... and holds the lambda nodes j < THIN_NODES at stage 1 (v1.3: 2; v1.4: none)
+HOLD_ISOTROPIC = True  # stage 2 holds the lambda = 1 nodes at stage 1
+LOBE_WEIGHT = 0.3  # stage 2: weight of the triangular-discrimination lobe term ...
+IRRADIANCE_WEIGHT = 1.0  # ... and of the polygon-irradiance term (0: none, as up to v1.3)
+IRRADIANCE_LOSS = "sqrt_over"  # polygon_torch.irradiance_error kind
+POLYGONS_PER_POINT = 64  # training lights drawn per stage-2 point (about 1/3 are kept) ...
+POLYGON_SAMPLES_LOG2 = 8  # ... each integrated with 2 x 2^this MIS samples
+REFINE_LR = 1e-2
+POLYGON_SEED_OFFSET = 1000  # their seed: stage 2's + this, far from the benchmark's 3 and 4
 
 
 def sliced_wasserstein(x: torch.Tensor, y: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
@@ -205,8 +225,7 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
         loss[fit] = t
         minv = impose_symmetries(minv)
         settings.update(triangular_median=float(np.median(t)), polished_fraction=float(polished.mean()),
-                        polish_sw_tolerance=POLISH_SW_TOLERANCE, polish_guard_ratio=POLISH_GUARD_RATIO,
-                        stage2_thin_ratio=THIN_RATIO, stage2_thin_nodes=THIN_NODES)
+                        polish_sw_tolerance=POLISH_SW_TOLERANCE, polish_guard_ratio=POLISH_GUARD_RATIO)
     else:
         minv, loss = stage1
         settings["stage1"] = "taken from an earlier fit's stage1_minv (same stage-1 code)"
@@ -214,8 +233,13 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
                                        iters=refine_iters, seed=seed + 10, device=device,
                                        progress=progress)
     settings.update(stage2="joint refit through the quadrilinear lookup", refine_iters=refine_iters,
-                    refine_points=refine_points + n ** 4, refine_samples=16 * 16, refine_lr=5e-3,
-                    refine_objective_mean_before=before, refine_objective_mean_after=after)
+                    refine_points=refine_points + n ** 4, refine_samples=16 * 16, refine_lr=REFINE_LR,
+                    refine_lobe_weight=LOBE_WEIGHT, refine_irradiance_weight=IRRADIANCE_WEIGHT,
+                    refine_irradiance_loss=IRRADIANCE_LOSS, refine_polygons_per_point=POLYGONS_PER_POINT,
+                    refine_polygon_samples=2 << POLYGON_SAMPLES_LOG2,
+                    refine_polygon_seed=seed + 10 + POLYGON_SEED_OFFSET,
+                    stage2_thin_ratio=THIN_RATIO, stage2_thin_nodes=THIN_NODES,
+                    refine_objective_before=before, refine_objective_after=after)
     mag, fres = magnitude_fresnel(wo, ax, ay, mag_side, seed + 1, device)
     settings["magnitude_samples"] = mag_side * mag_side
     return {"m": view.astype(np.float32), "stage1_minv": minv.astype(np.float32),
@@ -314,11 +338,22 @@ def refinement_points(n_random: int, seed: int, n: int = grid.ANISO_N):
     return grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2), ax, ay
 
 
+def _polygon_term(wo, ax, ay, seed: int, device: str, polygons=None):
+    """The training lights of the irradiance term, as float32 torch tensors (polygons.py)."""
+    idx, poly, share = polygons if polygons is not None else polygon_targets(
+        wo, ax, ay, POLYGONS_PER_POINT, seed + POLYGON_SEED_OFFSET, POLYGON_SAMPLES_LOG2, device=device)
+    return (torch.from_numpy(idx).long().to(device), torch.from_numpy(poly).float().to(device),
+            torch.from_numpy(share).float().to(device))
+
+
 def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters: int = 400,
-                 lr: float = 5e-3, seed: int = 11, device: str = "cpu", progress: bool = True,
-                 points=None):
-    """Stage 2 (module doc). Returns (view-frame M table, objective mean before, after).
-    `points` = (wo, ax, ay) replaces refinement_points (tests refit a neighbourhood)."""
+                 lr: float = REFINE_LR, seed: int = 11, device: str = "cpu", progress: bool = True,
+                 points=None, polygons=None, irradiance_weight: float = IRRADIANCE_WEIGHT,
+                 lobe_weight: float = LOBE_WEIGHT):
+    """Stage 2 (module doc). Returns (view-frame M table, objective before, after), objectives
+    as dicts of the lobe and irradiance terms. `points` = (wo, ax, ay) replaces
+    refinement_points (tests refit a neighbourhood); `polygons` = polygon_targets' output for
+    those points replaces drawing them."""
     wo, ax, ay = points if points is not None else refinement_points(n_random, seed, view0.shape[0])
     u = torch.from_numpy(table_coords(wo, ax, ay)).float().to(device)
     phi = torch.from_numpy(np.arctan2(wo[:, 1], wo[:, 0])).float().to(device)
@@ -326,10 +361,13 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     dirs, weight = t["dirs"], t["weight"]
     p = t["value"] / weight.mean(1, keepdim=True).clamp(min=1e-30)
     ok = torch.isfinite(p).all(1) & (weight.sum(1) > 0)
-    # Very thin lobes are left out of the objective: 256 stratified samples misjudge them (as
+    # Very thin lobes are left out of the lobe term: 256 stratified samples misjudge them (as
     # the stage-1 polish's 1024 do), and refitted, their LTC left the lobe (polygon irradiance
     # median error 3 % -> 19 % where alpha_y / alpha_x < 0.03 and the polygon has >= 10 % of it).
     ok &= torch.from_numpy(ay / ax >= THIN_RATIO).to(device)
+    idx, poly, share = (None,) * 3
+    if irradiance_weight > 0:
+        idx, poly, share = _polygon_term(wo, ax, ay, seed, device, polygons)
     m0 = torch.from_numpy(view0).float().to(device)
     delta = torch.zeros_like(m0, requires_grad=True)
     eye = torch.eye(3, device=device)
@@ -337,21 +375,28 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     # drifted from the isotropic lobe at grazing views (L1 0.12 against the iso table at
     # alpha 0.18), and its neighbours interpolate towards it, so it anchors them to GGX.
     free = torch.ones(view0.shape[:4] + (1, 1), device=device)
-    free[:, -1] = 0.0
-    free[:, :THIN_NODES] = 0.0  # and the thin-lobe nodes keep theirs (see `ok` above)
+    free[:, -1] = 0.0 if HOLD_ISOTROPIC else 1.0
+    free[:, :THIN_NODES] = 0.0  # v1.3 held the thin-lobe nodes too (see `ok`); v1.4 none
 
     def objective():
         m = interpolate(table_symmetries(m0 @ (eye + delta * free)), u, phi)
-        loss = triangular_discrimination(ltc_density(torch.linalg.inv(m), dirs), weight, p)
-        return torch.where(torch.linalg.det(m) > 0, loss, torch.full_like(loss, 2.0))[ok]
+        minv = torch.linalg.inv(m)
+        lobe = triangular_discrimination(ltc_density(minv, dirs), weight, p)
+        out = {"lobe": torch.where(torch.linalg.det(m) > 0, lobe, torch.full_like(lobe, 2.0))[ok].mean()}
+        if idx is not None:
+            out["irradiance"] = irradiance_error(ltc_polygon(minv[idx], poly), share, IRRADIANCE_LOSS).mean()
+        return out
+
+    def total(terms):
+        return lobe_weight * terms["lobe"] + irradiance_weight * terms.get("irradiance", 0.0)
 
     opt = torch.optim.Adam([delta], lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iters)
     with torch.no_grad():
-        before = objective().mean().item()
+        before = {k: v.item() for k, v in objective().items()}
     for _ in tqdm(range(iters), desc="aniso table refit", disable=not progress, mininterval=2.0):
         opt.zero_grad()
-        objective().mean().backward()
+        total(objective()).backward()
         opt.step()
         sched.step()
     with torch.no_grad():
@@ -362,5 +407,5 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
         out[bad] = m0[bad]
         delta[bad] = 0.0
         out = table_symmetries(out)
-        after = objective().mean().item()
+        after = {k: v.item() for k, v in objective().items()}
     return out.double().cpu().numpy(), before, after
