@@ -304,6 +304,52 @@ def piece_radius(p: Piece) -> float:
     return r
 
 
+PART_NONE = wp.constant(0)  # the part does not cover any of the light (or is flagged)
+PART_INSIDE = wp.constant(1)  # the point lies inside the part: no light is visible
+PART_OVERLAPS = wp.constant(2)  # its cone covers part of the light: cone.clip.piece
+
+
+@wp.struct
+class PartCone:
+    kind: int
+    flags: int  # FLAG_* bits this part sets
+    v0: int  # first vertex of its silhouette loop
+    clip: SilhouetteClip
+
+
+@wp.func
+def part_cone(occ: OccluderData, part: int, x: wp.vec3, f: GnomonicFrame, h: LightHull, lp: Piece, eps: float,
+              area_eps: float, lines_before: int, room: bool) -> PartCone:
+    """Steps 2-3 for a part that passed the hull test: its silhouette cone clipped to the light
+    lp. `lines_before` half-planes are stored already; room: whether another occluder fits."""
+    r = PartCone()
+    r.v0 = part_loop_first(occ, part, x)
+    if r.v0 < 0:
+        if inside_part(occ, part, x):
+            r.kind = PART_INSIDE
+        return r
+    if f.cos_min <= COS_MIN:
+        r.flags = FLAG_AXIS
+        return r
+    if not room:
+        r.flags = FLAG_OCCLUDERS
+        return r
+    w = silhouette_clip(occ, part, r.v0, x, f, lp, eps)
+    if w.status == LOOP_OK and lines_before + w.lines > MAX_LINES:
+        w.status = LOOP_OVERFLOW
+    if w.status != LOOP_OK:
+        r.flags = wp.where(w.status == LOOP_OVERFLOW, FLAG_OCCLUDERS, FLAG_LOOP)
+        return r
+    if w.never or w.piece.n < 3 or piece_area(w.piece) <= area_eps:
+        return r
+    if straddles(occ, part, x, h.ell, h.far):
+        r.flags = FLAG_STRADDLE
+        return r
+    r.kind = PART_OVERLAPS
+    r.clip = w
+    return r
+
+
 @wp.func
 def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon, spec: bool,
                       f: GnomonicFrame, h: LightHull, unshadowed: ShadowedIntegral) -> ShadowedIntegral:
@@ -336,34 +382,17 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
             res.culled += 1
             continue
 
-        # Step 2: the silhouette cone, walked edge by edge (any length: nothing stores the loop).
-        v0 = part_loop_first(occ, part, x)
-        if v0 < 0:
-            if inside_part(occ, part, x):
-                res.e = wp.vec2(0.0)
-                res.flags = 0
-                return res
+        # Steps 2-3: the silhouette cone (walked edge by edge: any length) and O_k n L.
+        c = part_cone(occ, part, x, f, h, lp, eps, area_eps, n_lines, n_occ < MAX_OVERLAP)
+        if c.kind == PART_INSIDE:
+            res.e = wp.vec2(0.0)
+            res.flags = 0
+            return res
+        res.flags = res.flags | c.flags
+        if c.kind != PART_OVERLAPS:
             continue
-        if f.cos_min <= COS_MIN:
-            res.flags = res.flags | FLAG_AXIS
-            continue
-        if n_occ == MAX_OVERLAP:
-            res.flags = res.flags | FLAG_OCCLUDERS
-            continue
-
-        # Step 3: its half-planes on the projection plane, one per silhouette edge; O_k n L.
-        w = silhouette_clip(occ, part, v0, x, f, lp, eps)
-        if w.status == LOOP_OK and n_lines + w.lines > MAX_LINES:
-            w.status = LOOP_OVERFLOW
-        if w.status != LOOP_OK:
-            res.flags = res.flags | wp.where(w.status == LOOP_OVERFLOW, FLAG_OCCLUDERS, FLAG_LOOP)
-            continue
-        p0 = w.piece
-        if w.never or p0.n < 3 or piece_area(p0) <= area_eps:
-            continue
-        if straddles(occ, part, x, h.ell, h.far):
-            res.flags = res.flags | FLAG_STRADDLE
-            continue
+        p0 = c.clip.piece
+        v0 = c.v0
         first = n_lines  # store the half-planes (the walk again: only overlapping parts get here)
         v = v0
         a = occ.edges.points[v0] - x

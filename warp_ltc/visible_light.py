@@ -12,13 +12,12 @@ entry point of warp_ltc.visibility's steps, dispatched by how many occluders ove
 
 import warp as wp
 
-from .clip2d import Piece, piece_area
-from .occluders import LOOP_OK, LOOP_OVERFLOW, OccluderData, inside_part, part_loop_first
+from .clip2d import Piece
+from .occluders import OccluderData
 from .polygon import Polygon, ltc_evaluate
 from .visibility import (
-    AREA_EPS, COS_MIN, EPS_SNAP, FLAG_AXIS, FLAG_LOOP, FLAG_OCCLUDERS, FLAG_PIECES, FLAG_STRADDLE,
-    GnomonicFrame, LightHull, ShadowedIntegral, gnomonic_frame, hull_culls, light_hull, light_piece,
-    piece_pair, piece_radius, silhouette_clip, straddles, visible_integrals,
+    AREA_EPS, EPS_SNAP, FLAG_PIECES, PART_INSIDE, PART_OVERLAPS, GnomonicFrame, LightHull, ShadowedIntegral,
+    gnomonic_frame, hull_culls, light_hull, light_piece, part_cone, piece_pair, piece_radius, visible_integrals,
 )
 
 wp.set_module_options({"enable_backward": False})
@@ -82,25 +81,15 @@ def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.
         if res.tested <= known_culled or hull_culls(occ, part, x, f, h, light.n):
             res.culled += 1
             continue
-        v0 = part_loop_first(occ, part, x)
-        if v0 < 0:
-            if inside_part(occ, part, x):
-                res.e = wp.vec2(0.0)
-                res.flags = 0
-                return res
+        c = part_cone(occ, part, x, f, h, lp, eps, area_eps, 0, True)
+        if c.kind == PART_INSIDE:
+            res.e = wp.vec2(0.0)
+            res.flags = 0
+            return res
+        res.flags = res.flags | c.flags
+        if c.kind != PART_OVERLAPS:
             continue
-        if f.cos_min <= COS_MIN:
-            res.flags = res.flags | FLAG_AXIS
-            continue
-        w = silhouette_clip(occ, part, v0, x, f, lp, eps)
-        if w.status != LOOP_OK:
-            res.flags = res.flags | wp.where(w.status == LOOP_OVERFLOW, FLAG_OCCLUDERS, FLAG_LOOP)
-            continue
-        if w.never or w.piece.n < 3 or piece_area(w.piece) <= area_eps:
-            continue
-        if straddles(occ, part, x, h.ell, h.far):
-            res.flags = res.flags | FLAG_STRADDLE
-            continue
+        w = c.clip
         if found:
             return visible_integrals(occ, x, R, minv, light, spec, f, h, unshadowed)
         if w.piece.lost != 0:
