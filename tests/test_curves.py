@@ -154,6 +154,26 @@ def test05_bvh_matches_brute_force_and_splitting_keeps_hits(style):
     assert np.allclose(split[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-4)
 
 
+def test05c_axis_aligned_rays_match_brute_force():
+    """Directions with exactly zero components (slab tests meet 0 * inf there) and origins on box
+    faces: the tree finds what brute force finds."""
+    c = hair_on_sphere(80, style="curly", width_root=0.01, width_tip=0.01, seed=4)
+    seg = curves_to_segments([c])
+    bvh = CurveBVH(seg, DEVICE, split_aspect=8.0)
+    rng = np.random.default_rng(5)
+    axes = np.eye(3)[rng.integers(0, 3, 3000)] * rng.choice([-1.0, 1.0], (3000, 1))
+    o = rng.uniform(-1.2, 1.2, (3000, 3)) - 3.0 * axes
+    o[:50] = np.floor(o[:50] * 10) / 10  # on box faces, some exactly
+    wo, wd = wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE), wp.array(axes.astype(np.float32), dtype=wp.vec3, device=DEVICE)
+    out = wp.empty(len(o), dtype=float, device=DEVICE)
+    wp.launch(brute_kernel, len(o), [bvh.geometry, len(bvh.segments.p0), wo, wd, out], device=DEVICE)
+    ref = out.numpy()
+    hits = bvh.intersect(o, axes)[0]
+    assert (ref < 1e30).sum() > 100 and np.isfinite(hits).all()
+    assert np.array_equal(hits[:, 2] >= 0, ref < 1e30)
+    assert np.allclose(hits[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-6)
+
+
 @wp.kernel
 def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec4]):
     """Camera ray, then from its fibre's axis an exit ray in a random direction: the BVH's
