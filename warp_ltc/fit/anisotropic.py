@@ -63,6 +63,8 @@ HOLD_ISOTROPIC = True  # stage 2 holds the lambda = 1 nodes at stage 1
 LOBE_WEIGHT = 0.3  # stage 2: weight of the triangular-discrimination lobe term ...
 IRRADIANCE_WEIGHT = 1.0  # ... and of the polygon-irradiance term (0: none, as up to v1.3)
 IRRADIANCE_LOSS = "sqrt_over"  # polygon_torch.irradiance_error kind
+SHARE_POWER = 0.0  # per-polygon weight (1 - SHARE_MIX) + SHARE_MIX share^SHARE_POWER / mean
+SHARE_MIX = 1.0
 POLYGONS_PER_POINT = 64  # training lights drawn per stage-2 point (about 1/3 are kept) ...
 POLYGON_SAMPLES_LOG2 = 8  # ... each integrated with 2 x 2^this MIS samples
 REFINE_LR = 1e-2
@@ -349,7 +351,8 @@ def _polygon_term(wo, ax, ay, seed: int, device: str, polygons=None):
 def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters: int = 400,
                  lr: float = REFINE_LR, seed: int = 11, device: str = "cpu", progress: bool = True,
                  points=None, polygons=None, irradiance_weight: float = IRRADIANCE_WEIGHT,
-                 lobe_weight: float = LOBE_WEIGHT):
+                 lobe_weight: float = LOBE_WEIGHT, loss: str | None = None,
+                 share_power: float | None = None, share_mix: float | None = None):
     """Stage 2 (module doc). Returns (view-frame M table, objective before, after), objectives
     as dicts of the lobe and irradiance terms. `points` = (wo, ax, ay) replaces
     refinement_points (tests refit a neighbourhood); `polygons` = polygon_targets' output for
@@ -368,6 +371,11 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     idx, poly, share = (None,) * 3
     if irradiance_weight > 0:
         idx, poly, share = _polygon_term(wo, ax, ay, seed, device, polygons)
+        pw = SHARE_POWER if share_power is None else share_power
+        pweight = share ** pw
+        mix = SHARE_MIX if share_mix is None else share_mix
+        pweight = (1 - mix) + mix * pweight / pweight.mean()
+    loss = IRRADIANCE_LOSS if loss is None else loss
     m0 = torch.from_numpy(view0).float().to(device)
     delta = torch.zeros_like(m0, requires_grad=True)
     eye = torch.eye(3, device=device)
@@ -384,7 +392,7 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
         lobe = triangular_discrimination(ltc_density(minv, dirs), weight, p)
         out = {"lobe": torch.where(torch.linalg.det(m) > 0, lobe, torch.full_like(lobe, 2.0))[ok].mean()}
         if idx is not None:
-            out["irradiance"] = irradiance_error(ltc_polygon(minv[idx], poly), share, IRRADIANCE_LOSS).mean()
+            out["irradiance"] = (pweight * irradiance_error(ltc_polygon(minv[idx], poly), share, loss)).mean()
         return out
 
     def total(terms):

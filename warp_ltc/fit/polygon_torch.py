@@ -68,5 +68,7 @@ def irradiance_error(e_ltc: torch.Tensor, e: torch.Tensor, kind: str = "sqrt_ove
     d = torch.log(e_ltc + floor) - torch.log(e + floor)
     if kind == "log":
         return d.abs()
+    if kind == "quart_over":  # |d|^(1/4) + max(d, 0): the typical polygon weighs more still
+        return (d * d + 1e-6) ** 0.125 + d.clamp(min=0.0)
     root = (d * d + 1e-6) ** 0.25  # |d|^(1/2), smooth at 0
     return root + d.clamp(min=0.0) if kind == "sqrt_over" else root
