@@ -68,8 +68,7 @@ def _highest_bit(x: np.ndarray) -> np.ndarray:
 def _splits(code: np.ndarray, s: np.ndarray, e: np.ndarray, depth: int) -> np.ndarray:
     """Split position of each leaf range [s, e) (sizes >= 2)."""
     x = code[s] ^ code[e - 1]
-    mid = (s + e) // 2
-    split = mid.copy()
+    split = (s + e) // 2
     # Ranges that might pass MAX_DEPTH, and runs of equal codes, split at their median.
     ok = (x != 0) & (depth + np.ceil(np.log2(e - s)) < MAX_DEPTH - 1)
     if ok.any():
@@ -117,8 +116,7 @@ def build_radix_tree(lo: np.ndarray, hi: np.ndarray) -> RadixTree:
         node_lo[ids] = np.minimum(box(l, node_lo, leaf_lo), box(r, node_lo, leaf_lo))
         node_hi[ids] = np.maximum(box(l, node_hi, leaf_hi), box(r, node_hi, leaf_hi))
     flat = child.reshape(-1)
-    clo = np.where((flat < 0)[:, None], leaf_lo[np.maximum(-flat - 1, 0)], node_lo[np.maximum(flat, 0)])
-    chi = np.where((flat < 0)[:, None], leaf_hi[np.maximum(-flat - 1, 0)], node_hi[np.maximum(flat, 0)])
+    clo, chi = box(flat, node_lo, leaf_lo), box(flat, node_hi, leaf_hi)
     return RadixTree(child.astype(np.int32), clo.astype(np.float32), chi.astype(np.float32), order,
                      0 if n > 1 else -1, depth)
 

@@ -173,6 +173,17 @@ def piece_pair(f: GnomonicFrame, R: wp.mat33, minv: wp.mat33, p: Piece, spec: bo
 
 
 @wp.func
+def light_minus(f: GnomonicFrame, R: wp.mat33, minv: wp.mat33, lp: Piece, spec: bool, occluded: wp.vec2) -> wp.vec2:
+    """(Lambert, LTC) of the light lp minus the occluded integrals. The light is integrated as
+    the pieces see it (reprojected), so that a light covered by one occluder gives exactly 0;
+    clamped as rounding may leave +-1e-7 of it."""
+    full = piece_pair(f, R, minv, lp, spec)
+    # The light is positively wound, so full >= 0 but for rounding (seen: -2e-12).
+    full = wp.vec2(wp.max(full[0], 0.0), wp.max(full[1], 0.0))
+    return wp.vec2(wp.clamp(full[0] - occluded[0], 0.0, full[0]), wp.clamp(full[1] - occluded[1], 0.0, full[1]))
+
+
+@wp.func
 def box_outside(lo: wp.vec3, hi: wp.vec3, x: wp.vec3, n: wp.vec3, off: float) -> bool:
     """The whole box has n.(p - x) < off."""
     c = 0.5 * (lo + hi) - x
@@ -505,10 +516,5 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
         res.pieces += n_pieces
 
     if n_occ > 0:
-        # The light as the pieces see it (reprojected), so that a light covered by one
-        # occluder gives exactly 0; clamped as rounding may leave +-1e-7 of it.
-        full = piece_pair(f, R, minv, lp, spec)
-        # The light is positively wound, so full >= 0 but for rounding (seen: -2e-12).
-        full = wp.vec2(wp.max(full[0], 0.0), wp.max(full[1], 0.0))
-        res.e = wp.vec2(wp.clamp(full[0] - occluded[0], 0.0, full[0]), wp.clamp(full[1] - occluded[1], 0.0, full[1]))
+        res.e = light_minus(f, R, minv, lp, spec, occluded)
     return res

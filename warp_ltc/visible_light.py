@@ -17,7 +17,8 @@ from .occluders import OccluderData
 from .polygon import Polygon, ltc_evaluate
 from .visibility import (
     AREA_EPS, EPS_SNAP, FLAG_PIECES, PART_INSIDE, PART_OVERLAPS, GnomonicFrame, LightHull, ShadowedIntegral,
-    gnomonic_frame, hull_culls, light_hull, light_piece, part_cone, piece_pair, piece_radius, visible_integrals,
+    gnomonic_frame, hull_culls, light_hull, light_minus, light_piece, part_cone, piece_pair, piece_radius,
+    visible_integrals,
 )
 
 wp.set_module_options({"enable_backward": False})
@@ -104,8 +105,5 @@ def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.
         if umbra:
             res.e = wp.vec2(0.0)  # what the difference below gives when covered == lp
         else:
-            occluded = piece_pair(f, R, minv, covered, spec)
-            full = piece_pair(f, R, minv, lp, spec)
-            full = wp.vec2(wp.max(full[0], 0.0), wp.max(full[1], 0.0))
-            res.e = wp.vec2(wp.clamp(full[0] - occluded[0], 0.0, full[0]), wp.clamp(full[1] - occluded[1], 0.0, full[1]))
+            res.e = light_minus(f, R, minv, lp, spec, piece_pair(f, R, minv, covered, spec))
     return res
