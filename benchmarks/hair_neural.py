@@ -97,7 +97,7 @@ def speedups(rows: list) -> list:
         if r["method"] == "hair-pt":
             continue
         t_pt = pt_time_for(pt, max(r["relmse"], 1e-30))
-        out.append({"method": r["method"], "beta": r["beta"], "spp": r["spp"], "seconds": r["seconds"],
+        out.append({"method": r["method"], "beta": r["beta"], "spi": r.get("spi", 1), "spp": r["spp"], "seconds": r["seconds"],
                     "relmse": r["relmse"], "hair_pt_seconds_equal_error": t_pt, "speedup": t_pt / r["seconds"]})
     return out
 
@@ -112,9 +112,9 @@ def plot(name: str, rows: list, device: str) -> Path | None:
     except ImportError:
         return None
     fig, ax = plt.subplots(figsize=(6, 4))
-    for key in sorted({(r["method"], r["beta"]) for r in rows}):
-        pts = sorted((r["seconds"], r["relmse"]) for r in rows if (r["method"], r["beta"]) == key)
-        label = key[0] if key[0] == "hair-pt" else f"{key[0]} beta={key[1]}"
+    for key in sorted({(r["method"], r["beta"], r.get("spi", 1)) for r in rows}):
+        pts = sorted((r["seconds"], r["relmse"]) for r in rows if (r["method"], r["beta"], r.get("spi", 1)) == key)
+        label = key[0] if key[0] == "hair-pt" else f"{key[0]} beta={key[1]}" + (f" spi={key[2]}" if key[2] != 1 else "")
         ax.loglog(*zip(*pts), "o-", label=label)
     ax.set(xlabel="time (s)", ylabel="relMSE vs converged hair-pt", title=f"{name} ({device})")
     ax.legend(fontsize=8)
@@ -142,11 +142,15 @@ def main():
     ap.add_argument("--melanin", type=float, nargs=2, metavar=("EU", "PHEO"), default=None,
                     help="override every hair material's melanin (e.g. 0.05 0.05: blond); scenes get a _blond-style suffix")
     ap.add_argument("--strands", type=int, default=None,
-                    help="N procedural straight strands on hair_small's head in place of its hair (only with --scenes hair_small)")
+                    help="N procedural strands on the head in place of the scene's hair (straight for hair_small, "
+                         "curly for hair_curly): dense hair, where deep paths matter")
+    ap.add_argument("--samples-per-iteration", type=int, nargs="+", default=[1],
+                    help="hair-neural / hair-nrc samples per pixel between training steps (each value is a curve)")
     args = ap.parse_args()
-    if args.strands is not None and args.scenes != ["hair_small"]:
-        raise SystemExit(f"benchmarks.hair_neural: --strands replaces hair_small's hair; pass --scenes hair_small "
-                         f"(got {' '.join(args.scenes)})")
+    styles = {"hair_small": "straight", "hair_curly": "curly"}
+    if args.strands is not None and not set(args.scenes) <= set(styles):
+        raise SystemExit(f"benchmarks.hair_neural: --strands regrows hair_small (straight) or hair_curly (curly); "
+                         f"got {' '.join(args.scenes)}")
     device = str(wp.get_device(args.device))
     res = args.resolution
     extra = {"batch": args.batch, "train_fraction": args.train_fraction}
@@ -166,7 +170,9 @@ def main():
         scene = usd_scenes.load(path)
         variant = {}
         if args.strands is not None:  # procedural hair in place of the scene's own (as benchmarks.hair_pt)
-            scene, variant["strands"] = hair_scene(args.strands, "straight"), args.strands
+            scene, variant["strands"] = hair_scene(args.strands, styles[name]), args.strands
+            if name != "hair_small":
+                variant["style"] = styles[name]
             name = f"{name}_{args.strands}_strands"
         if args.melanin is not None:
             scene, variant["melanin"] = with_melanin(scene, args.melanin), list(args.melanin)
@@ -176,29 +182,32 @@ def main():
         for m in ("hair-pt", "hair-neural", "hair-nrc"):  # compile outside every timing
             render_with_stats(scene, m, RenderOptions(spp=1, device=device, resolution=(8, 8), beta=1, extra={**extra, "warmup_records": 64}))
         rows = [run(scene, "hair-pt", s, 100, device, res, extra, args.reps, ref) for s in args.pt_spp]
-        for beta in args.betas:
-            rows += [run(scene, "hair-neural", s, beta, device, res, extra, args.reps, ref) for s in args.neural_spp]
-        for beta in args.nrc_betas:
-            rows += [run(scene, "hair-nrc", s, beta, device, res, extra, args.reps, ref) for s in args.neural_spp]
+        for k in args.samples_per_iteration:
+            ek = {**extra, "samples_per_iteration": k}
+            for beta in args.betas:
+                rows += [{**run(scene, "hair-neural", s, beta, device, res, ek, args.reps, ref), "spi": k} for s in args.neural_spp]
+            for beta in args.nrc_betas:
+                rows += [{**run(scene, "hair-nrc", s, beta, device, res, ek, args.reps, ref), "spi": k} for s in args.neural_spp]
         for r in rows:
-            print(f"  {r['method']:11s} beta {r['beta']:3d} spp {r['spp']:5d}: {r['seconds'] * 1e3:9.1f} ms  "
-                  f"relMSE {r['relmse']:.3e}  bias {r['bias']:.2e}", flush=True)
+            print(f"  {r['method']:11s} beta {r['beta']:3d} spi {r.get('spi', '-')!s:>2} spp {r['spp']:5d}: "
+                  f"{r['seconds'] * 1e3:9.1f} ms  relMSE {r['relmse']:.3e}  bias {r['bias']:.2e}", flush=True)
         pt = [r for r in rows if r["method"] == "hair-pt"]
         floor_1024 = min(r["relmse"] * r["spp"] for r in pt) / 1024.0  # hair-pt noise at 1024 spp (slope -1)
         sp = speedups(rows)
         best = max((s for s in sp if s["method"] == "hair-neural" and s["beta"] <= 5), key=lambda s: s["speedup"], default=None)
         breakdown = {}
+        kb = args.samples_per_iteration[-1]
         for m, beta in [("hair-neural", b) for b in args.betas] + [("hair-nrc", b) for b in args.nrc_betas]:
-            _, st = render_with_stats(scene, m, RenderOptions(spp=args.neural_spp[-1], device=device, resolution=tuple(res),
-                                                              beta=beta, extra={**extra, "profile": True}))
-            breakdown[f"{m}@{beta}"] = {"stage_shares": st.get("stage_shares"), "stage_seconds": st.get("stage_seconds"),
+            _, st = render_with_stats(scene, m, RenderOptions(spp=args.neural_spp[-1], device=device, resolution=tuple(res), beta=beta,
+                                                              extra={**extra, "samples_per_iteration": kb, "profile": True}))
+            breakdown[f"{m}@{beta} spi {kb}"] = {"stage_shares": st.get("stage_shares"), "stage_seconds": st.get("stage_seconds"),
                                         "warmup_seconds": st["stages"]["warmup"]}
         png = plot(name, rows, device)
         rec["scenes"][name] = {"plot": str(png) if png else None, "reference": info, "rows": rows, "speedups": sp, "best_speedup_beta_le_5": best,
                                "hair_pt_relmse_at_1024spp": floor_1024, "breakdown": breakdown}
         if best:
             print(f"  best equal-error speed-up at beta <= 5: {best['speedup']:.2f}x (beta {best['beta']}, "
-                  f"{best['spp']} spp); hair-pt relMSE at 1024 spp ~ {floor_1024:.2e}", flush=True)
+                  f"{best['spp']} spp, {best['spi']} per iteration); hair-pt relMSE at 1024 spp ~ {floor_1024:.2e}", flush=True)
         for k, b in breakdown.items():
             print(f"  {k}: {b['stage_shares']}", flush=True)
     print("wrote", save(f"hair_neural_{device.replace(':', '')}{'_melanin' if args.melanin else ''}{'_strands' if args.strands else ''}", rec))

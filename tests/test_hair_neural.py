@@ -76,7 +76,8 @@ def test03_large_beta_is_hair_pt_exactly(small):
 
 def test04_trace_fn_paths_are_hair_pts_paths(small):
     """The trace_fn contract: all-pixel records at beta >= depth are hair-pt's L for that
-    sample, bit for bit; pixel records split the same path into L' + E (hair-pt's at beta 1)."""
+    sample, bit for bit (count samples in one launch too); pixel records split the same path
+    into L' + E (hair-pt's at beta 1)."""
     from usd_scenes.device import upload
     from warp_hair.hair_device import upload_hair
     from warp_hair.neural_trace import HairTracer
@@ -92,6 +93,10 @@ def test04_trace_fn_paths_are_hair_pts_paths(small):
     tr = tracer(1, wp.array(pix, dtype=wp.int32, device="cpu"), 2, 0)
     assert np.allclose(tr.residual.numpy(), st1["_E"].reshape(-1, 3)[pix], rtol=1e-6, atol=0)
     assert np.allclose(tr.radiance.numpy(), st1["_L_prime"].reshape(-1, 3)[pix], rtol=1e-6, atol=0)
+    both = tracer(100, None, 2, 0, count=2).radiance.numpy()  # record j * n + p: pixel p, sample j
+    one = tracer(100, None, 2, 1).radiance.numpy()
+    assert np.array_equal(both[: w * h], L.reshape(-1, 3)) and np.array_equal(both[w * h:], one)
+    tb = tracer(100, None, 2, 0)
     hair = tb.hair.numpy() != 0  # hit features: unit tangent and unit direction on every hair record
     assert hair.any() and np.allclose(np.linalg.norm(tb.features.tangent.numpy()[hair], axis=1), 1.0, atol=1e-5)
     assert np.allclose(np.linalg.norm(tb.features.direction.numpy()[hair], axis=1), 1.0, atol=1e-5)

@@ -197,7 +197,9 @@ def fake_trace_kernel(width: int, height: int, full: int, seed: int, sample: int
                       lp: wp.array[wp.vec3], e: wp.array[wp.vec3], pos: wp.array[wp.vec3], wo: wp.array[wp.vec3],
                       tan: wp.array[wp.vec3], hair: wp.array[wp.int32]):
     i = wp.tid()
-    pix = wp.where(full != 0, pixels[i], i)
+    n = width * height
+    pix = wp.where(full != 0, pixels[i], i % n)
+    sample += wp.where(full != 0, 0, i // n)  # record j * n + p: pixel p's sample `sample + j`
     u = (float(pix % width) + 0.5) / float(width)
     v = (float(pix // width) + 0.5) / float(height)
     pos[i] = wp.vec3(-2.0 + 4.0 * u, 3.0 * v, 0.0)
@@ -215,8 +217,8 @@ class FakeTracer:
         self.width, self.height = width, height
         self.calls: list[tuple[int | None, int]] = []
 
-    def __call__(self, beta, pixels, seed, sample) -> TraceBatch:
-        n = self.width * self.height if pixels is None else pixels.shape[0]
+    def __call__(self, beta, pixels, seed, sample, count=1) -> TraceBatch:
+        n = self.width * self.height * count if pixels is None else pixels.shape[0]
         arr = [wp.empty(n, dtype=wp.vec3) for _ in range(5)]
         hair = wp.empty(n, dtype=wp.int32)
         dummy = wp.empty(1, dtype=wp.int32)
@@ -226,18 +228,22 @@ class FakeTracer:
         return TraceBatch(arr[0], HitFeatures(arr[2], arr[3], arr[4]), hair, arr[1] if pixels is not None else None)
 
 
-def test_11_driver_adds_sigma_once_and_only_on_hair():
+@pytest.mark.parametrize("k", [1, 3])
+def test_11_driver_adds_sigma_once_and_only_on_hair(k):
+    """k samples per iteration (3: iterations of 3 and 1 samples): still L' + sigma per sample."""
     w, h, spp = 32, 32, 4
     fake = FakeTracer(w, h)
     tr = OnlineTrainer(BOUNDS, seed=0, batch=2048)
     all_px = wp.array(np.arange(w * h, dtype=np.int32))
-    for k in range(150):  # fresh noisy E at every pixel each step (non-hair ones are masked)
-        warm = fake(5, all_px, 123, k)
+    for step in range(150):  # fresh noisy E at every pixel each step (non-hair ones are masked)
+        warm = fake(5, all_px, 123, step)
         tr.step(warm.features, warm.residual, warm.hair)
     fake.calls.clear()
     probe = FakeTracer(w, h)(5, None, 0, 0)  # the same per-pixel features the driver sees
     seen: list[np.ndarray] = []
     expect = np.zeros((w * h, 3))
+
+    counts = [min(k, spp - s0) for s0 in range(0, spp, k)]  # samples per iteration
 
     def after_iteration(i, train_batch, px):
         # The network does not change between the driver's inference and this call, so this
@@ -245,16 +251,19 @@ def test_11_driver_adds_sigma_once_and_only_on_hair():
         seen.append(px.numpy().copy())
         sig = wp.empty(w * h, dtype=wp.vec3)
         tr.infer(probe.features, sig, probe.hair)
-        expect[:] += LP_TRUNC + sig.numpy()
+        expect[:] += counts[i] * (LP_TRUNC + sig.numpy())
 
-    img, stats = render_hair_neural(fake, tr, w, h, spp=spp, beta=5, seed=7, on_iteration=after_iteration)
+    img, stats = render_hair_neural(fake, tr, w, h, spp=spp, beta=5, seed=7, on_iteration=after_iteration,
+                                    samples_per_iteration=k)
     hair = probe.hair.numpy().reshape(h, w) != 0
-    m = training_count(w * h, tr.batch)
-    assert stats["train_records"] == m and all(len(np.unique(s)) == m for s in seen)
+    ms = [training_count(w * h, tr.batch, 0.016 * c) for c in counts]  # k times the records for k samples
+    assert stats["iterations"] == len(counts) and stats["train_records_total"] == sum(ms)
+    assert stats["train_records"] == training_count(w * h, tr.batch) and (k == 1 or ms[0] > ms[-1])
+    assert [len(np.unique(s)) for s in seen] == ms
     assert not np.array_equal(seen[0], seen[1])  # chosen anew each iteration
     assert np.all(img[~hair] == np.float32(LP_TRUNC))  # no sigma, no full-path L' off hair
     # Training pixels included: exactly L' + sigma (an extra E sample would add >= 0.025).
     assert float(np.abs(img - (expect / spp).reshape(h, w, 3)).max()) < 1e-6
     # And sigma has learned E: within 0.03 of L' + E_MEAN on hair (measured max 0.017).
     assert float(np.abs(img[hair] - (LP_TRUNC + np.array(E_MEAN))).max()) < 0.03
-    assert [c[0] for c in fake.calls] == [None, m] * spp and stats["nonfinite_targets"] == 0
+    assert [c[0] for c in fake.calls] == [x for m in ms for x in (None, m)] and stats["nonfinite_targets"] == 0

@@ -62,13 +62,18 @@ def trace_records_kernel(
     radiance: wp.array[wp.vec3], residual: wp.array[wp.vec3], position: wp.array[wp.vec3],
     direction: wp.array[wp.vec3], tangent: wp.array[wp.vec3], mask: wp.array[wp.int32], weight: wp.array[wp.vec3],
 ):
-    """Record i = pixel i (use_pixels 0) or pixels[i]; NRC's training stacks `records_per_path`
-    splits of the same path: record i + j*m records bounce j with beta = j (prm.record < 0)."""
+    """All pixels (use_pixels 0): record i + j*n is pixel i's sample `sample + j` (n = width *
+    height), so one launch traces several samples per pixel. Given pixels: record i is pixels[i]
+    at `sample`; NRC's training stacks splits of the same path: record i + j*m records bounce j
+    with beta = j (prm.record < 0)."""
     i = wp.tid()
     m = wp.where(use_pixels != 0, pixels.shape[0], width * height)
     pix = i % m
+    s = sample
     if use_pixels != 0:
         pix = pixels[pix]
+    else:
+        s = sample + i // m
     p = PathParams()
     p.max_depth = prm.max_depth
     p.rr_start = prm.rr_start
@@ -77,7 +82,7 @@ def trace_records_kernel(
     if prm.record < 0:
         p.record = i // m
         p.beta = i // m
-    rng = wp.rand_init(seed, pix * spp + sample)
+    rng = wp.rand_init(seed, pix * spp + s)
     d = camera_ray_dir(cam, float(pix % width) + wp.randf(rng), float(pix // width) + wp.randf(rng), width, height)
     r = camera_path(scene, hair, cam, p, d, rng)
     write_record(r, i, mode, radiance, residual, position, direction, tangent, mask, weight)
@@ -133,7 +138,7 @@ class HairTracer:
         self.cam = camera_data(camera, width, height)
         self.width, self.height, self.spp = int(width), int(height), int(spp)
         self.max_depth, self.rr_start, self.mode = int(max_depth), int(rr_start), int(mode)
-        self.all = Records(width * height, self.device)
+        self.all: Records | None = None
         self.train: Records | None = None
         self._no_pixels = wp.zeros(1, dtype=wp.int32, device=self.device)
         self.rays_launched = 0  # paths traced (all pixels + training), for the stats
@@ -144,12 +149,13 @@ class HairTracer:
         return p
 
     def launch(self, prm: PathParams, pixels: wp.array | None, seed: int, sample: int, copies: int = 1) -> Records:
-        n = self.width * self.height if pixels is None else pixels.shape[0] * copies
-        out = self.all
-        if pixels is not None:
-            if self.train is None or self.train.mask.shape[0] != n:
-                self.train = Records(n, self.device)
-            out = self.train
+        """copies: samples per pixel (all pixels) or bounce splits per path (pixels given)."""
+        n = (self.width * self.height if pixels is None else pixels.shape[0]) * copies
+        slot = "all" if pixels is None else "train"
+        out = getattr(self, slot)
+        if out is None or out.mask.shape[0] != n:  # buffers reused while the size holds
+            out = Records(n, self.device)
+            setattr(self, slot, out)
         wp.launch(trace_records_kernel, dim=n, device=self.device, inputs=[
             self.dscene.data, self.hair.data, self.cam, prm, self.width, self.height, self.spp, int(sample), int(seed),
             self._no_pixels if pixels is None else pixels, 0 if pixels is None else 1, self.mode,
@@ -157,11 +163,11 @@ class HairTracer:
         self.rays_launched += n
         return out
 
-    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int):
+    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int, count: int = 1):
         from .online import TraceBatch
 
         depth = min(int(beta), self.max_depth) if pixels is None else self.max_depth
-        r = self.launch(self.params(depth, beta, 0), pixels, seed, sample)
+        r = self.launch(self.params(depth, beta, 0), pixels, seed, sample, count if pixels is None else 1)
         return TraceBatch(r.radiance, r.features(), r.mask, None if pixels is None else r.residual)
 
 

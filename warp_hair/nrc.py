@@ -16,7 +16,9 @@ full paths; vertex j of a path (bounce j) gives the record (x, w, t) -> E_j / th
 E_j is the path's contributions of depth > j. We take the first `train_vertices` vertices of
 each path (default 4), tracing the same path once per vertex (same RNG, so the same path,
 split at a different depth): simple, and the cost is visible in the "train_trace" stage.
-The pixel count is cut so that pixels * vertices fits one training batch.
+The pixel count is cut so that pixels * vertices fits one training batch. With k samples per
+iteration (samples_per_iteration) the loop batches like hair-neural's: k short paths per
+pixel, k times the training pixels, one step.
 """
 
 from __future__ import annotations
@@ -36,21 +38,25 @@ TRAIN_VERTICES = 4
 
 def render_hair_nrc(tracer: HairTracer, trainer: OnlineTrainer, spp: int, beta: int, seed: int = 0,
                     train_fraction: float = TRAIN_FRACTION, train_vertices: int = TRAIN_VERTICES,
-                    profile: bool = False) -> tuple[np.ndarray, dict]:
+                    profile: bool = False, samples_per_iteration: int = 1) -> tuple[np.ndarray, dict]:
     """tracer must be built with mode=1 (MODE_NRC). Returns the (H, W, 3) mean and stats with
     the keys of render_hair_neural ("_sigma" is thr * cache)."""
     wdev = wp.get_device(tracer.device)
     if wdev.is_cuda:  # Warp's launches on torch's stream: ordered with the torch ops, no syncs
         with wp.ScopedStream(wp.stream_from_torch(trainer.device)):
-            return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile)
-    return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile)
+            return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile,
+                         samples_per_iteration)
+    return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile, samples_per_iteration)
 
 
-def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile):
+def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, spi):
+    if spi < 1:
+        raise ValueError(f"samples_per_iteration must be >= 1, got {spi}")
+    spi = min(int(spi), max(spp, 1))
     n = tracer.width * tracer.height
-    m = training_count(n, max(1, trainer.batch // k), train_fraction)
-    pixels = wp.empty(m, dtype=wp.int32, device=wdev)
-    cache = wp.zeros(n, dtype=wp.vec3, device=wdev)
+    m_of = lambda c: training_count(n, max(1, trainer.batch // k), train_fraction * c)  # noqa: E731
+    pixels = wp.empty(m_of(spi), dtype=wp.int32, device=wdev)
+    cache = wp.zeros(n * spi, dtype=wp.vec3, device=wdev)
     acc = torch.zeros(n, 3, dtype=torch.float64, device=trainer.device)
     acc_lp, acc_sig = torch.zeros_like(acc), torch.zeros_like(acc)
     rejected = torch.zeros((), dtype=torch.int64, device=trainer.device)
@@ -62,21 +68,25 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile):
     train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
     losses = []
     t0 = time.perf_counter()
-    for i in range(spp):
-        tb = tracer.launch(cut, None, seed, i)
+    for i, s0 in enumerate(range(0, spp, spi)):
+        c = min(spi, spp - s0)
+        m = m_of(c)
+        tb = tracer.launch(cut, None, seed, s0, copies=c)
         lap("trace")
-        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pixels])
-        tr = tracer.launch(full, pixels, train_seed, i, copies=k)
+        pick = pixels[:m]
+        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pick])
+        tr = tracer.launch(full, pick, train_seed, s0, copies=k)
         lap("train_trace")
         losses.append(trainer.step(tr.features(), tr.residual, tr.mask))
         lap("train")
-        trainer.infer(tb.features(), cache, tb.mask)
+        cache_c = cache[: n * c]
+        trainer.infer(tb.features(), cache_c, tb.mask)
         lap("infer")
         lp = vec3_view(tb.radiance)
-        sg = vec3_view(tb.weight) * vec3_view(cache)
+        sg = vec3_view(tb.weight) * vec3_view(cache_c)
         ok = torch.isfinite(lp).all(1, keepdim=True) & torch.isfinite(sg).all(1, keepdim=True)
         rejected += (~ok).sum()
-        lp, sg = (torch.where(ok, x, torch.zeros_like(x)) for x in (lp, sg))
+        lp, sg = (torch.where(ok, x, torch.zeros_like(x)).view(c, n, 3).sum(0) for x in (lp, sg))
         acc_lp += lp
         acc_sig += sg
         acc += lp + sg
@@ -86,7 +96,8 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile):
     shape = (tracer.height, tracer.width, 3)
     mean = lambda a: (a / spp).reshape(shape).float().cpu().numpy()  # noqa: E731
     stats = {
-        "seconds": seconds, "spp": spp, "beta": int(beta), "train_records": m * k, "train_pixels": m,
+        "seconds": seconds, "spp": spp, "beta": int(beta), "train_records": m_of(1) * k, "train_pixels": m_of(1),
+        "iterations": len(losses), "samples_per_iteration": spi,
         "train_vertices": k, "losses": torch.stack(losses).cpu().tolist() if losses else [],
         "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),
         "encoding_backend": trainer.backend, "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),

@@ -1,12 +1,15 @@
 """Online loop of hair-neural (KT et al. 2023): trace to depth beta, let sigma carry the rest.
 
-Per iteration (one sample per pixel):
-  1. trace_fn(beta, None, seed, i): beta-truncated paths for all pixels -> L', hit features.
-  2. pick the training pixels anew (stratified jitter: distinct pixels, even coverage).
-  3. trace_fn(beta, pixels, train_seed, i): full paths for those pixels -> E = L - L' of the
+Per iteration (k = samples_per_iteration samples per pixel, default 1):
+  1. trace_fn(beta, None, seed, s0, k): beta-truncated paths, k per pixel -> L', hit features.
+  2. pick the training pixels anew (stratified jitter: distinct pixels, even coverage), k times
+     as many as for one sample (at most one batch), so training data per sample is unchanged.
+  3. trace_fn(beta, pixels, train_seed, s0): full paths for those pixels -> E = L - L' of the
      same path (and their own hit features).
   4. one training step on (features, E) of the training records whose primary hit is hair.
   5. sigma = network(features) for every primary hair hit of step 1; pixel += L' + sigma.
+k > 1 pays the per-iteration costs (a training step, the launches) once per k samples: on a
+GPU they are fixed costs of a few milliseconds, a whole hair-pt sample's worth at 512^2.
 
 Training pixels do not count E twice: every pixel, training or not, gets L' + sigma with L'
 from step 1. The full-path samples of step 3 reach the image only through the network, never
@@ -18,11 +21,13 @@ price is tracing the training pixels' first beta bounces twice (1.6 % more short
 Step 3 uses a different seed so its paths are independent of step 1's.
 
 trace_fn contract (what hair-pt provides; see TraceBatch):
-  trace_fn(beta: int, pixels: wp.array[wp.int32] | None, seed: int, sample: int) -> TraceBatch
-  - pixels None: every pixel p = y * width + x (row 0 on top), paths cut after depth beta.
-    Must fill radiance (L', depth <= beta), features, hair. residual may be None.
-  - pixels given (m distinct indices): full paths for those pixels only, m records in order,
-    with radiance = L' and residual = E (depth > beta) split from the same path.
+  trace_fn(beta: int, pixels: wp.array[wp.int32] | None, seed: int, sample: int, count: int = 1)
+      -> TraceBatch
+  - pixels None: `count` samples of every pixel, paths cut after depth beta; record j * n + p
+    is pixel p = y * width + x (row 0 on top) at sample `sample + j`. Must fill radiance
+    (L', depth <= beta), features, hair. residual may be None.
+  - pixels given (m distinct indices): full paths for those pixels only at `sample`, m records
+    in order, with radiance = L' and residual = E (depth > beta) split from the same path.
   - RNG: rand_init(seed, pixel * spp + sample) as in DESIGN, so (seed, sample) fixes a batch.
   - Arrays live on the trainer's device and stay valid until the next call (they may be
     reused buffers). Non-hair records may hold anything finite in features.
@@ -54,7 +59,7 @@ class TraceBatch:
 
 
 class TraceFn(Protocol):
-    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int) -> TraceBatch: ...
+    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int, count: int = 1) -> TraceBatch: ...
 
 
 @wp.kernel
@@ -95,8 +100,10 @@ def render_hair_neural(
     seed: int = 0, train_fraction: float = TRAIN_FRACTION,
     warmup: tuple[HitFeatures, wp.array] | None = None, warmup_steps: int | None = None,
     profile: bool = False, on_iteration: Callable[[int, TraceBatch, wp.array], None] | None = None,
+    samples_per_iteration: int = 1,
 ) -> tuple[np.ndarray, dict]:
-    """Render `spp` iterations; returns the (H, W, 3) mean and stats ("seconds", "losses",
+    """Render `spp` samples per pixel in ceil(spp / samples_per_iteration) iterations; returns
+    the (H, W, 3) mean and stats ("seconds", "losses", "iterations",
     "nonfinite_targets", "train_records", "rejected_samples", "_sigma", "_L_prime", and with
     profile=True "stage_seconds" per stage, which synchronises after each stage)."""
     wdev = wp.device_from_torch(trainer.device)
@@ -104,17 +111,20 @@ def render_hair_neural(
     # stream, so torch reads what Warp wrote in order, with no synchronisation in the loop.
     with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
         img, stats = _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction,
-                           warmup, warmup_steps, profile, on_iteration)
+                           warmup, warmup_steps, profile, on_iteration, samples_per_iteration)
     return img, stats
 
 
 def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction, warmup, warmup_steps,
-          profile, on_iteration):
+          profile, on_iteration, k):
+    if k < 1:
+        raise ValueError(f"samples_per_iteration must be >= 1, got {k}")
+    k = min(int(k), max(spp, 1))
     dev = trainer.device
     n = width * height
-    m = training_count(n, trainer.batch, train_fraction)
-    pixels = wp.empty(m, dtype=wp.int32, device=wdev)
-    sigma = wp.zeros(n, dtype=wp.vec3, device=wdev)
+    m_of = lambda c: training_count(n, trainer.batch, train_fraction * c)  # noqa: E731
+    pixels = wp.empty(m_of(k), dtype=wp.int32, device=wdev)
+    sigma = wp.zeros(n * k, dtype=wp.vec3, device=wdev)
     acc = torch.zeros(n, 3, dtype=torch.float64, device=dev)
     acc_lp = torch.zeros_like(acc)
     acc_sig = torch.zeros_like(acc)
@@ -127,34 +137,42 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
     lap("train")
     losses = []
     train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
-    for i in range(spp):
-        tb = trace_fn(beta, None, seed, i)
+    m_total = 0
+    for i, s0 in enumerate(range(0, spp, k)):
+        c = min(k, spp - s0)  # samples this iteration
+        m = m_of(c)
+        m_total += m
+        tb = trace_fn(beta, None, seed, s0, c)
         lap("trace")
-        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pixels])
-        tr = trace_fn(beta, pixels, train_seed, i)
+        pick = pixels[:m]
+        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pick])
+        tr = trace_fn(beta, pick, train_seed, s0)
         if tr.residual is None:
             raise ValueError("trace_fn(beta, pixels, ...) must return residual E for the training pixels")
         lap("train_trace")
         losses.append(trainer.step(tr.features, tr.residual, tr.hair))
         lap("train")
-        trainer.infer(tb.features, sigma, tb.hair)
+        sig_c = sigma[: n * c]
+        trainer.infer(tb.features, sig_c, tb.hair)
         lap("infer")
-        lp, sg = vec3_view(tb.radiance), vec3_view(sigma)
+        lp, sg = vec3_view(tb.radiance), vec3_view(sig_c)
         ok = torch.isfinite(lp).all(1, keepdim=True)  # a non-finite L' sample is rejected, as in hair-pt
         rejected += (~ok).sum()
-        lp = torch.where(ok, lp, torch.zeros_like(lp))
+        lp = torch.where(ok, lp, torch.zeros_like(lp)).view(c, n, 3).sum(0)
+        sg = sg.view(c, n, 3).sum(0)
         acc_lp += lp
         acc_sig += sg
         acc += lp + sg
         lap("accumulate")
         if on_iteration is not None:
-            on_iteration(i, tr, pixels)
+            on_iteration(i, tr, pick)
     wp.synchronize_device(wdev)
     seconds = time.perf_counter() - t0
     shape = (height, width, 3)
     mean = lambda a: (a / spp).reshape(shape).float().cpu().numpy()  # noqa: E731
     stats = {
-        "seconds": seconds, "spp": spp, "beta": int(beta), "train_records": m,
+        "seconds": seconds, "spp": spp, "beta": int(beta), "train_records": m_of(1),
+        "iterations": len(losses), "samples_per_iteration": k, "train_records_total": m_total,
         "losses": torch.stack(losses).cpu().tolist() if losses else [],
         "warmup_losses": warm_losses.cpu().tolist() if warm_losses is not None else [],
         "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),

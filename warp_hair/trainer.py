@@ -67,7 +67,9 @@ class OnlineTrainer:
         self.seed = int(seed)
         self.steps = 0
         # eps 1e-15: hash-table rows see sparse gradients, and a large eps would stall them.
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=lr, betas=(0.9, 0.99), eps=1e-15)
+        # fused on CUDA: one kernel for all ~1M parameters instead of a launch per tensor op.
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=lr, betas=(0.9, 0.99), eps=1e-15,
+                                    fused=self.device.type == "cuda")
         self.sched = torch.optim.lr_scheduler.LambdaLR(self.opt, lambda k: max(decay**k, lr_min / lr))
         self._nonfinite = torch.zeros((), dtype=torch.int64, device=self.device)
 
