@@ -29,6 +29,7 @@ import numpy as np
 import warp as wp
 
 import usd_scenes
+from usd_scenes.device import upload
 from usd_scenes.render import RenderOptions, render_with_stats
 
 from .common import median_time, provenance, save
@@ -52,14 +53,15 @@ def code_version() -> str:
     return h.hexdigest()[:16]
 
 
-def reference(path: str, scene, resolution, spp: int, device: str, seed: int = 12345, variant: dict | None = None) -> tuple[np.ndarray, dict]:
+def reference(path: str, scene, resolution, spp: int, device: str, seed: int = 12345, variant: dict | None = None,
+              dscene=None) -> tuple[np.ndarray, dict]:
     settings = {"method": "hair-pt", "resolution": list(resolution), "spp": spp, "seed": seed, **(variant or {})}
     key = hashlib.sha256(json.dumps([scene_digest(path), code_version(), settings], sort_keys=True).encode()).hexdigest()[:20]
     npy, meta = CACHE / f"{Path(path).stem}-hairpt-{key}.npy", CACHE / f"{Path(path).stem}-hairpt-{key}.json"
     if npy.exists() and meta.exists():
         return np.load(npy), json.loads(meta.read_text())
     img, st = render_with_stats(scene, "hair-pt", RenderOptions(spp=spp, seed=seed, device=device,
-                                                                resolution=tuple(resolution), beta=100))
+                                                                resolution=tuple(resolution), beta=100), dscene)
     CACHE.mkdir(exist_ok=True)
     np.save(npy, img)
     info = {"key": key, "scene": path, "settings": settings, "device": st["device"],
@@ -68,13 +70,15 @@ def reference(path: str, scene, resolution, spp: int, device: str, seed: int = 1
     return img, info
 
 
-def run(scene, method: str, spp: int, beta: int, device: str, res, extra: dict, reps: int, ref: np.ndarray) -> dict:
-    """Median time of `reps` renders (same seed) and the errors of the last image."""
+def run(scene, method: str, spp: int, beta: int, device: str, res, extra: dict, reps: int, ref: np.ndarray,
+        dscene=None) -> dict:
+    """Median time of `reps` renders (same seed) and the errors of the last image; dscene: the
+    scene's upload, reused (its curve BVH is built once)."""
     out = {}
 
     def once():
         img, st = render_with_stats(scene, method, RenderOptions(spp=spp, seed=0, device=device, resolution=tuple(res),
-                                                                 beta=beta, extra={**extra, "profile": False}))
+                                                                 beta=beta, extra={**extra, "profile": False}), dscene)
         out.update(img=img, st=st)
         if method == "hair-pt":
             return st["stages"]["path_trace"]
@@ -134,7 +138,7 @@ def main():
     ap.add_argument("--pt-spp", type=int, nargs="+", default=[4, 16, 64, 256])
     ap.add_argument("--neural-spp", type=int, nargs="+", default=[4, 16, 64])
     ap.add_argument("--betas", type=int, nargs="+", default=[1, 5, 13])
-    ap.add_argument("--nrc-betas", type=int, nargs="+", default=[1])
+    ap.add_argument("--nrc-betas", type=int, nargs="*", default=[1], help="none: no NRC baseline")
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--batch", type=int, default=16384)
     ap.add_argument("--warmup-records", type=int, default=None, help="default: 4 batches")
@@ -177,17 +181,18 @@ def main():
         if args.melanin is not None:
             scene, variant["melanin"] = with_melanin(scene, args.melanin), list(args.melanin)
             name = f"{name}_melanin_{args.melanin[0]:g}_{args.melanin[1]:g}"
-        ref, info = reference(path, scene, res, args.ref_spp, device, variant=variant)
+        ds = upload(scene, device)  # one upload and curve BVH for every render below
+        ref, info = reference(path, scene, res, args.ref_spp, device, variant=variant, dscene=ds)
         print(f"{name}: reference {args.ref_spp} spp ({info['seconds']:.1f} s when rendered)", flush=True)
         for m in ("hair-pt", "hair-neural", "hair-nrc"):  # compile outside every timing
-            render_with_stats(scene, m, RenderOptions(spp=1, device=device, resolution=(8, 8), beta=1, extra={**extra, "warmup_records": 64}))
-        rows = [run(scene, "hair-pt", s, 100, device, res, extra, args.reps, ref) for s in args.pt_spp]
+            render_with_stats(scene, m, RenderOptions(spp=1, device=device, resolution=(8, 8), beta=1, extra={**extra, "warmup_records": 64}), ds)
+        rows = [run(scene, "hair-pt", s, 100, device, res, extra, args.reps, ref, ds) for s in args.pt_spp]
         for k in args.samples_per_iteration:
             ek = {**extra, "samples_per_iteration": k}
             for beta in args.betas:
-                rows += [{**run(scene, "hair-neural", s, beta, device, res, ek, args.reps, ref), "spi": k} for s in args.neural_spp]
+                rows += [{**run(scene, "hair-neural", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
             for beta in args.nrc_betas:
-                rows += [{**run(scene, "hair-nrc", s, beta, device, res, ek, args.reps, ref), "spi": k} for s in args.neural_spp]
+                rows += [{**run(scene, "hair-nrc", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
         for r in rows:
             print(f"  {r['method']:11s} beta {r['beta']:3d} spi {r.get('spi', '-')!s:>2} spp {r['spp']:5d}: "
                   f"{r['seconds'] * 1e3:9.1f} ms  relMSE {r['relmse']:.3e}  bias {r['bias']:.2e}", flush=True)
@@ -199,7 +204,7 @@ def main():
         kb = args.samples_per_iteration[-1]
         for m, beta in [("hair-neural", b) for b in args.betas] + [("hair-nrc", b) for b in args.nrc_betas]:
             _, st = render_with_stats(scene, m, RenderOptions(spp=args.neural_spp[-1], device=device, resolution=tuple(res), beta=beta,
-                                                              extra={**extra, "samples_per_iteration": kb, "profile": True}))
+                                                              extra={**extra, "samples_per_iteration": kb, "profile": True}), ds)
             breakdown[f"{m}@{beta} spi {kb}"] = {"stage_shares": st.get("stage_shares"), "stage_seconds": st.get("stage_seconds"),
                                         "warmup_seconds": st["stages"]["warmup"]}
         png = plot(name, rows, device)

@@ -84,8 +84,10 @@ def resolve_method(name: str, scene: Scene, opts: RenderOptions | None = None) -
     return m
 
 
-def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOptions | None = None):
-    """Render and return (image, stats). `scene` may be a path to a USD stage."""
+def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOptions | None = None, dscene=None):
+    """Render and return (image, stats). `scene` may be a path to a USD stage. `dscene`: the
+    DeviceScene of an earlier upload(scene, device) to reuse (its BVHs, the hair BVH included,
+    are built once), for benchmarks that render one scene many times."""
     import warp as wp
 
     from .device import upload
@@ -101,8 +103,11 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
     m = resolve_method(method, scene, opts)
     _warn_unrendered(scene, m.name)
     t1 = time.perf_counter()
-    dscene = upload(scene, opts.device)
-    wp.synchronize_device(dscene.device)
+    if dscene is None:
+        dscene = upload(scene, opts.device)
+        wp.synchronize_device(dscene.device)
+    elif opts.device is not None and str(wp.get_device(opts.device)) != dscene.device:
+        raise ValueError(f"render_with_stats: dscene lives on {dscene.device}, opts.device is {opts.device}")
     stages["upload"] = time.perf_counter() - t1
     img, stats = m.fn(scene, dscene, opts)
     stats["stages"] = {**stages, **stats.get("stages", {})}
