@@ -266,4 +266,4 @@ def test_11_driver_adds_sigma_once_and_only_on_hair(k):
     assert float(np.abs(img - (expect / spp).reshape(h, w, 3)).max()) < 1e-6
     # And sigma has learned E: within 0.03 of L' + E_MEAN on hair (measured max 0.017).
     assert float(np.abs(img[hair] - (LP_TRUNC + np.array(E_MEAN))).max()) < 0.03
-    assert [c[0] for c in fake.calls] == [x for m in ms for x in (None, m)] and stats["nonfinite_targets"] == 0
+    assert [c[0] for c in fake.calls] == [x for m in ms for x in (m, None)] and stats["nonfinite_targets"] == 0

@@ -30,7 +30,7 @@ import torch
 import warp as wp
 
 from .neural_trace import HairTracer
-from .online import TRAIN_FRACTION, TRAIN_SEED_SALT, StageClock, training_count, training_pixels_kernel
+from .online import TRAIN_FRACTION, TRAIN_SEED_SALT, SideStream, StageClock, training_count, training_pixels_kernel
 from .trainer import OnlineTrainer, vec3_view
 
 TRAIN_VERTICES = 4
@@ -62,6 +62,7 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, sp
     rejected = torch.zeros((), dtype=torch.int64, device=trainer.device)
     clock = StageClock(wdev, profile)
     lap = clock.lap
+    side = SideStream(wdev, not profile)  # training paths beside the short ones, as hair-neural's
 
     cut = tracer.params(min(beta, tracer.max_depth), beta, beta)  # record the vertex the short path ends on
     full = tracer.params(tracer.max_depth, 0, -1)  # record = beta = j for copy j (trace_records_kernel)
@@ -71,12 +72,14 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, sp
     for i, s0 in enumerate(range(0, spp, spi)):
         c = min(spi, spp - s0)
         m = m_of(c)
-        tb = tracer.launch(cut, None, seed, s0, copies=c)
-        lap("trace")
         pick = pixels[:m]
         wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pick])
-        tr = tracer.launch(full, pick, train_seed, s0, copies=k)
+        with side.run():
+            tr = tracer.launch(full, pick, train_seed, s0, copies=k)
         lap("train_trace")
+        tb = tracer.launch(cut, None, seed, s0, copies=c)
+        lap("trace")
+        side.join()
         losses.append(trainer.step(tr.features(), tr.residual, tr.mask))
         lap("train")
         cache_c = cache[: n * c]

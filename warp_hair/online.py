@@ -5,7 +5,7 @@ Per iteration (k = samples_per_iteration samples per pixel, default 1):
   2. pick the training pixels anew (stratified jitter: distinct pixels, even coverage), k times
      as many as for one sample (at most one batch), so training data per sample is unchanged.
   3. trace_fn(beta, pixels, train_seed, s0): full paths for those pixels -> E = L - L' of the
-     same path (and their own hit features).
+     same path (and their own hit features). On CUDA it runs beside step 1 (SideStream).
   4. one training step on (features, E) of the training records whose primary hit is hair.
   5. sigma = network(features) for every primary hair hit of step 1; pixel += L' + sigma.
 k > 1 pays the per-iteration costs (a training step, the launches) once per k samples: on a
@@ -73,6 +73,31 @@ def training_pixels_kernel(n: int, seed: int, sample: int, out: wp.array[wp.int3
     out[i] = wp.min(p, n - 1)
 
 
+class SideStream:
+    """On CUDA (and when not profiling), a second stream for step 3's training paths: a few
+    thousand long paths, too few threads to fill the GPU and latency-bound, so they run beside
+    step 1's launch instead of after it. Work launched in `run()` waits for everything queued
+    so far on the current stream; `join()` makes the current stream wait for it. Elsewhere
+    both are no-ops, so the records (and the image) are the same either way."""
+
+    def __init__(self, device, enabled: bool):
+        self.device = device
+        self.side = wp.Stream(device) if enabled and device.is_cuda else None
+
+    @contextlib.contextmanager
+    def run(self):
+        if self.side is None:
+            yield
+            return
+        self.side.wait_stream(wp.get_stream(self.device))
+        with wp.ScopedStream(self.side):
+            yield
+
+    def join(self) -> None:
+        if self.side is not None:
+            wp.get_stream(self.device).wait_stream(self.side)
+
+
 class StageClock:
     """Seconds per loop stage (trace, train_trace, train, infer, accumulate). Only when
     profiling: it synchronises the device at every lap, which the plain loop never does."""
@@ -131,6 +156,7 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
     rejected = torch.zeros((), dtype=torch.int64, device=dev)
     clock = StageClock(wdev, profile)
     lap = clock.lap
+    side = SideStream(wdev, not profile)  # profiling keeps the stages apart, in order
 
     t0 = time.perf_counter()
     warm_losses = trainer.warmup(warmup, warmup_steps) if warmup is not None else None
@@ -142,14 +168,16 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
         c = min(k, spp - s0)  # samples this iteration
         m = m_of(c)
         m_total += m
-        tb = trace_fn(beta, None, seed, s0, c)
-        lap("trace")
         pick = pixels[:m]
         wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pick])
-        tr = trace_fn(beta, pick, train_seed, s0)
+        with side.run():
+            tr = trace_fn(beta, pick, train_seed, s0)
+        lap("train_trace")
+        tb = trace_fn(beta, None, seed, s0, c)
+        lap("trace")
+        side.join()
         if tr.residual is None:
             raise ValueError("trace_fn(beta, pixels, ...) must return residual E for the training pixels")
-        lap("train_trace")
         losses.append(trainer.step(tr.features, tr.residual, tr.hair))
         lap("train")
         sig_c = sigma[: n * c]
