@@ -237,23 +237,6 @@ def test_06_unoccluded_scene_is_exactly_ltc():
     np.testing.assert_array_equal(a, b)
 
 
-def test_06b_deferred_pairs_in_chunks_are_the_same_image(monkeypatch):
-    """The pairs step 1 cannot decide run in pair_kernel after the camera pass, in chunks of
-    DEFER_MAX flags: tiny chunks (many coarse and fine chunks) give the same image and counters
-    bit for bit, and every pair step 1 left open is counted as deferred."""
-    from warp_ltc import shading_passes
-
-    scene = usd_scenes.load(data_path("shadow_box.usda"))
-    a, sa = render(scene, "ltc-shadow", 4)
-    monkeypatch.setattr(shading_passes, "DEFER_MAX", 64)
-    b, sb = render(scene, "ltc-shadow", 4)
-    np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(sa["_counts"], sb["_counts"])
-    assert sa["edge_pixels"] > 0 and sa["deferred_pairs"] == sb["deferred_pairs"]
-    # Deferred = pairs whose hull test let a part through (or that fell back): at least those.
-    assert sa["parts_overlapping"] <= sa["deferred_pairs"] < sa["pairs"] - sa["skipped_no_occluder"]
-
-
 def test_07_no_cull_and_per_triangle_parts_agree():
     """Culling only skips work; per-triangle parts cast the same shadow as convex parts."""
     scene = usd_scenes.load(data_path("shadow_box.usda"))

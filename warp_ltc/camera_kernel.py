@@ -2,16 +2,6 @@
 shaded by the LTC integrals (shade.shade_hit) or, with visibility, light by light through
 shadow.shade_light.
 
-Deferred pairs (visibility). Most (ray, light) pairs are decided by step 1 of shade_light
-(no occluder reaches the light, or the hull test culls every part), a cheap test; the rest
-need steps 2-5, a long, local-memory-heavy path. Done inline, a warp holding one such pair
-runs it while its other lanes wait, and the kernel carries that path's registers and stack
-for every pixel. So the camera kernel does step 1 only (shadow.shade_light_culled) and flags
-the other pairs; pair_kernel then runs shade_light for the flagged pairs, compacted, one per
-thread, tracing their camera rays again, and add_deferred adds each target's results in
-ray-then-light order. Per pair the result is shade_light's, bit for bit; the image differs from
-an inline sum by float rounding (about 1e-7 relative) as the sum is grouped differently.
-
 Edge refinement. The light integrals are exact per camera ray, so what is left of a pixel's
 error is its footprint: where the grid straddles a geometric edge (two surfaces, a crease, a
 silhouette against the background, an emitter's outline), k x k rays estimate the covered
@@ -25,20 +15,23 @@ highlight boundaries are not edges: the integrals already resolve them within ev
 
 from __future__ import annotations
 
+import time
+
+import numpy as np
 import warp as wp
 
-from usd_scenes.device import MaterialData, SceneData
-from .camera import CameraData, camera_ray_dir, tile_pixel
+from usd_scenes.device import DeviceScene, SceneData
+from .camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from .material import has_specular
 from .shade import camera_emission, light_above, light_colour, shade_hit, specular_scale
-from .shade_data import LtcData
-from .shadow import C_FLAGS, VIS_NONE, VIS_SHADOWS, Counters, shade_light, shade_light_culled
-from .shadow_data import ShadowData
-from .surface import SurfaceHit, surface_hit, to_local
+from .shade_data import LtcData, LtcScene
+from .shadow import C_FLAGS, VIS_NONE, VIS_SHADOWS, Counters, shade_light
+from .shadow_data import ShadowData, ShadowScene
+from .surface import surface_hit, to_local
 from .tables import AnisoTable, IsoTable, LtcLobe
 from . import occupancy, tables
 
-__all__ = ["VIS_NONE", "VIS_SHADOWS", "pair_kernel", "shading_kernel"]
+__all__ = ["VIS_NONE", "VIS_SHADOWS", "launch_shading", "shading_kernel"]
 
 EDGE_COS = 0.9  # rays whose geometric normals differ by more (about 26 degrees) see a crease
 EDGE_PLANE = 1.0e-3  # a hit this far (x its distance) off the other's plane is another surface
@@ -125,31 +118,18 @@ def finish_edges(edges: wp.array[wp.int32], kr: int, rows: wp.array[wp.vec3], ro
 _KERNELS: dict[tuple, wp.Kernel] = {}
 
 
-@wp.struct
-class CameraHit:
-    """A camera ray up to its lights: the sample so far (emission), and where lit = 1 the
-    hit, wo, material and LTC lobe its lights are shaded with."""
-
-    cs: CameraSample
-    lit: wp.int32
-    hit: SurfaceHit
-    wo: wp.vec3
-    m: MaterialData
-    spec: wp.int32
-    lobe: LtcLobe
-
-
-def camera_hit_func(aniso: bool):
-    """camera_hit, with (aniso) or without the anisotropic lookup compiled in."""
-    key = ("camera_hit", bool(aniso))
+def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
+    """aniso=False compiles no anisotropic lookup; VIS_NONE compiles no visibility at all
+    (`ltc`), VIS_SHADOWS the shadowed path of shadow.shade_light."""
+    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
+    key = (bool(aniso), int(visibility), tuple(sorted(opts.items())))
     if key in _KERNELS:
         return _KERNELS[key]
-    ANISO = bool(aniso)
+    ANISO, VIS = key[:2]
 
     @wp.func
-    def camera_hit(scene: SceneData, cam: CameraData, iso: IsoTable, atab: AnisoTable, width: int, height: int,
-                   x: float, y: float) -> CameraHit:
-        ch = CameraHit()
+    def camera_sample(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
+                      atab: AnisoTable, width: int, height: int, x: float, y: float, key: int) -> CameraSample:
         cs = CameraSample()
         d = camera_ray_dir(cam, x, y, width, height)
         cos_f = wp.dot(d, cam.forward)
@@ -157,124 +137,78 @@ def camera_hit_func(aniso: bool):
         q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
         cs.L = camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
         cs.emits = wp.where(cs.L[0] + cs.L[1] + cs.L[2] > 0.0, 1, 0)
-        if q.result:
-            cs.hit = 1
-            cs.t = q.t
-            cs.n = q.normal
-            cs.material = scene.tri_material[q.face]
-            ch.hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
-            cs.p = ch.hit.p
-            ch.wo = to_local(ch.hit, -d)
-            if ch.wo[2] > 0.0:  # else viewed from below its shading hemisphere: the BSDF is zero
-                ch.lit = 1
-                ch.m = scene.materials[cs.material]
-                ch.spec = wp.where(has_specular(ch.m), 1, 0)
-                if ch.spec != 0:
-                    if wp.static(ANISO):
-                        m = ch.m
-                        if wp.abs(m.alpha_x - m.alpha_y) > 1.0e-6 * wp.max(m.alpha_x, m.alpha_y):
-                            ch.lobe = tables.ltc_aniso_lookup(atab, ch.wo, m.alpha_x, m.alpha_y)
-                        else:
-                            ch.lobe = tables.ltc_iso_lookup(iso, ch.wo, m.alpha_x)
-                    else:
-                        ch.lobe = tables.ltc_iso_lookup(iso, ch.wo, ch.m.alpha_x)
-        ch.cs = cs
-        return ch
-
-    _KERNELS[key] = camera_hit
-    return camera_hit
-
-
-@wp.struct
-class RayAt:
-    pix: int  # -1: past the image's edge
-    x: float  # image-plane position
-    y: float
-    key: int  # the ray's shadow-ray random stream
-
-
-@wp.func
-def ray_at(mode: int, t: int, j: int, width: int, height: int, k: int, kr: int, edges: wp.array[wp.int32]) -> RayAt:
-    """Ray j of target t: in PASS_COARSE of pixel tile_pixel(t)'s k x k grid, in PASS_FINE of
-    row t of an edge pixel's kr x kr grid (keys after all the coarse rays')."""
-    r = RayAt()
-    g = k
-    i = j
-    if mode == PASS_COARSE:
-        r.pix = tile_pixel(t, width, height)
-        r.key = r.pix * k * k + j
-    else:
-        r.pix = edges[t // kr]
-        g = kr
-        i = (t % kr) * kr + j
-        r.key = width * height * k * k + r.pix * kr * kr + i
-    r.x = float(r.pix % width) + (float(i % g) + 0.5) / float(g)
-    r.y = float(r.pix // width) + (float(i // g) + 0.5) / float(g)
-    return r
-
-
-def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
-    """The camera-ray kernel. aniso=False compiles no anisotropic lookup; VIS_NONE compiles no
-    visibility at all (`ltc`), VIS_SHADOWS the pass that step 1 decides (shadow.shade_light_culled):
-    the pairs it cannot decide are flagged in `defer` for pair_kernel."""
-    opts = occupancy.kernel_options("ltc")
-    key = ("shading", bool(aniso), int(visibility), tuple(sorted(opts.items())))
-    if key in _KERNELS:
-        return _KERNELS[key]
-    VIS = key[2]
-    camera_hit = camera_hit_func(aniso)
-
-    @wp.func
-    def camera_sample(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
-                      atab: AnisoTable, width: int, height: int, x: float, y: float, defer: wp.array[wp.int32],
-                      q0: int) -> CameraSample:
-        ch = camera_hit(scene, cam, iso, atab, width, height, x, y)
-        cs = ch.cs
-        if ch.lit == 0:
+        if not q.result:
             return cs
-        spec = ch.spec != 0
+        cs.hit = 1
+        cs.t = q.t
+        cs.n = q.normal
+        cs.material = scene.tri_material[q.face]
+        hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
+        cs.p = hit.p
+        wo = to_local(hit, -d)
+        if wo[2] <= 0.0:
+            return cs  # viewed from below its shading hemisphere: the BSDF is zero
+        m = scene.materials[cs.material]
+        spec = has_specular(m)
+        lobe = LtcLobe()
+        if spec:
+            if wp.static(ANISO):
+                if wp.abs(m.alpha_x - m.alpha_y) > 1.0e-6 * wp.max(m.alpha_x, m.alpha_y):
+                    lobe = tables.ltc_aniso_lookup(atab, wo, m.alpha_x, m.alpha_y)
+                else:
+                    lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
+            else:
+                lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
         if wp.static(VIS == VIS_NONE):
-            cs.L += shade_hit(scene, ltc, ch.hit, ch.m, ch.lobe, spec)
+            cs.L += shade_hit(scene, ltc, hit, m, lobe, spec)
         else:
-            R = wp.matrix_from_rows(ch.hit.t, ch.hit.b, ch.hit.ns)  # world -> shading frame
-            minv = ch.lobe.minv * R
-            f_spec = specular_scale(ch.m, ch.lobe)
+            R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
+            minv = lobe.minv * R
+            f_spec = specular_scale(m, lobe)
             out = wp.vec3(0.0)  # summed as shade_hit sums, so unoccluded pixels equal `ltc`'s
             for li in range(scene.num_lights):
                 light = scene.lights[li]
-                if light_above(light, ltc.bound[li], ch.hit):
-                    r = shade_light_culled(scene, ltc, shd, li, ch.hit, R, minv, spec)
-                    if r.defer != 0:
-                        defer[q0 + li] = 1
-                    else:
-                        out += light_colour(light, ch.m, f_spec, r.e, spec)
-                        cs.c = add_counts(cs.c, r.c)
+                if light_above(light, ltc.bound[li], hit):
+                    r = shade_light(scene, ltc, shd, li, hit, R, minv, m, wo, spec, key * scene.num_lights + li)
+                    out += light_colour(light, m, f_spec, r.e, spec)
+                    fl = cs.c[C_FLAGS] | r.c[C_FLAGS]
+                    cs.c += r.c
+                    cs.c[C_FLAGS] = fl  # flags are or-ed, the rest summed
             cs.L += out
         return cs
 
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
-                width: int, height: int, k: int, kr: int, mode: int, edges: wp.array[wp.int32], t0: int,
+                width: int, height: int, k: int, kr: int, mode: int, edges: wp.array[wp.int32],
                 img: wp.array[wp.vec3], counts: wp.array[Counters], flags: wp.array[wp.int32],
-                rows: wp.array[wp.vec3], row_counts: wp.array[Counters], defer: wp.array[wp.int32]):
-        """Target t = t0 + tid. PASS_COARSE: t -> pixel (tile_pixel), its k x k grid, and
-        flags[pix] = 1 on an edge; PASS_FINE: t -> row of an edge pixel's kr x kr grid, row
-        sums in rows. defer[(tid * n + j) * lights + li] = 1: ray j's light li is pair_kernel's."""
+                rows: wp.array[wp.vec3], row_counts: wp.array[Counters]):
+        """mode PASS_COARSE: thread -> pixel, its k x k grid, and flags[pix] = 1 on an edge;
+        mode PASS_FINE: thread -> (edge pixel e, row) of its kr x kr grid, row sums in rows."""
         tid = wp.tid()
-        t = t0 + tid
-        n = wp.where(mode == PASS_COARSE, k * k, kr)
+        pix = int(0)
+        g = k
+        i0 = int(0)
+        n = k * k
+        if mode == PASS_COARSE:
+            pix = tile_pixel(tid, width, height)
+            if pix < 0:
+                return
+        else:
+            pix = edges[tid // kr]
+            g = kr
+            i0 = (tid % kr) * kr
+            n = kr
+        px = float(pix % width)
+        py = float(pix // width)
+        base = wp.where(mode == PASS_COARSE, pix * k * k, width * height * k * k + pix * kr * kr)  # shadow-ray keys
         acc = wp.vec3(0.0)
         cnt = Counters()
         first = CameraSample()
         edge = int(0)
-        pix = int(0)
         for j in range(n):
-            r = ray_at(mode, t, j, width, height, k, kr, edges)
-            pix = r.pix
-            if pix < 0:
-                return
-            cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, r.x, r.y, defer,
-                               (tid * n + j) * scene.num_lights)
+            i = i0 + j
+            cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + (float(i % g) + 0.5) / float(g),
+                               py + (float(i // g) + 0.5) / float(g), base + i)
             acc += cs.L
             cnt = add_counts(cnt, cs.c)
             if mode == PASS_COARSE and kr > k:  # kr == k: no fine grid, nothing to flag
@@ -291,41 +225,77 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             if wp.static(VIS != VIS_NONE):
                 counts[pix] = cnt
         else:
-            rows[t] = acc
+            rows[tid] = acc
             if wp.static(VIS != VIS_NONE):
-                row_counts[t] = cnt
+                row_counts[tid] = cnt
 
     _KERNELS[key] = shading
     return shading
 
 
-def pair_kernel(aniso: bool) -> wp.Kernel:
-    """The deferred pairs (ltc-shadow's second pass): thread e takes entry q = entries[e] of
-    the camera kernel's defer flags, traces that camera ray again (the same ray, bit for bit)
-    and runs shadow.shade_light for its light: steps 2-5, the fallback or the shadow rays.
-    Compacted, every thread of a warp has this work, where in the camera kernel a few pairs
-    that need it would hold their warp (and its local-memory traffic) for all the rest."""
-    opts = occupancy.kernel_options("ltc_shadow")
-    key = ("pairs", bool(aniso), tuple(sorted(opts.items())))
-    if key in _KERNELS:
-        return _KERNELS[key]
-    camera_hit = camera_hit_func(aniso)
+DEFAULT_EDGE_REFINE = 4
 
-    @wp.kernel(module="unique", enable_backward=False, **opts)
-    def pairs(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
-              width: int, height: int, k: int, kr: int, mode: int, edges: wp.array[wp.int32], t0: int, n: int,
-              entries: wp.array[wp.int32], vals: wp.array[wp.vec3], cnts: wp.array[Counters]):
-        e = wp.tid()
-        q = entries[e]
-        nl = scene.num_lights
-        li = q % nl
-        r = ray_at(mode, t0 + q // (n * nl), (q // nl) % n, width, height, k, kr, edges)
-        ch = camera_hit(scene, cam, iso, atab, width, height, r.x, r.y)
-        spec = ch.spec != 0
-        R = wp.matrix_from_rows(ch.hit.t, ch.hit.b, ch.hit.ns)
-        s = shade_light(scene, ltc, shd, li, ch.hit, R, ch.lobe.minv * R, ch.m, ch.wo, spec, r.key * nl + li)
-        vals[e] = light_colour(scene.lights[li], ch.m, specular_scale(ch.m, ch.lobe), s.e, spec)
-        cnts[e] = s.c
 
-    _KERNELS[key] = pairs
-    return pairs
+def parse_edge_refine(value) -> int:
+    """RenderOptions.extra["edge_refine"]: 1 (off) or more; default DEFAULT_EDGE_REFINE."""
+    try:
+        n = int(DEFAULT_EDGE_REFINE if value is None else value)
+    except (TypeError, ValueError):
+        n = 0
+    if n < 1:
+        raise ValueError(f"--edge-refine must be an integer >= 1 (1: off), got {value!r}")
+    return n
+
+
+def fine_grid(k: int, refine: int) -> int:
+    """Side of an edge pixel's fine grid: refine x k, at most FINE_GRID_MAX; k when there is none."""
+    return max(k, min(k * refine, FINE_GRID_MAX)) if refine > 1 and k > 1 else k
+
+
+def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int) -> int:
+    """Camera rays a launch traced: the k x k grid everywhere, plus the refined edge pixels'."""
+    kr = fine_grid(k, refine)
+    return width * height * k * k + (edge_pixels * kr * kr if kr > k else 0)
+
+
+def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
+                   k: int, aniso: bool, visibility: int, refine: int = 1) -> tuple[np.ndarray, np.ndarray | None, float, int]:
+    """Shade an image: the coarse pass over every pixel, then (refine > 1) the fine pass over
+    the edge pixels it flagged, compacted so that every thread of the fine pass has work.
+    Returns the (H, W, 3) image, the (H, W, 10) counters (None without visibility), the wall
+    time in seconds of both passes and the number of edge pixels refined."""
+    dev = dscene.device
+    n = width * height
+    kr = fine_grid(k, refine)
+    img = wp.empty(n, dtype=wp.vec3, device=dev)
+    counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
+    data = shd.data if shd is not None else ShadowData()
+    kernel = shading_kernel(aniso, visibility)
+    cam = camera_data(camera, width, height)
+    none_i, none_v, none_c = (wp.empty(1, dtype=t, device=dev) for t in (wp.int32, wp.vec3, Counters))
+    flags = wp.empty(n, dtype=wp.int32, device=dev) if kr > k else none_i  # the coarse pass writes every pixel's
+    fixed = [dscene.data, ltc.data, data, cam, tabs.iso, tabs.aniso, width, height, k, kr]
+    t0 = time.perf_counter()
+    wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
+              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c])
+    n_edges = 0
+    if kr > k:
+        grown = wp.empty(n, dtype=wp.int32, device=dev)
+        wp.launch(grow_emitter_edges, dim=n, device=dev, inputs=[flags, width, height, grown])
+        flags = grown
+        slot = wp.empty(n, dtype=wp.int32, device=dev)
+        wp.utils.array_scan(flags, slot, inclusive=False)
+        n_edges = int(slot[n - 1: n].numpy()[0] + flags[n - 1: n].numpy()[0])
+        if n_edges > 0:
+            edges = wp.empty(n_edges, dtype=wp.int32, device=dev)
+            wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
+            rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
+            row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
+            wp.launch(kernel, dim=n_edges * kr, device=dev,
+                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts])
+            wp.launch(finish_edges, dim=n_edges, device=dev,
+                      inputs=[edges, kr, rows, row_counts, int(visibility != VIS_NONE), img, counts])
+    wp.synchronize_device(dev)
+    seconds = time.perf_counter() - t0
+    c = counts.numpy().reshape(height, width, -1) if visibility != VIS_NONE else None
+    return img.numpy().reshape(height, width, 3), c, seconds, n_edges

@@ -397,12 +397,12 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
     """Shade a width x height image; returns ((H, W, 3) float32, stats). aniso defaults to
     dscene.has_aniso; pass True to force the anisotropic kernel (tabs must hold its table).
     refine: edge refinement (camera_kernel; default DEFAULT_EDGE_REFINE, 1 = off)."""
-    from .shading_passes import VIS_NONE, launch_shading, parse_edge_refine, refined_rays
+    from .camera_kernel import VIS_NONE, launch_shading, parse_edge_refine, refined_rays
 
     aniso = dscene.has_aniso if aniso is None else aniso
     k = samples_grid(spp)
     refine = parse_edge_refine(refine)
-    img, _, seconds, edges, _ = launch_shading(dscene, ltc, None, tabs, camera, width, height, k, aniso, VIS_NONE, refine)
+    img, _, seconds, edges = launch_shading(dscene, ltc, None, tabs, camera, width, height, k, aniso, VIS_NONE, refine)
     n_lights = int(dscene.stats["lights"]) - int(dscene.data.dome >= 0)
     rays = refined_rays(width, height, k, refine, edges)
     evals = rays * n_lights

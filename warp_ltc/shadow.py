@@ -37,7 +37,7 @@ from .shadow_data import ShadowData
 from .silhouette import MeshEdges, silhouette_first, silhouette_next
 from .surface import SurfaceHit, spawn_origin, to_local
 from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside
-from .visible_light import culled_light_integral, shadowed_light_integral
+from .visible_light import shadowed_light_integral
 
 VIS_NONE, VIS_SHADOWS = 0, 1  # kernel specialisations (wp.static)
 # Per-pixel counters, summed over its camera rays and lights.
@@ -51,7 +51,6 @@ Counters = wp.types.vector(length=10, dtype=wp.int32)
 class LightShade:
     e: wp.vec2  # (form factor, LTC integral) of the visible light
     c: Counters
-    defer: int  # shade_light_culled: 1 when step 1 did not decide the pair (shade_light must)
 
 
 @wp.func
@@ -129,23 +128,6 @@ def light_visible(occ: OccluderData, ltc: LtcData, li: int, light: LightData, x:
 
 
 @wp.func
-def light_culled(occ: OccluderData, ltc: LtcData, li: int, light: LightData, x: wp.vec3, R: wp.mat33,
-                 minv: wp.mat33, spec: bool) -> ShadowedIntegral:
-    """Step 1 of light_visible (culled_light_integral) where the light is one polygon; other
-    mesh lights come back with survives = 1, for light_visible to take whole."""
-    if light.kind != MESH:
-        return culled_light_integral(occ, x, R, minv, light_polygon(light, light.center - x), spec)
-    ml = ltc.mesh_lights[ltc.mesh_slot[li]]
-    if ml.convex != 0:
-        loop = mesh_loop(ml.edges, x)
-        if loop.status == LOOP_OK:
-            return culled_light_integral(occ, x, R, minv, loop.poly, spec)
-    s = ShadowedIntegral()
-    s.survives = 1
-    return s
-
-
-@wp.func
 def ray_ratio(scene: SceneData, li: int, hit: SurfaceHit, wo: wp.vec3, m: MaterialData, spec: bool, n: int,
               seed: int, key: int) -> wp.vec3:
     """(Lambert ratio, specular ratio, rays traced): the visible fraction of each lobe's
@@ -175,31 +157,23 @@ def ray_ratio(scene: SceneData, li: int, hit: SurfaceHit, wo: wp.vec3, m: Materi
 
 
 @wp.func
-def pair_start(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: SurfaceHit, R: wp.mat33,
-               minv: wp.mat33, spec: bool) -> LightShade:
-    """Step 1's first test: the unshadowed integrals, and c[C_SKIPPED] = 1 (then final) where
-    no occluder reaches the light."""
-    out = LightShade()
-    out.c = Counters()
-    out.c[C_PAIRS] = 1
-    out.e = unshadowed_pair(ltc, li, scene.lights[li], R, minv, hit.p, spec)
-    occ = shd.sets[shd.light_set[li]]
-    if shd.cull != 0 and not reaches(occ, spawn_origin(hit), hit.ng, hit.eps, ltc.bound[li]):
-        out.c[C_SKIPPED] = 1
-    return out
-
-
-@wp.func
 def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: SurfaceHit, R: wp.mat33,
                 minv: wp.mat33, m: MaterialData, wo: wp.vec3, spec: bool, key: int) -> LightShade:
     """Visible (form factor, LTC integral) of light li at the hit: steps 1-3 of the module doc."""
-    out = pair_start(scene, ltc, shd, li, hit, R, minv, spec)
-    if out.c[C_SKIPPED] != 0:
+    out = LightShade()
+    out.c = Counters()
+    out.c[C_PAIRS] = 1
+    light = scene.lights[li]
+    e0 = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+    out.e = e0
+    occ = shd.sets[shd.light_set[li]]
+    x = spawn_origin(hit)
+    if shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
+        out.c[C_SKIPPED] = 1
         return out
-    e0 = out.e
     n_rays = shd.rays
     if n_rays == 0:
-        s = light_visible(shd.sets[shd.light_set[li]], ltc, li, scene.lights[li], spawn_origin(hit), R, minv, spec)
+        s = light_visible(occ, ltc, li, light, x, R, minv, spec)
         out.c[C_TESTED] = s.tested
         out.c[C_CULLED] = s.culled
         out.c[C_OVERLAP] = s.overlapping
@@ -214,27 +188,6 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     r = ray_ratio(scene, li, hit, wo, m, spec, n_rays, shd.seed, key)
     out.e = wp.vec2(e0[0] * r[0], e0[1] * r[1])
     out.c[C_RAYS] = int(r[2])
-    return out
-
-
-@wp.func
-def shade_light_culled(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: SurfaceHit, R: wp.mat33,
-                       minv: wp.mat33, spec: bool) -> LightShade:
-    """shade_light where step 1 decides the pair (no occluder reaches the light, or the hull
-    test culls every part): the same result, without compiling steps 2-5 in. Elsewhere
-    defer = 1, and shade_light is run for the pair in a later pass (camera_kernel)."""
-    out = pair_start(scene, ltc, shd, li, hit, R, minv, spec)
-    if out.c[C_SKIPPED] != 0:
-        return out
-    if shd.rays == 0:
-        s = light_culled(shd.sets[shd.light_set[li]], ltc, li, scene.lights[li], spawn_origin(hit), R, minv, spec)
-        if s.survives == 0 and s.flags == 0:
-            out.c[C_TESTED] = s.tested
-            out.c[C_CULLED] = s.culled
-            out.c[C_ANALYTIC] = 1
-            out.e = s.e
-            return out
-    out.defer = 1
     return out
 
 
@@ -279,8 +232,7 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     edge_refine (camera_kernel; default 4, 1 = off)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
-    from .camera_kernel import pair_kernel, shading_kernel
-    from .shading_passes import launch_shading, parse_edge_refine, refined_rays
+    from .camera_kernel import launch_shading, parse_edge_refine, refined_rays, shading_kernel
 
     rays = parse_visibility(opts.extra.get("visibility"))
     refine = parse_edge_refine(opts.extra.get("edge_refine"))
@@ -302,12 +254,11 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     stages["occluders"] = time.perf_counter() - t
     t = time.perf_counter()
     wp.load_module(shading_kernel(dscene.has_aniso, VIS_SHADOWS).module, device=dscene.device)
-    wp.load_module(pair_kernel(dscene.has_aniso).module, device=dscene.device)
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
     k = shade.samples_grid(opts.spp)
-    img, counts, seconds, edges, deferred = launch_shading(dscene, ltc, shd, tabs, scene.camera, w, h, k,
-                                                           dscene.has_aniso, VIS_SHADOWS, refine)
+    img, counts, seconds, edges = launch_shading(dscene, ltc, shd, tabs, scene.camera, w, h, k, dscene.has_aniso,
+                                                 VIS_SHADOWS, refine)
     stages["shade_visibility"] = seconds
     c = summarise(counts)
     if shd.stats["occluder_parts"] == 0:
@@ -325,7 +276,7 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     if not scene.curves:
         skipped["hair"] = "no curves in the scene"
     stats = {"seconds": seconds, "camera_rays": refined_rays(w, h, k, refine, edges), "edge_refine": refine,
-             "edge_pixels": edges, "deferred_pairs": deferred, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
+             "edge_pixels": edges, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
              "aniso_kernel": dscene.has_aniso, **ltc.stats, **shd.stats, **c, "stages": stages, "skipped": skipped,
              "_counts": counts}
     return img, stats

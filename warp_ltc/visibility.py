@@ -87,7 +87,6 @@ class ShadowedIntegral:
     culled: int  # of those, rejected by the hull test
     overlapping: int  # parts whose silhouette overlaps the light
     pieces: int  # convex pieces integrated (the U_k)
-    survives: int  # visible_light.culled_light_integral: 1 when a part passed step 1
 
 
 @wp.func

@@ -31,22 +31,6 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     x in world axes, positively wound (light_shapes.py); R: world -> shading frame; minv: the
     LTC's M^-1 times R. Returns e = (form factor, LTC integral) of the visible part; e[1] is 0
     unless spec. Valid only where flags == 0."""
-    res = culled_light_integral(occ, x, R, minv, light, spec)
-    if res.survives == 0:
-        return res
-    res.survives = 0
-    # The rest starts over from the first surviving part, in functions whose storage is paid
-    # only by the pairs that reach them.
-    f = gnomonic_frame(light)
-    return one_occluder_integrals(occ, x, R, minv, light, spec, f, light_hull(x, light, f), res, res.culled)
-
-
-@wp.func
-def culled_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon,
-                          spec: bool) -> ShadowedIntegral:
-    """Step 1 alone: the unshadowed integrals, then the hull test up to the first part that
-    survives it (survives = 1: the pair needs steps 2-5, shadowed_light_integral's work).
-    Where none survives this is shadowed_light_integral's result, bit for bit."""
     res = ShadowedIntegral()  # zero-initialised: e = 0, no flags, no counts
     if light.n < 3:
         return res
@@ -55,6 +39,9 @@ def culled_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.m
     if spec:
         res.unshadowed[1] = wp.max(ltc_evaluate(minv, light), 0.0)
     res.e = res.unshadowed
+
+    # Step 1: cull against the hull of x and the light; the rest starts over from the first
+    # surviving part, in functions whose storage is paid only by the pairs that reach them.
     f = gnomonic_frame(light)
     h = light_hull(x, light, f)
     query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
@@ -62,8 +49,7 @@ def culled_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.m
     while wp.bvh_query_next(query, part):
         if part < occ.num_parts:
             if not hull_culls(occ, part, x, f, h, light.n):
-                res.survives = 1
-                return res
+                return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res, res.culled)
             res.tested += 1
             res.culled += 1
     return res
