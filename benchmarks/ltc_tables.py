@@ -260,7 +260,8 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
     sets["random"] = list(rng.random((4, n_random)))
     out = {}
     for where, (rx, lam, t, ph) in sets.items():
-        ax, ay = grid.aniso_alphas(rx, lam)
+        # nodes and centres of our table's axes; random lobes from the fixed benchmark distribution
+        ax, ay = grid.benchmark_alphas(rx, lam) if where == "random" else grid.aniso_alphas(rx, lam, tab.alpha_power)
         wo = grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2)
         m = tables.lookup_aniso(tab, wo, ax, ay)[0].astype(np.float64)
         mag = lobe_mag(wo, ax, ay)
@@ -304,7 +305,7 @@ def plots(iso_maps: dict | None, aniso_tab, out: Path) -> None:
         fig, axs = plt.subplots(1, 4, figsize=(16, 4), constrained_layout=True)
         for a, (j, l) in zip(axs, ((7, 0), (4, 0), (4, 4), (1, 7))):
             rx, t = np.meshgrid(u, u, indexing="ij")
-            ax, ay = grid.aniso_alphas(rx.ravel(), np.full(rx.size, u[j]))
+            ax, ay = grid.aniso_alphas(rx.ravel(), np.full(rx.size, u[j]), aniso_tab.alpha_power)
             wo = grid.view_dir(grid.cos_from_t(t.ravel()), np.full(rx.size, u[l] * np.pi / 2))
             m = tables.lookup_aniso(aniso_tab, wo, ax, ay)[0].astype(np.float64)
             img = lobe_l1_chunked(m, wo, ax, ay, lobe_mag(wo, ax, ay)).reshape(8, 8).T
@@ -330,10 +331,11 @@ def main() -> None:
     ap.add_argument("--skip-iso", action="store_true")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "plots")
+    ap.add_argument("--aniso-table", type=Path, default=None, help="a candidate .npz instead of the shipped ltc_aniso.npz")
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
     iso_tabs = {"ours": tables.load_iso_table(), "heitz2016": HeitzTable()}
-    aniso_tab = None if args.skip_aniso else tables.load_aniso_table()
+    aniso_tab = None if args.skip_aniso else tables.load_aniso_table(path=args.aniso_table)
     report = {"date": time.strftime("%Y-%m-%d %H:%M")}
     t0 = time.perf_counter()
     iso_maps = None

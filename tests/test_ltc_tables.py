@@ -156,7 +156,7 @@ def test_08_aniso_isotropic_limit_matches_iso(aniso, iso):
     # are within ~0.05 of GGX there, with different objectives.
     u = np.arange(1, 8) / 7
     rx, t, ph = [a.ravel() for a in np.meshgrid(u, u[:-1], [0.0, 0.4, 1.3], indexing="ij")]
-    alpha = rx ** 2
+    alpha = grid.aniso_alphas(rx, 1.0, aniso.alpha_power)[0]  # the nodes of the table's alpha axis
     wo = grid.view_dir(1 - t ** 2, ph)
     ma = tables.lookup_aniso(aniso, wo, alpha, alpha)[0].astype(np.float64)
     mi = tables.lookup_iso(iso, wo, alpha)[0].astype(np.float64)
@@ -271,3 +271,23 @@ def test_13_vectorised_polygon_integral_matches_benchmark():
     np.testing.assert_array_equal(ours == 0, ref == 0)
     rel = np.abs(ours - ref)[keep] / ref[keep]
     assert np.median(rel) < 0.01 and np.percentile(rel, 90) < 0.05
+
+
+def test_13_alpha_power_axis_maps_nodes_onto_themselves():
+    """A table on an alpha-uniform axis (alpha_power 1, KT 2022's) returns its node values at
+    its nodes; read on the roughness axis (0.5) the same alphas fall between nodes."""
+    n = grid.ANISO_N
+    i = np.arange(n).reshape(n, 1, 1, 1) * np.ones((1, n, n, n))
+    m = np.zeros((n,) * 4 + (3, 3))
+    m[..., 0, 0] = m[..., 1, 1] = 1.0 + i  # isotropic about z: the view-frame turn leaves it alone
+    m[..., 2, 2] = 1.0
+    ones = np.ones((n,) * 4)
+    ax = grid.aniso_alphas(np.arange(1, n) / (n - 1), 1.0, power=1.0)[0]
+    wo = np.tile([[0.3, 0.2, np.sqrt(1 - 0.13)]], (n - 1, 1))
+    expect = 1.0 / (2.0 + np.arange(n - 1))
+    for power, exact in ((1.0, True), (0.5, False)):
+        minv = tables.lookup_aniso(tables.aniso_table(m, ones, ones, "cpu", alpha_power=power), wo, ax, ax)[0]
+        got = minv[:, 0, 0] / minv[:, 2, 2]
+        assert np.allclose(got, expect, rtol=1e-5) == exact, (power, got)
+    with pytest.raises(ValueError, match="alpha_power"):
+        tables.aniso_table(m, ones, ones, "cpu", alpha_power=0.0)

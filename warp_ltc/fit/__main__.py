@@ -16,7 +16,7 @@ PARAM = {
     "iso": "Heitz 2016: [t, r], sqrt(1 - cos theta_v) = t/63, roughness = r/63, alpha = "
            "max(roughness^2, 1e-4), cos theta_v >= 1e-3. minv = (a, b, c, d) of "
            "Minv = [[a, 0, b], [0, 1, 0], [c, 0, d]], view in the xz-plane towards +x.",
-    "aniso": "[i, j, k, l]: roughness_x = i/7, alpha_x = max(roughness_x^2, 1e-4), lambda = "
+    "aniso": "[i, j, k, l]: alpha_x = max((i/7)^(1/alpha_power), 1e-4) (alpha_power 0.5: roughness axis), lambda = "
              "j/7, alpha_y = max(alpha_x lambda^2, 1e-4), sqrt(1 - cos theta_v) = k/7 "
              "(cos >= 1e-3), phi_v = l/7 pi/2, alpha_x along +x. m: forward LTC matrix in the view "
              "frame, local M = R(phi_v) m R(-phi_v) (the k = 0 row is local), refitted jointly "
@@ -37,7 +37,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--stage1", type=Path, default=None,
                     help="aniso: reuse the per-node fits (stage1_minv, or minv of a table "
                          "written before stage 2 existed) of this .npz and run stage 2 only")
+    ap.add_argument("--alpha-power", type=float, default=None,
+                    help=f"aniso: the alpha_x axis, alpha_x^p = i/7 (default {grid.ANISO_POWER}; 0.5: roughness)")
     args = ap.parse_args(argv)
+    if args.alpha_power is not None:
+        if not 0.0 < args.alpha_power <= 1.0:
+            ap.error(f"--alpha-power must be in (0, 1], got {args.alpha_power}")
+        grid.ANISO_POWER = args.alpha_power  # read by every grid function at call time
 
     import torch
     import warp as wp
@@ -65,6 +71,8 @@ def main(argv: list[str] | None = None) -> None:
             "machine": platform.processor() or platform.machine(),
             "date": time.strftime("%Y-%m-%d %H:%M"), "settings": tab.pop("settings"),
             "grid_alpha_min": grid.ALPHA_MIN, "grid_cos_min": grid.COS_MIN}
+    if args.table == "aniso":
+        meta["alpha_power"] = grid.ANISO_POWER
     out = args.out or DATA / f"ltc_{args.table}.npz"
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, meta=np.array(json.dumps(meta)), **tab)

@@ -325,18 +325,20 @@ def table_coords(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
     t = np.sqrt(1 - np.maximum(np.clip(wo[:, 2], 0, 1), grid.COS_MIN))
     last = 1.0 - u1
     t = np.where(t > last, last + (t - last) / (np.sqrt(1 - grid.COS_MIN) - last) * u1, t)
-    return np.stack([first_node(np.sqrt(ax), np.sqrt(grid.ALPHA_MIN)),
+    return np.stack([first_node(ax ** grid.ANISO_POWER, grid.ALPHA_MIN ** grid.ANISO_POWER),
                      first_node(np.sqrt(ay / ax), np.minimum(np.sqrt(grid.ALPHA_MIN / ax), 1.0)),
                      t, np.arctan2(wo[:, 1], wo[:, 0]) / (np.pi / 2)], -1)
 
 
 def refinement_points(n_random: int, seed: int, n: int = grid.ANISO_N):
-    """All nodes plus n_random points uniform in (roughness_x, lambda, t, phi_v / (pi/2))."""
+    """All nodes plus n_random points uniform in (roughness_x, lambda, t, phi_v / (pi/2)) (the
+    benchmark's lobes, grid.benchmark_alphas, whatever the table's alpha axis)."""
     u = np.arange(n) / (n - 1)
-    nodes = [a.ravel() for a in np.meshgrid(u, u, u, u, indexing="ij")]
-    rnd = np.random.default_rng(seed).random((4, n_random))
-    rx, lam, t, ph = [np.concatenate([a, b]) for a, b in zip(nodes, rnd)]
+    rx, lam, t, ph = [a.ravel() for a in np.meshgrid(u, u, u, u, indexing="ij")]
     ax, ay = grid.aniso_alphas(rx, lam)
+    r = np.random.default_rng(seed).random((4, n_random))
+    bx, by = grid.benchmark_alphas(r[0], r[1])
+    ax, ay, t, ph = np.concatenate([ax, bx]), np.concatenate([ay, by]), np.concatenate([t, r[2]]), np.concatenate([ph, r[3]])
     return grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2), ax, ay
 
 

@@ -3,9 +3,12 @@
 Isotropic (Heitz 2016): row t, column r of an N x N table,
     sqrt(1 - cos theta_v) = t / (N - 1),   roughness = r / (N - 1),   alpha = roughness^2.
 Anisotropic (8^4): index (i, j, k, l),
-    roughness_x = i / 7 (alpha_x = roughness_x^2), lambda = j / 7 = sqrt(alpha_y / alpha_x),
+    alpha_x^ANISO_POWER = i / 7, lambda = j / 7 = sqrt(alpha_y / alpha_x),
     sqrt(1 - cos theta_v) = k / 7, phi_v = l / 7 * pi / 2.
-Both use roughness-like (square-root) axes because the lobe changes fastest for small alpha.
+ANISO_POWER 0.5 (up to v1.4) is a roughness axis, as the iso table's; a table stores its power
+in its metadata ("alpha_power"), and the lookup reads it from there.
+The benchmark and the fit draw their random lobes from one fixed distribution
+(`benchmark_alphas`: roughness_x and lambda uniform), whatever the table's axes.
 """
 
 import numpy as np
@@ -15,6 +18,7 @@ ALPHA_MIN = 1.0e-4  # same clamp as warp_ltc.ggx and the materials
 COS_MIN = 1.0e-3
 ISO_N = 64
 ANISO_N = 8
+ANISO_POWER = 0.5  # alpha_x axis of the tables fitted now: alpha_x^ANISO_POWER = i / 7
 
 
 def cos_from_t(t: np.ndarray) -> np.ndarray:
@@ -36,9 +40,16 @@ def iso_grid(n: int = ISO_N) -> tuple[np.ndarray, np.ndarray]:
     return view_dir(cos_from_t(t)), np.maximum(r * r, ALPHA_MIN)
 
 
-def aniso_alphas(rx: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    ax = np.maximum(rx * rx, ALPHA_MIN)
+def aniso_alphas(rx: np.ndarray, lam: np.ndarray, power: float = None) -> tuple[np.ndarray, np.ndarray]:
+    """(alpha_x, alpha_y) at table coordinates (rx, lambda) of an axis alpha_x^power = rx."""
+    power = ANISO_POWER if power is None else power
+    ax = np.maximum(np.asarray(rx, np.float64) ** (1.0 / power), ALPHA_MIN)
     return ax, np.maximum(ax * lam * lam, ALPHA_MIN)
+
+
+def benchmark_alphas(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The random lobes of the benchmark and of the fit: roughness_x = u, lambda = v."""
+    return aniso_alphas(u, v, power=0.5)
 
 
 def aniso_grid(n: int = ANISO_N) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

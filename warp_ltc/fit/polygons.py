@@ -19,7 +19,7 @@ def random_views(n: int, rng, aniso: bool):
     t = rng.random(n)
     wo = grid.view_dir(grid.cos_from_t(t), rng.random(n) * 2 * np.pi)
     if aniso:
-        ax, ay = grid.aniso_alphas(rng.random(n), rng.random(n))
+        ax, ay = grid.benchmark_alphas(rng.random(n), rng.random(n))
         swap = rng.random(n) < 0.5
         ax, ay = np.where(swap, ay, ax), np.where(swap, ax, ay)
     else:
