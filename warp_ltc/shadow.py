@@ -164,12 +164,11 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     out.c = Counters()
     out.c[C_PAIRS] = 1
     light = scene.lights[li]
-    e0 = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
-    out.e = e0
     occ = shd.sets[shd.light_set[li]]
     x = spawn_origin(hit)
     if shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
         out.c[C_SKIPPED] = 1
+        out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
         return out
     n_rays = shd.rays
     if n_rays == 0:
@@ -185,6 +184,8 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
         out.c[C_FALLBACK] = 1
         out.c[C_FLAGS] = s.flags
         n_rays = shd.fallback_rays
+    # The unshadowed integrals only where they are used: the analytic path has its own, at x.
+    e0 = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
     r = ray_ratio(scene, li, hit, wo, m, spec, n_rays, shd.seed, key)
     out.e = wp.vec2(e0[0] * r[0], e0[1] * r[1])
     out.c[C_RAYS] = int(r[2])
