@@ -30,7 +30,9 @@ import torch
 import warp as wp
 
 from .neural_trace import HairTracer
-from .online import TRAIN_FRACTION, TRAIN_SEED_SALT, SideStream, StageClock, training_count, training_pixels_kernel
+from .online import (
+    TRAIN_FRACTION, TRAIN_SEED_SALT, SideStream, StageClock, iteration_samples, training_count, training_pixels_kernel,
+)
 from .trainer import OnlineTrainer, vec3_view
 
 TRAIN_VERTICES = 4
@@ -50,9 +52,8 @@ def render_hair_nrc(tracer: HairTracer, trainer: OnlineTrainer, spp: int, beta: 
 
 
 def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, spi):
-    if spi < 1:
-        raise ValueError(f"samples_per_iteration must be >= 1, got {spi}")
-    spi = min(int(spi), max(spp, 1))
+    its = iteration_samples(spp, spi)
+    spi = max((c for _, c in its), default=1)
     n = tracer.width * tracer.height
     m_of = lambda c: training_count(n, max(1, trainer.batch // k), train_fraction * c)  # noqa: E731
     pixels = wp.empty(m_of(spi), dtype=wp.int32, device=wdev)
@@ -69,8 +70,7 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, sp
     train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
     losses = []
     t0 = time.perf_counter()
-    for i, s0 in enumerate(range(0, spp, spi)):
-        c = min(spi, spp - s0)
+    for i, (s0, c) in enumerate(its):
         m = m_of(c)
         pick = pixels[:m]
         wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pick])

@@ -115,6 +115,14 @@ class StageClock:
             self.t = now
 
 
+def iteration_samples(spp: int, samples_per_iteration: int) -> list[tuple[int, int]]:
+    """(first sample, samples) of each iteration: spp samples, samples_per_iteration at a time."""
+    if samples_per_iteration < 1:
+        raise ValueError(f"samples_per_iteration must be >= 1, got {samples_per_iteration}")
+    k = int(samples_per_iteration)
+    return [(s0, min(k, spp - s0)) for s0 in range(0, spp, k)]
+
+
 def training_count(n_pixels: int, batch: int, fraction: float = TRAIN_FRACTION) -> int:
     """About `fraction` of the pixels, at most one batch, at least one record."""
     return max(1, min(batch, n_pixels, int(round(fraction * n_pixels))))
@@ -142,9 +150,8 @@ def render_hair_neural(
 
 def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction, warmup, warmup_steps,
           profile, on_iteration, k):
-    if k < 1:
-        raise ValueError(f"samples_per_iteration must be >= 1, got {k}")
-    k = min(int(k), max(spp, 1))
+    its = iteration_samples(spp, k)
+    k = max((c for _, c in its), default=1)
     dev = trainer.device
     n = width * height
     m_of = lambda c: training_count(n, trainer.batch, train_fraction * c)  # noqa: E731
@@ -164,8 +171,7 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
     losses = []
     train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
     m_total = 0
-    for i, s0 in enumerate(range(0, spp, k)):
-        c = min(k, spp - s0)  # samples this iteration
+    for i, (s0, c) in enumerate(its):
         m = m_of(c)
         m_total += m
         pick = pixels[:m]
