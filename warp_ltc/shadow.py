@@ -3,10 +3,12 @@ camera hit and light (shade_light); camera_kernel.py holds the camera-ray kernel
 `ltc` (visibility off).
 
 Per camera hit and light above its horizon (shade.light_above):
-1. Cull: a BVH query with the box of the point and the light's bounding sphere. Parts wholly on
-   or below the point's geometric tangent plane cannot block a ray that leaves above it (the
+1. Cull: one BVH query with the box of the point and the light, and the hull test
+   (visibility.hull_culls) on each part it returns (visible_light.first_blocker). Parts wholly
+   on or below the point's geometric tangent plane cannot block a ray that leaves above it (the
    path tracer drops such rays too), so they do not count. No part left: the `ltc` integrals,
-   bit for bit, and no visibility work ("skipped" pairs).
+   bit for bit, and no visibility work ("skipped" pairs). Mesh lights cull by their bounding
+   sphere's box alone (`reaches`).
 2. Otherwise visibility.shadowed_light_integral from the point lifted by its ray offset (as the
    path tracer's shadow rays start), for the light's polygon: analytic lights as in `ltc`,
    convex mesh lights by their silhouette loop, other mesh lights front triangle by triangle.
@@ -36,8 +38,8 @@ from .shade_data import LtcData
 from .shadow_data import ShadowData
 from .silhouette import MeshEdges, silhouette_first, silhouette_next
 from .surface import SurfaceHit, spawn_origin, to_local
-from .visibility import FLAG_LOOP, ShadowedIntegral, box_outside
-from .visible_light import shadowed_light_integral
+from .visibility import FLAG_LOOP, GnomonicFrame, LightHull, ShadowedIntegral, box_outside, gnomonic_frame, light_hull
+from .visible_light import first_blocker, polygon_light_integral, shadowed_light_integral
 
 VIS_NONE, VIS_SHADOWS = 0, 1  # kernel specialisations (wp.static)
 # Per-pixel counters, summed over its camera rays and lights.
@@ -166,13 +168,34 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     light = scene.lights[li]
     occ = shd.sets[shd.light_set[li]]
     x = spawn_origin(hit)
-    if shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
+    poly = polygon_empty()
+    f = GnomonicFrame()
+    h = LightHull()
+    lead = int(-1)  # >= 0: step 1 ran here, in one query; parts it culled before its first survivor
+    if light.kind != MESH:
+        poly = light_polygon(light, light.center - x)
+        if shd.cull != 0 and poly.n >= 3:
+            f = gnomonic_frame(poly)
+            h = light_hull(x, poly, f)
+            first = first_blocker(occ, x, hit.ng, hit.eps, f, h, poly.n)
+            out.c[C_TESTED] = first[1]
+            out.c[C_CULLED] = first[2]
+            lead = first[0]
+            if lead < 0:
+                out.c[C_SKIPPED] = 1
+                out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+                return out
+    elif shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
         out.c[C_SKIPPED] = 1
         out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
         return out
     n_rays = shd.rays
     if n_rays == 0:
-        s = light_visible(occ, ltc, li, light, x, R, minv, spec)
+        s = ShadowedIntegral()
+        if lead >= 0:
+            s = polygon_light_integral(occ, x, R, minv, poly, spec, f, h, lead)
+        else:
+            s = light_visible(occ, ltc, li, light, x, R, minv, spec)
         out.c[C_TESTED] = s.tested
         out.c[C_CULLED] = s.culled
         out.c[C_OVERLAP] = s.overlapping

@@ -17,11 +17,60 @@ from .occluders import OccluderData
 from .polygon import Polygon, ltc_evaluate
 from .visibility import (
     AREA_EPS, EPS_SNAP, FLAG_PIECES, PART_INSIDE, PART_OVERLAPS, GnomonicFrame, LightHull, ShadowedIntegral,
-    gnomonic_frame, hull_culls, light_hull, light_minus, light_piece, part_cone, piece_pair, piece_radius,
+    box_outside, gnomonic_frame, hull_culls, light_hull, light_minus, light_piece, part_cone, piece_pair, piece_radius,
     visible_integrals,
 )
 
 wp.set_module_options({"enable_backward": False})
+
+
+@wp.func
+def unshadowed_integrals(R: wp.mat33, minv: wp.mat33, light: Polygon, spec: bool) -> ShadowedIntegral:
+    """No occluder yet: e = unshadowed = the light's integrals, no flags, no counts."""
+    res = ShadowedIntegral()  # zero-initialised
+    if light.n < 3:
+        return res
+    # Positively wound light: clamp rounding-level negatives (seen: -4e-11).
+    res.unshadowed[0] = wp.max(ltc_evaluate(R, light), 0.0)
+    if spec:
+        res.unshadowed[1] = wp.max(ltc_evaluate(minv, light), 0.0)
+    res.e = res.unshadowed
+    return res
+
+
+@wp.func
+def first_blocker(occ: OccluderData, x: wp.vec3, ng: wp.vec3, eps: float, f: GnomonicFrame, h: LightHull,
+                  n: int) -> wp.vec3i:
+    """Step 1 in one BVH query: (parts the hull test culled before the first that survives it,
+    parts tested, parts culled). The first is -1 where no surviving part reaches above x's
+    tangent plane (ng, eps): then no occluder can block a ray the path tracer would cast."""
+    query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
+    part = int(0)
+    lead = int(-1)
+    tested = int(0)
+    culled = int(0)
+    while wp.bvh_query_next(query, part):
+        if part < occ.num_parts:
+            tested += 1
+            if hull_culls(occ, part, x, f, h, n):
+                culled += 1
+                continue
+            if lead < 0:
+                lead = culled
+            if not box_outside(occ.lower[part], occ.upper[part], x, ng, eps):
+                return wp.vec3i(lead, tested, culled)
+    return wp.vec3i(-1, tested, culled)
+
+
+@wp.func
+def polygon_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33, light: Polygon, spec: bool,
+                           f: GnomonicFrame, h: LightHull, lead: int) -> ShadowedIntegral:
+    """shadowed_light_integral after first_blocker found a part: steps 2-5, whose query skips
+    re-testing the `lead` parts step 1 culled first."""
+    res = unshadowed_integrals(R, minv, light, spec)
+    if light.n < 3:
+        return res
+    return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res, lead)
 
 
 @wp.func
@@ -31,14 +80,9 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     x in world axes, positively wound (light_shapes.py); R: world -> shading frame; minv: the
     LTC's M^-1 times R. Returns e = (form factor, LTC integral) of the visible part; e[1] is 0
     unless spec. Valid only where flags == 0."""
-    res = ShadowedIntegral()  # zero-initialised: e = 0, no flags, no counts
+    res = unshadowed_integrals(R, minv, light, spec)
     if light.n < 3:
         return res
-    # Positively wound light: clamp rounding-level negatives (seen: -4e-11).
-    res.unshadowed[0] = wp.max(ltc_evaluate(R, light), 0.0)
-    if spec:
-        res.unshadowed[1] = wp.max(ltc_evaluate(minv, light), 0.0)
-    res.e = res.unshadowed
 
     # Step 1: cull against the hull of x and the light; the rest starts over from the first
     # surviving part, in functions whose storage is paid only by the pairs that reach them.
