@@ -150,6 +150,8 @@ def main():
                          "curly for hair_curly): dense hair, where deep paths matter")
     ap.add_argument("--samples-per-iteration", type=int, nargs="+", default=[1],
                     help="hair-neural / hair-nrc samples per pixel between training steps (each value is a curve)")
+    ap.add_argument("--side-stream", choices=("on", "off"), default="on",
+                    help="off: training paths on the main CUDA stream, after the short paths (for comparison)")
     args = ap.parse_args()
     styles = {"hair_small": "straight", "hair_curly": "curly"}
     if args.strands is not None and not set(args.scenes) <= set(styles):
@@ -157,7 +159,7 @@ def main():
                          f"got {' '.join(args.scenes)}")
     device = str(wp.get_device(args.device))
     res = args.resolution
-    extra = {"batch": args.batch, "train_fraction": args.train_fraction}
+    extra = {"batch": args.batch, "train_fraction": args.train_fraction, "side_stream": args.side_stream == "on"}
     if args.warmup_records is not None:
         extra["warmup_records"] = args.warmup_records
     rec = {**provenance(device), "resolution": list(res), "ref_spp": args.ref_spp, "extra": extra, "melanin": args.melanin,
@@ -215,7 +217,8 @@ def main():
                   f"{best['spp']} spp, {best['spi']} per iteration); hair-pt relMSE at 1024 spp ~ {floor_1024:.2e}", flush=True)
         for k, b in breakdown.items():
             print(f"  {k}: {b['stage_shares']}", flush=True)
-    print("wrote", save(f"hair_neural_{device.replace(':', '')}{'_melanin' if args.melanin else ''}{'_strands' if args.strands else ''}", rec))
+    print("wrote", save(f"hair_neural_{device.replace(':', '')}{'_melanin' if args.melanin else ''}{'_strands' if args.strands else ''}"
+                          f"{'_noside' if args.side_stream == 'off' else ''}", rec))
 
 
 if __name__ == "__main__":

@@ -40,18 +40,20 @@ TRAIN_VERTICES = 4
 
 def render_hair_nrc(tracer: HairTracer, trainer: OnlineTrainer, spp: int, beta: int, seed: int = 0,
                     train_fraction: float = TRAIN_FRACTION, train_vertices: int = TRAIN_VERTICES,
-                    profile: bool = False, samples_per_iteration: int = 1) -> tuple[np.ndarray, dict]:
+                    profile: bool = False, samples_per_iteration: int = 1,
+                    side_stream: bool = True) -> tuple[np.ndarray, dict]:
     """tracer must be built with mode=1 (MODE_NRC). Returns the (H, W, 3) mean and stats with
     the keys of render_hair_neural ("_sigma" is thr * cache)."""
     wdev = wp.get_device(tracer.device)
     if wdev.is_cuda:  # Warp's launches on torch's stream: ordered with the torch ops, no syncs
         with wp.ScopedStream(wp.stream_from_torch(trainer.device)):
             return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile,
-                         samples_per_iteration)
-    return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile, samples_per_iteration)
+                         samples_per_iteration, side_stream)
+    return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile, samples_per_iteration,
+                 side_stream)
 
 
-def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, spi):
+def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, spi, side_stream):
     its = iteration_samples(spp, spi)
     spi = max((c for _, c in its), default=1)
     n = tracer.width * tracer.height
@@ -63,7 +65,7 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, sp
     rejected = torch.zeros((), dtype=torch.int64, device=trainer.device)
     clock = StageClock(wdev, profile)
     lap = clock.lap
-    side = SideStream(wdev, not profile)  # training paths beside the short ones, as hair-neural's
+    side = SideStream(wdev, side_stream and not profile)  # training paths beside the short ones, as hair-neural's
 
     cut = tracer.params(min(beta, tracer.max_depth), beta, beta)  # record the vertex the short path ends on
     full = tracer.params(tracer.max_depth, 0, -1)  # record = beta = j for copy j (trace_records_kernel)

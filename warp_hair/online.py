@@ -133,23 +133,24 @@ def render_hair_neural(
     seed: int = 0, train_fraction: float = TRAIN_FRACTION,
     warmup: tuple[HitFeatures, wp.array] | None = None, warmup_steps: int | None = None,
     profile: bool = False, on_iteration: Callable[[int, TraceBatch, wp.array], None] | None = None,
-    samples_per_iteration: int = 1,
+    samples_per_iteration: int = 1, side_stream: bool = True,
 ) -> tuple[np.ndarray, dict]:
     """Render `spp` samples per pixel in ceil(spp / samples_per_iteration) iterations; returns
     the (H, W, 3) mean and stats ("seconds", "losses", "iterations",
     "nonfinite_targets", "train_records", "rejected_samples", "_sigma", "_L_prime", and with
-    profile=True "stage_seconds" per stage, which synchronises after each stage)."""
+    profile=True "stage_seconds" per stage, which synchronises after each stage). side_stream=False
+    keeps the training paths on the main stream (SideStream), for comparison."""
     wdev = wp.device_from_torch(trainer.device)
     # One stream for both: Warp's launches (trace_fn, the pixel picker) go on torch's current
     # stream, so torch reads what Warp wrote in order, with no synchronisation in the loop.
     with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
         img, stats = _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction,
-                           warmup, warmup_steps, profile, on_iteration, samples_per_iteration)
+                           warmup, warmup_steps, profile, on_iteration, samples_per_iteration, side_stream)
     return img, stats
 
 
 def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction, warmup, warmup_steps,
-          profile, on_iteration, k):
+          profile, on_iteration, k, side_stream):
     its = iteration_samples(spp, k)
     k = max((c for _, c in its), default=1)
     dev = trainer.device
@@ -163,7 +164,7 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
     rejected = torch.zeros((), dtype=torch.int64, device=dev)
     clock = StageClock(wdev, profile)
     lap = clock.lap
-    side = SideStream(wdev, not profile)  # profiling keeps the stages apart, in order
+    side = SideStream(wdev, side_stream and not profile)  # profiling keeps the stages apart, in order
 
     t0 = time.perf_counter()
     warm_losses = trainer.warmup(warmup, warmup_steps) if warmup is not None else None
