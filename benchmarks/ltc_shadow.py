@@ -9,9 +9,10 @@ occluders and 4 lights, a per-kernel stage breakdown, and what culling saves.
 2. Frame: built here, a floor, 12 boxes (three of them GGX) under 2 rect, 1 disk and 1 sphere
    light; 1 camera ray per pixel. Rows: ltc (no visibility), ltc-shadow analytic, with culling
    off (no BVH: every part is tested, no light-level skip), with per-triangle occluder parts,
-   and visibility rays:N. Stage breakdown: the `ltc` row is camera rays + unshadowed LTC;
-   ltc-shadow minus ltc is visibility (cull + silhouettes + set difference + integration, one
-   kernel), with the counters that split it (parts tested / culled / overlapping, pieces).
+   and visibility rays:N. Stage breakdown: the `ltc` row is camera rays + unshadowed LTC; then
+   the same kernel stopped after culling, after the silhouettes, after the set difference
+   (occluders.STAGE_*), and the whole: each stage is the time it adds. Counters split the work
+   (parts tested / culled / overlapping, pieces).
 
     python -m benchmarks.ltc_shadow --device cuda:0
     python -m benchmarks.ltc_shadow --device cpu --quick
@@ -31,6 +32,7 @@ from usd_scenes.scene import Camera, Light, LightKind, Material, Mesh, Scene
 from warp_ltc import camera_kernel, reference, shade, shade_data, shadow, shadow_data
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 from warp_ltc.emitters import emission_along_ray
+from warp_ltc.occluders import STAGE_ALL, STAGE_CULL, STAGE_DIFFERENCE, STAGE_NAMES, STAGE_SILHOUETTES
 
 from .common import median_time, provenance, save
 from .metrics import all_errors, bias, mse, rel_mse
@@ -182,13 +184,23 @@ def frame(device, w, h, reps, rays):
     ref_img = img
     _, c_nc, rows["ltc_shadow_no_cull"] = s.timed(w, h, reps, cull=False)
     _, c_tri, rows["ltc_shadow_per_triangle_parts"] = s.timed(w, h, reps, decompose=False)
+    # Stage split by cutting the visibility work short after each stage (same kernel, so the
+    # same registers; the cut images are wrong): each stage = the time it adds.
+    cut = {k: s.timed(w, h, reps, stages=k)[2] for k in (STAGE_CULL, STAGE_SILHOUETTES, STAGE_DIFFERENCE)}
+    cut[STAGE_ALL] = rows["ltc_shadow"]
+    split = {"camera_rays_and_ltc": rows["ltc"]}
+    before = rows["ltc"]
+    for k in sorted(cut):
+        split[STAGE_NAMES[k]] = cut[k] - before
+        before = cut[k]
     diffs = {}
     for n in rays:
         im, _, rows[f"rays:{n}"] = s.timed(w, h, reps, rays=n)
         diffs[f"rays:{n}"] = float(np.sqrt(np.mean((im - ref_img) ** 2)))
     st = next(iter(s.shd.values())).stats
     return {"resolution": [w, h], "occluders": 12, "lights": 4, "median_seconds": rows,
-            "visibility_seconds": rows["ltc_shadow"] - rows["ltc"],
+            "visibility_seconds": rows["ltc_shadow"] - rows["ltc"], "stage_seconds": split,
+            "stops_after_stage_seconds": {STAGE_NAMES[k]: v for k, v in cut.items()},
             "culling_saves_seconds": rows["ltc_shadow_no_cull"] - rows["ltc_shadow"],
             "counters": shadow.summarise(counts), "counters_no_cull": shadow.summarise(c_nc),
             "counters_per_triangle": shadow.summarise(c_tri), "occluder_stats": st, "rays_rms_vs_analytic": diffs}
@@ -224,6 +236,8 @@ def main():
     fr = frame(device, fw, fh, reps, (4, 16, 64)) if "frame" in args.sections else {"median_seconds": {}, "counters": None}
     for k, v in fr["median_seconds"].items():
         print(f"frame {fw}x{fh} {k:32s} {v * 1e3:9.2f} ms")
+    for k, v in fr.get("stage_seconds", {}).items():
+        print(f"frame stage {k:26s} {v * 1e3:9.2f} ms")
     print("counters:", fr["counters"])
     path = save(f"ltc_shadow_{device.replace(':', '')}", {**provenance(device), "equal_time": eq, "frame": fr,
                                                           "wall_seconds": time.perf_counter() - t0})

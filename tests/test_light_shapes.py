@@ -25,7 +25,7 @@ def shape_kernel(shape: int, c: wp.array[wp.vec3], a: wp.array[wp.vec3], b: wp.a
     elif shape == DISK:
         p = disk_polygon(c[i], a[i], b[i], two_sided, n)
     elif shape == SPHERE:
-        p = sphere_polygon(c[i], radius, n)
+        p = sphere_polygon(c[i], radius, n, 1.0)
     else:
         p = cylinder_polygon(c[i], a[i], radius, n)
     out[i] = polygon_form_factor(p)
@@ -204,3 +204,52 @@ def test_06_streamed_cylinder_equals_its_polygon():
     assert np.isfinite(o).all() and (o[:, 2] > 1e-3).sum() > n // 4
     err = np.abs(o[:, :2] - o[:, 2:]) / np.maximum(np.abs(o[:, 2:]), 1e-3)
     assert err.max() < 1e-5, err.max()
+
+
+@wp.kernel
+def cull_pair_kernel(sphere: int, c: wp.array[wp.vec3], a: wp.array[wp.vec3], b: wp.array[wp.vec3], radius: float,
+                     fine: wp.array2d[wp.vec3], coarse: wp.array2d[wp.vec3], counts: wp.array2d[int]):
+    i = wp.tid()
+    g = radius * shade.CULL_GROW
+    if sphere != 0:
+        p = sphere_polygon(c[i], radius, shade.DISK_VERTS, 1.0)
+        q = sphere_polygon(c[i], radius, shade.CULL_VERTS, shade.CULL_GROW)
+    else:
+        p = disk_polygon(c[i], a[i] * radius, b[i] * radius, 1, shade.DISK_VERTS)
+        q = disk_polygon(c[i], a[i] * g, b[i] * g, 1, shade.CULL_VERTS)
+    counts[i, 0] = p.n
+    counts[i, 1] = q.n
+    for k in range(p.n):
+        fine[i, k] = p.v[k]
+    for k in range(q.n):
+        coarse[i, k] = q.v[k]
+
+
+def test_07_cull_polygon_holds_the_light():
+    """shade.cull_polygon's 8-gons hold the 24-gon of every disk and sphere light: each fine
+    vertex lies inside every plane through the point and a coarse edge (the hull test's), so
+    culling with the coarse hull never drops a part the fine one keeps."""
+    rng = np.random.default_rng(7)
+    n = 2000
+    c, a, b = random_frames(rng, n, 0.05, 20.0)
+    radius = 1.3
+    for sphere in (0, 1):
+        fine = wp.zeros((n, 24), dtype=wp.vec3)
+        coarse = wp.zeros((n, 24), dtype=wp.vec3)
+        counts = wp.zeros((n, 2), dtype=int)
+        arr = lambda x: wp.array(np.asarray(x, np.float32), dtype=wp.vec3)  # noqa: E731
+        wp.launch(cull_pair_kernel, n, inputs=[sphere, arr(c), arr(a), arr(b), radius, fine, coarse, counts])
+        f, q, k = fine.numpy().astype(np.float64), coarse.numpy().astype(np.float64), counts.numpy()
+        seen = 0
+        for i in range(n):
+            if k[i, 0] == 0:
+                assert k[i, 1] == 0, i  # the same facing test
+                continue
+            assert k[i, 0] == 24 and k[i, 1] == 8, (i, k[i])
+            seen += 1
+            qi, fi = q[i, :8], f[i, :24]
+            planes = np.cross(np.roll(qi, 1, 0), qi)  # plane through the point and coarse edge i-1 -> i
+            inward = np.sign(planes @ qi.mean(0))
+            side = (planes * inward[:, None]) @ fi.T / (np.linalg.norm(planes, axis=1)[:, None] * np.linalg.norm(fi, axis=1))
+            assert side.min() > -1e-6, (sphere, i, side.min())
+        assert seen > n // 4

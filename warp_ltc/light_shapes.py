@@ -69,9 +69,10 @@ def disk_polygon(c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int, n: int) -
 
 
 @wp.func
-def sphere_polygon(c: wp.vec3, radius: float, n: int) -> Polygon:
+def sphere_polygon(c: wp.vec3, radius: float, n: int, grow: float) -> Polygon:
     """SphereLight: the visible cap is bounded by the circle where the tangent cone from the
-    point touches the sphere, so the sphere integrates as that disk, facing the point."""
+    point touches the sphere, so the sphere integrates as that disk, facing the point (its
+    radius times `grow`: 1 but for culling polygons)."""
     d2 = wp.dot(c, c)
     r2 = radius * radius
     if d2 <= r2:
@@ -86,7 +87,7 @@ def sphere_polygon(c: wp.vec3, radius: float, n: int) -> Polygon:
     t1 = wp.vec3(1.0 + sign * a[0] * a[0] * s, sign * b, -sign * a[0])
     t2 = wp.vec3(b, sign + a[1] * a[1] * s, -a[1])
     rho = radius * wp.sqrt((d2 - r2) / d2)  # the circle's radius; it sits at c (1 - r2 / d2)
-    return disk_polygon(c * (1.0 - r2 / d2), t1 * rho, t2 * rho, 0, n)
+    return disk_polygon(c * (1.0 - r2 / d2), t1 * (rho * grow), t2 * (rho * grow), 0, n)
 
 
 @wp.func

@@ -21,6 +21,12 @@ LOOP_EMPTY = 1  # no silhouette: the point is inside the part or on its surface 
 LOOP_OVERFLOW = 2  # more vertices than the loop's storage holds (mesh lights: polygon.CAPACITY)
 LOOP_BROKEN = 3  # the walk did not close (non-convex part, or the point on an edge's line)
 
+# The stages of the visibility work, as KT et al. 2021 break down its cost. Runs that stop
+# early (OccluderData.stages) give wrong images: they only time the stages before the cut.
+STAGE_CULL, STAGE_SILHOUETTES, STAGE_DIFFERENCE, STAGE_ALL = (wp.constant(i) for i in (1, 2, 3, 4))
+STAGE_NAMES = {STAGE_CULL: "culling", STAGE_SILHOUETTES: "silhouettes", STAGE_DIFFERENCE: "set_difference",
+               STAGE_ALL: "integration"}
+
 
 @wp.struct
 class OccluderData:
@@ -32,6 +38,7 @@ class OccluderData:
     upper: wp.array[wp.vec3]
     num_parts: int
     max_loop_edges: int  # 0: silhouettes of any length; N: longer ones take the caller's fallback
+    stages: int  # the last visibility stage run (STAGE_*; STAGE_ALL but when timing the stages)
 
 
 @wp.struct
@@ -75,11 +82,14 @@ def inside_part(occ: OccluderData, part: int, x: wp.vec3) -> bool:
 class Occluders:
     """Host owner of the device arrays and the BVH (keep it alive while kernels use `data`)."""
 
-    def __init__(self, parts, device=None, max_loop_edges: int = 0):
+    def __init__(self, parts, device=None, max_loop_edges: int = 0, stages: int = STAGE_ALL):
         """parts: iterable of (points (V, 3), triangles (T, 3)) convex meshes, counter-clockwise
         seen from outside. An empty list gives a valid structure that culls everything.
         max_loop_edges > 0 sends pairs whose occluder silhouette is longer to the fallback:
-        exact long loops (a finely tessellated sphere) can cost more than shadow rays."""
+        exact long loops (a finely tessellated sphere) can cost more than shadow rays. stages < 4
+        stops the visibility work after that stage (STAGE_*), to time the stages."""
+        if stages not in STAGE_NAMES:
+            raise ValueError(f"Occluders: stages must be one of {sorted(STAGE_NAMES)}, got {stages!r}")
         parts = [(np.asarray(p, np.float32), np.asarray(t, np.int32)) for p, t in parts]
         self.device = wp.get_device(device)
         self.num_parts = len(parts)
@@ -137,5 +147,6 @@ class Occluders:
         d.lower, d.upper = self.lower, self.upper
         d.num_parts = self.num_parts
         d.max_loop_edges = int(max_loop_edges)
+        d.stages = int(stages)
         self.data = d
         self.edges = m  # keep the arrays referenced

@@ -36,6 +36,18 @@ from . import shade_data, tables
 from .tables import AnisoTable, IsoTable, LtcLobe
 
 DISK_VERTS = wp.constant(24)  # disk / sphere: <= 7.5e-4 of max(FF, 0.01) beyond 0.3 radii of the rim
+CULL_VERTS = wp.constant(8)
+
+
+def _cull_grow(n_fine: int, n: int) -> float:
+    """disk_polygon puts n vertices on the ellipse of scale sqrt(step / sin(step)); an n-gon
+    holds the fine one where its inscribed ellipse (cos(pi / n) of its scale) holds the
+    fine vertices. A little more, for rounding."""
+    s = lambda k: math.sqrt((2 * math.pi / k) / math.sin(2 * math.pi / k))  # noqa: E731
+    return s(n_fine) / (math.cos(math.pi / n) * s(n)) * (1.0 + 1.0e-5)
+
+
+CULL_GROW = wp.constant(_cull_grow(DISK_VERTS, CULL_VERTS))
 CYL_CHORDS = wp.constant(11)  # cylinder: 2 x 11 + 2 = 24 vertices, 4.6e-4
 
 
@@ -47,10 +59,22 @@ def light_polygon(light: LightData, c: wp.vec3) -> Polygon:
     if light.kind == DISK:
         return disk_polygon(c, light.ax * light.radius, light.ay * light.radius, light.two_sided, DISK_VERTS)
     if light.kind == SPHERE:
-        return sphere_polygon(c, light.radius, DISK_VERTS)
+        return sphere_polygon(c, light.radius, DISK_VERTS, 1.0)
     if light.kind == CYLINDER:
         return cylinder_polygon(c, light.ax * light.half_length, light.radius, CYL_CHORDS)
     return polygon_empty()
+
+
+@wp.func
+def cull_polygon(light: LightData, c: wp.vec3) -> Polygon:
+    """A polygon in the light's plane that holds light_polygon(light, c), with fewer vertices
+    where that has many (disk, sphere): the hull test's planes (visibility.light_hull)."""
+    if light.kind == DISK:
+        g = light.radius * CULL_GROW
+        return disk_polygon(c, light.ax * g, light.ay * g, light.two_sided, CULL_VERTS)
+    if light.kind == SPHERE:
+        return sphere_polygon(c, light.radius, CULL_VERTS, CULL_GROW)
+    return light_polygon(light, c)
 
 
 @wp.struct

@@ -31,9 +31,9 @@ from usd_scenes.device import DeviceScene, LightData, MaterialData, SceneData
 from .emitters import MESH, sample_one_light
 from .ggx import ggx_eval
 from .light_sampling import INF
-from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, OccluderData, PartLoop
+from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, STAGE_CULL, OccluderData, PartLoop
 from .polygon import CAPACITY, polygon_add, polygon_empty, polygon_triangle
-from .shade import emitting_face, light_polygon, unshadowed_pair
+from .shade import cull_polygon, emitting_face, light_polygon, unshadowed_pair
 from .shade_data import LtcData
 from .shadow_data import ShadowData
 from .silhouette import MeshEdges, silhouette_first, silhouette_next
@@ -176,8 +176,8 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
         poly = light_polygon(light, light.center - x)
         if shd.cull != 0 and poly.n >= 3:
             f = gnomonic_frame(poly)
-            h = light_hull(x, poly, f)
-            first = first_blocker(occ, x, hit.ng, hit.eps, f, h, poly.n)
+            h = light_hull(x, cull_polygon(light, light.center - x), f)
+            first = first_blocker(occ, x, hit.ng, hit.eps, f, h)
             out.c[C_TESTED] = first[1]
             out.c[C_CULLED] = first[2]
             lead = first[0]
@@ -187,6 +187,10 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
                 return out
     elif shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
         out.c[C_SKIPPED] = 1
+        out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+        return out
+    if occ.stages == STAGE_CULL:  # timing step 1 alone
+        out.c[C_ANALYTIC] = 1
         out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
         return out
     n_rays = shd.rays

@@ -110,10 +110,11 @@ def _no_cull_bvh(occ: Occluders) -> wp.Bvh:
 
 
 def build(scene: Scene, device, rays: int = 0, fallback_rays: int = 64, cull: bool = True, seed: int = 0,
-          decompose: bool = True, max_loop_edges: int = 0) -> ShadowScene:
+          decompose: bool = True, max_loop_edges: int = 0, stages: int = 4) -> ShadowScene:
     """Occluder sets for `scene` on `device` (see the module doc). decompose=False forces
     per-triangle parts everywhere (to measure what the decomposition saves); max_loop_edges
-    (0: none) sends longer silhouettes to the shadow-ray fallback (Occluders)."""
+    (0: none) sends longer silhouettes to the shadow-ray fallback (Occluders); stages < 4 stops
+    the visibility work early, to time its stages (occluders.STAGE_*; wrong images)."""
     per_mesh = [mesh_parts(m.points, m.triangles, decompose=decompose) for m in scene.meshes]
     emitting = {m.light for m in scene.meshes if m.light >= 0}
     own = [light.mesh if light.kind == LightKind.MESH else -1 for light in scene.lights]
@@ -122,7 +123,7 @@ def build(scene: Scene, device, rays: int = 0, fallback_rays: int = 64, cull: bo
     occs, bvhs = [], []
     for ex in excluded:
         parts = [p for mi, mp in enumerate(per_mesh) if mi != ex for p in mp.parts]
-        occ = Occluders(parts, device=device, max_loop_edges=max_loop_edges)
+        occ = Occluders(parts, device=device, max_loop_edges=max_loop_edges, stages=stages)
         if not cull:
             bvhs.append(_no_cull_bvh(occ))
             occ.data.bvh = bvhs[-1].id

@@ -41,7 +41,9 @@ import warp as wp
 from .clip2d import (
     PIECE_VERTS, Piece, bounds_overlap, clip_piece, cuts, piece_area, piece_bounds, split_piece,
 )
-from .occluders import LOOP_BROKEN, LOOP_OK, LOOP_OVERFLOW, OccluderData, inside_part, part_loop_first
+from .occluders import (
+    LOOP_BROKEN, LOOP_OK, LOOP_OVERFLOW, STAGE_ALL, STAGE_DIFFERENCE, OccluderData, inside_part, part_loop_first,
+)
 from .polygon import Polygon, Vertices, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, cross_precise
 from .silhouette import silhouette_next
 
@@ -208,9 +210,11 @@ def straddles(occ: OccluderData, part: int, x: wp.vec3, ell: wp.vec3, far: float
 class LightHull:
     """Step 1's bounds of the light seen from x: planes[i] is the inward plane through x and
     light edge i, ell.(p - x) = far the light's far plane (ell points away from x), and lo, hi
-    the box of x and the light."""
+    the box of x and the light. Built from a polygon that holds the light (the light itself, or
+    a coarser one in its plane, shade.cull_polygon), so culling stays conservative."""
 
     planes: Vertices
+    n: int  # planes in use
     ell: wp.vec3
     far: float
     lo: wp.vec3
@@ -220,6 +224,7 @@ class LightHull:
 @wp.func
 def light_hull(x: wp.vec3, light: Polygon, f: GnomonicFrame) -> LightHull:
     h = LightHull()
+    h.n = light.n
     newell = wp.vec3(0.0)
     h.lo = x
     h.hi = x
@@ -241,13 +246,13 @@ def light_hull(x: wp.vec3, light: Polygon, f: GnomonicFrame) -> LightHull:
 
 
 @wp.func
-def hull_culls(occ: OccluderData, part: int, x: wp.vec3, f: GnomonicFrame, h: LightHull, n: int) -> bool:
+def hull_culls(occ: OccluderData, part: int, x: wp.vec3, f: GnomonicFrame, h: LightHull) -> bool:
     """The part's box lies wholly outside the hull of x and the light."""
     plo = occ.lower[part]
     phi = occ.upper[part]
     if box_outside(plo, phi, x, f.d, 0.0) or box_outside(plo, phi, x, -h.ell, -h.far):
         return True
-    for i in range(n):  # most parts are culled (31 M of 34 M in the 1080p frame): stop at the first plane
+    for i in range(h.n):  # most parts are culled (31 M of 34 M in the 1080p frame): stop at the first plane
         if box_outside(plo, phi, x, h.planes[i], 0.0):
             return True
     return False
@@ -290,7 +295,7 @@ def silhouette_clip(occ: OccluderData, part: int, v0: int, x: wp.vec3, f: Gnomon
             break  # longer than the user's bound: LOOP_BROKEN, so FLAG_LOOP and the fallback
         else:
             r.lines += 1
-            if cuts(r.piece, l, eps):
+            if occ.stages >= STAGE_DIFFERENCE and cuts(r.piece, l, eps):
                 r.piece = clip_piece(r.piece, l, eps)
                 r.cut = True
         if v == v0:
@@ -390,7 +395,7 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
         if part >= occ.num_parts:
             continue
         res.tested += 1
-        if hull_culls(occ, part, x, f, h, light.n):
+        if hull_culls(occ, part, x, f, h):
             res.culled += 1
             continue
 
@@ -508,6 +513,8 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
                 break
 
         # Step 5: integrate U_k.
+        if occ.stages != STAGE_ALL:
+            n_pieces = 0  # timing the stages before it
         for i in range(n_pieces):
             p = Piece()
             p.n = counts[i]
@@ -516,6 +523,6 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
             occluded += piece_pair(f, R, minv, p, spec)
         res.pieces += n_pieces
 
-    if n_occ > 0:
+    if n_occ > 0 and occ.stages == STAGE_ALL:
         res.e = light_minus(f, R, minv, lp, spec, occluded)
     return res

@@ -13,7 +13,7 @@ entry point of warp_ltc.visibility's steps, dispatched by how many occluders ove
 import warp as wp
 
 from .clip2d import Piece
-from .occluders import OccluderData
+from .occluders import STAGE_ALL, STAGE_SILHOUETTES, OccluderData
 from .polygon import Polygon, ltc_evaluate
 from .visibility import (
     AREA_EPS, EPS_SNAP, FLAG_PIECES, PART_INSIDE, PART_OVERLAPS, GnomonicFrame, LightHull, ShadowedIntegral,
@@ -39,8 +39,8 @@ def unshadowed_integrals(R: wp.mat33, minv: wp.mat33, light: Polygon, spec: bool
 
 
 @wp.func
-def first_blocker(occ: OccluderData, x: wp.vec3, ng: wp.vec3, eps: float, f: GnomonicFrame, h: LightHull,
-                  n: int) -> wp.vec3i:
+def first_blocker(occ: OccluderData, x: wp.vec3, ng: wp.vec3, eps: float, f: GnomonicFrame,
+                  h: LightHull) -> wp.vec3i:
     """Step 1 in one BVH query: (parts the hull test culled before the first that survives it,
     parts tested, parts culled). The first is -1 where no surviving part reaches above x's
     tangent plane (ng, eps): then no occluder can block a ray the path tracer would cast."""
@@ -52,7 +52,7 @@ def first_blocker(occ: OccluderData, x: wp.vec3, ng: wp.vec3, eps: float, f: Gno
     while wp.bvh_query_next(query, part):
         if part < occ.num_parts:
             tested += 1
-            if hull_culls(occ, part, x, f, h, n):
+            if hull_culls(occ, part, x, f, h):
                 culled += 1
                 continue
             if lead < 0:
@@ -92,7 +92,7 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     part = int(0)
     while wp.bvh_query_next(query, part):
         if part < occ.num_parts:
-            if not hull_culls(occ, part, x, f, h, light.n):
+            if not hull_culls(occ, part, x, f, h):
                 return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res, res.culled)
             res.tested += 1
             res.culled += 1
@@ -123,7 +123,7 @@ def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.
         if part >= occ.num_parts:
             continue
         res.tested += 1
-        if res.tested <= known_culled or hull_culls(occ, part, x, f, h, light.n):
+        if res.tested <= known_culled or hull_culls(occ, part, x, f, h):
             res.culled += 1
             continue
         c = part_cone(occ, part, x, f, h, lp, eps, area_eps, 0, True)
@@ -132,7 +132,7 @@ def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.
             res.flags = 0
             return res
         res.flags = res.flags | c.flags
-        if c.kind != PART_OVERLAPS:
+        if c.kind != PART_OVERLAPS or occ.stages == STAGE_SILHOUETTES:
             continue
         w = c.clip
         if found:
@@ -148,6 +148,6 @@ def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.
         res.pieces = 1
         if umbra:
             res.e = wp.vec2(0.0)  # what the difference below gives when covered == lp
-        else:
+        elif occ.stages == STAGE_ALL:  # (else: timing the stages before the integration)
             res.e = light_minus(f, R, minv, lp, spec, piece_pair(f, R, minv, covered, spec))
     return res
