@@ -175,13 +175,10 @@ def piece_pair(f: GnomonicFrame, R: wp.mat33, minv: wp.mat33, p: Piece, spec: bo
 
 
 @wp.func
-def light_minus(f: GnomonicFrame, R: wp.mat33, minv: wp.mat33, lp: Piece, spec: bool, occluded: wp.vec2) -> wp.vec2:
-    """(Lambert, LTC) of the light lp minus the occluded integrals. The light is integrated as
-    the pieces see it (reprojected), so that a light covered by one occluder gives exactly 0;
-    clamped as rounding may leave +-1e-7 of it."""
-    full = piece_pair(f, R, minv, lp, spec)
-    # The light is positively wound, so full >= 0 but for rounding (seen: -2e-12).
-    full = wp.vec2(wp.max(full[0], 0.0), wp.max(full[1], 0.0))
+def light_minus(full: wp.vec2, occluded: wp.vec2) -> wp.vec2:
+    """(Lambert, LTC) of the light, `full` (its unshadowed integrals, >= 0), minus the occluded
+    integrals, clamped: the pieces are reprojected, so rounding may leave +-1e-7 of the light
+    where occluders cover it all (the one-occluder umbra is exactly 0 before this)."""
     return wp.vec2(wp.clamp(full[0] - occluded[0], 0.0, full[0]), wp.clamp(full[1] - occluded[1], 0.0, full[1]))
 
 
@@ -388,6 +385,7 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
     pool = Pool()
     counts = PoolCounts()
     occluded = wp.vec2(0.0)
+    umbra = bool(False)  # one occluder's cone holds the whole light
 
     query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
     part = int(0)
@@ -409,6 +407,7 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
         if c.kind != PART_OVERLAPS:
             continue
         p0 = c.clip.piece
+        umbra = umbra or not c.clip.cut
         v0 = c.v0
         first = n_lines  # store the half-planes (the walk again: only overlapping parts get here)
         v = v0
@@ -524,5 +523,5 @@ def visible_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.mat33
         res.pieces += n_pieces
 
     if n_occ > 0 and occ.stages == STAGE_ALL:
-        res.e = light_minus(f, R, minv, lp, spec, occluded)
+        res.e = wp.where(umbra, wp.vec2(0.0), light_minus(res.unshadowed, occluded))
     return res

@@ -149,5 +149,5 @@ def one_occluder_integrals(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp.
         if umbra:
             res.e = wp.vec2(0.0)  # what the difference below gives when covered == lp
         elif occ.stages == STAGE_ALL:  # (else: timing the stages before the integration)
-            res.e = light_minus(f, R, minv, lp, spec, piece_pair(f, R, minv, covered, spec))
+            res.e = light_minus(res.unshadowed, piece_pair(f, R, minv, covered, spec))
     return res
