@@ -28,7 +28,7 @@ import numpy as np
 import warp as wp
 
 from usd_scenes.device import DeviceScene, LightData, MaterialData, SceneData
-from .emitters import MESH, sample_one_light
+from .emitters import DISK, MESH, SPHERE, sample_one_light
 from .ggx import ggx_eval
 from .light_sampling import INF
 from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, STAGE_CULL, OccluderData, PartLoop
@@ -173,18 +173,27 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     h = LightHull()
     lead = int(-1)  # >= 0: step 1 ran here, in one query; parts it culled before its first survivor
     if light.kind != MESH:
-        poly = light_polygon(light, light.center - x)
-        if shd.cull != 0 and poly.n >= 3:
-            f = gnomonic_frame(poly)
-            h = light_hull(x, cull_polygon(light, light.center - x), f)
-            first = first_blocker(occ, x, hit.ng, hit.eps, f, h)
-            out.c[C_TESTED] = first[1]
-            out.c[C_CULLED] = first[2]
-            lead = first[0]
+        if shd.cull != 0:
+            # Step 1 needs only the coarse polygon (and its frame, which holds the light too);
+            # the light's own polygon is built for the pairs that go on.
+            cp = cull_polygon(light, light.center - x)
+            if cp.n >= 3:
+                f = gnomonic_frame(cp)
+                h = light_hull(x, cp, f)
+                first = first_blocker(occ, x, hit.ng, hit.eps, f, h)
+                out.c[C_TESTED] = first[1]
+                out.c[C_CULLED] = first[2]
+                lead = first[0]
             if lead < 0:
                 out.c[C_SKIPPED] = 1
                 out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
                 return out
+            if light.kind == DISK or light.kind == SPHERE:
+                poly = light_polygon(light, light.center - x)
+            else:
+                poly = cp
+        else:
+            poly = light_polygon(light, light.center - x)
     elif shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
         out.c[C_SKIPPED] = 1
         out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
