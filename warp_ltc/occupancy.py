@@ -18,8 +18,9 @@ import warp as wp
 # kernels built afterwards (benchmarks/occupancy.py sweeps them that way).
 # H100, commit 96b318c (RESULTS.md, "Register caps"): pt 64 (1.12x on the 100k-triangle scene),
 # ltc 128 (1.38x), hair_pt 64 (2.27x); ltc_shadow is fastest uncapped (its 17 KB of local
-# storage per thread, not its registers, bound it).
-CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 64}
+# storage per thread, not its registers, bound it). hair_pt 128 since commit 3ac1056 (own BVH,
+# path regeneration): 188.6 ms against 205.6 at 64 and 201.0 uncapped.
+CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 128}
 ENV = "WARP_PBR_MAX_REGISTERS"  # "pt=128,ltc=80": override CAPS; 0 means no cap
 
 

@@ -7,8 +7,9 @@ Per camera hit and light above its horizon (shade.light_above):
    (visibility.hull_culls) on each part it returns (visible_light.first_blocker). Parts wholly
    on or below the point's geometric tangent plane cannot block a ray that leaves above it (the
    path tracer drops such rays too), so they do not count. No part left: the `ltc` integrals,
-   bit for bit, and no visibility work ("skipped" pairs). Mesh lights cull by their bounding
-   sphere's box alone (`reaches`).
+   bit for bit, and no visibility work ("skipped" pairs). The hull test runs on a coarse
+   polygon that holds the light (shade.cull_polygon: 8 vertices for disks and spheres). Mesh
+   lights, and every light under "rays:N", cull by the bounding sphere's box alone (`reaches`).
 2. Otherwise visibility.shadowed_light_integral from the point lifted by its ray offset (as the
    path tracer's shadow rays start), for the light's polygon: analytic lights as in `ltc`,
    convex mesh lights by their silhouette loop, other mesh lights front triangle by triangle.
@@ -172,7 +173,9 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     f = GnomonicFrame()
     h = LightHull()
     lead = int(-1)  # >= 0: step 1 ran here, in one query; parts it culled before its first survivor
-    if light.kind != MESH:
+    # Ray-ratio visibility ("rays:N") skips by the bounding sphere's box alone: the hull test
+    # costs more than it saves there (H100, 1080p frame: rays:4 9.3 ms with it off, 40 ms on).
+    if light.kind != MESH and shd.rays == 0:
         if shd.cull != 0:
             # Step 1 needs only the coarse polygon (and its frame, which holds the light too);
             # the light's own polygon is built for the pairs that go on.
