@@ -7,7 +7,8 @@
 2. Time to equal error: `ltc` (and `ltc-shadow` on shadow_box) against Mitsuba's spp sweep on
    Lambert scenes, where the LTC is exact, Mitsuba's BSDF equals ours and both converge to the
    same reference (our cached PT). Ours run at 1 and 16 camera rays per pixel (the latter with
-   edge refinement); the summary takes the fastest that reaches Mitsuba's largest budget's
+   edge refinement) and at 1 ray with neighbour edge detection (16 x 16 on the edges, OURS);
+   the summary takes the fastest that reaches Mitsuba's largest budget's
    error, else the most accurate. GGX scenes are left out of (2): Mitsuba's separable Smith G
    makes it converge elsewhere.
 Times are medians of --reps after a warm-up (compilation) run, for both renderers.
@@ -33,7 +34,9 @@ DATA = Path(usd_scenes.default_scene_path()).parent
 EQUAL_SPP = [("lambert_rect.usda", 1), ("shadow_box.usda", 1), ("default.usda", 1), ("default.usda", 4)]
 EQUAL_ERROR = {"lambert_rect.usda": "ltc", "lambert_disk.usda": "ltc", "lambert_sphere.usda": "ltc",
                "shadow_box.usda": "ltc-shadow"}
-OURS_SPP = [1, 16]
+# Ours: (camera rays per pixel, extra options): 1 ray, a 4 x 4 grid with edge refinement, and
+# 1 ray whose edges are found against the neighbours' rays and shaded with 16 x 16.
+OURS = [(1, {}), (16, {}), (1, {"edge_neighbours": True, "edge_refine": 16})]
 
 
 def timed(name: str, scene, dscene, opts: RenderOptions, reps: int):
@@ -72,13 +75,14 @@ def equal_error(args) -> list[dict]:
         ref, _ = reference(path, res, args.ref_spp, 1, "cpu")
         scene = usd_scenes.load(path)
         dscene = upload(scene, "cpu")
-        for name, budgets in ((ours, OURS_SPP), ("mitsuba-direct", args.sweep)):
-            for spp in budgets:
-                opts = RenderOptions(spp=spp, max_depth=1, device="cpu", resolution=res)
+        for name, budgets in ((ours, OURS), ("mitsuba-direct", [(s, {}) for s in args.sweep])):
+            for spp, extra in budgets:
+                opts = RenderOptions(spp=spp, max_depth=1, device="cpu", resolution=res, extra=dict(extra))
                 img, t = timed(name, scene, dscene, opts, args.reps if spp <= 256 else 1)
-                row = {"scene": file, "method": name, "spp": spp, "seconds": t, **all_errors(img, ref)}
+                row = {"scene": file, "method": name, "spp": spp, "extra": extra, "seconds": t, **all_errors(img, ref)}
                 rows.append(row)
-                print(f"equal err  {file:18s} {name:15s} spp {spp:5d} {t * 1e3:9.2f} ms relMSE {row['relmse']:.3e}", flush=True)
+                print(f"equal err  {file:18s} {name:15s} spp {spp:5d} {t * 1e3:9.2f} ms relMSE {row['relmse']:.3e} "
+                      f"{extra or ''}", flush=True)
     return rows
 
 
@@ -94,7 +98,8 @@ def summarise(rows: list[dict]) -> dict:
         good = [r for r in ours if r["relmse"] <= top["relmse"]]
         ltc = min(good, key=lambda r: r["seconds"]) if good else min(ours, key=lambda r: r["relmse"])
         reach = next((r for r in mits if r["relmse"] <= ltc["relmse"]), None)
-        out[scene] = {"method": ltc["method"], "spp": ltc["spp"], "ltc_seconds": ltc["seconds"], "ltc_relmse": ltc["relmse"],
+        out[scene] = {"method": ltc["method"], "spp": ltc["spp"], "extra": ltc.get("extra", {}),
+                      "ltc_seconds": ltc["seconds"], "ltc_relmse": ltc["relmse"],
                       "mitsuba_max_spp": top["spp"], "mitsuba_max_seconds": top["seconds"], "mitsuba_max_relmse": top["relmse"],
                       "speedup_vs_mitsuba_max": top["seconds"] / ltc["seconds"],
                       "ltc_error_not_above_mitsuba_max": ltc["relmse"] <= top["relmse"],

@@ -37,6 +37,23 @@ def test_one_ray_per_pixel_has_nothing_to_compare_and_refines_nothing():
     assert sa["edge_pixels"] == 0 and np.array_equal(a, b)
 
 
+def test_one_ray_per_pixel_compared_with_its_neighbours():
+    """edge_neighbours: at one ray per pixel, the pixels whose ray sees another surface than a
+    4-neighbour's are reshaded with an N x N grid; the rest keep their one ray's value."""
+    scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "shadow_box.usda"))
+    opts = lambda spp, r, nb: RenderOptions(spp=spp, max_depth=1, device="cpu", resolution=RES,  # noqa: E731
+                                            extra={"edge_refine": r, "edge_neighbours": nb})
+    one, _ = render_with_stats(scene, "ltc-shadow", opts(1, 1, True))
+    fine, st = render_with_stats(scene, "ltc-shadow", opts(1, 16, True))
+    ref, _ = render_with_stats(scene, "ltc-shadow", opts(47 * 47, 1, False))  # odd: no grid point in common
+    changed = np.any(one != fine, axis=-1)
+    assert st["edge_neighbours"] and 0 < st["edge_pixels"] < 0.3 * RES[0] * RES[1]
+    assert changed.sum() <= st["edge_pixels"] and st["camera_rays"] == RES[0] * RES[1] + st["edge_pixels"] * 256
+    err = lambda img: float(np.mean((img.astype(np.float64) - ref) ** 2))  # noqa: E731
+    assert err(fine) < 0.05 * err(one), (err(fine), err(one))
+    assert np.isfinite(fine).all()
+
+
 def test_bad_edge_refine_is_a_clear_error():
     import pytest
 

@@ -51,8 +51,33 @@ class CameraSample:
     t: float
 
 
+@wp.struct
+class EdgeKey:
+    """What same_surface compares: kept per pixel where one ray per pixel is compared with its
+    neighbours' (launch_shading, neighbours=True)."""
+
+    hit: wp.int32
+    material: wp.int32
+    emits: wp.int32
+    p: wp.vec3
+    n: wp.vec3
+    t: float
+
+
 @wp.func
-def same_surface(a: CameraSample, b: CameraSample) -> bool:
+def edge_key(cs: CameraSample) -> EdgeKey:
+    k = EdgeKey()
+    k.hit = cs.hit
+    k.material = cs.material
+    k.emits = cs.emits
+    k.p = cs.p
+    k.n = cs.n
+    k.t = cs.t
+    return k
+
+
+@wp.func
+def same_surface(a: EdgeKey, b: EdgeKey) -> bool:
     if a.hit != b.hit or a.emits != b.emits:
         return False
     if a.hit == 0:
@@ -72,6 +97,27 @@ def add_counts(a: Counters, b: Counters) -> Counters:
     s = a + b
     s[C_FLAGS] = a[C_FLAGS] | b[C_FLAGS]  # flags are or-ed, the rest summed
     return s
+
+
+@wp.kernel(enable_backward=False)
+def neighbour_edges(keys: wp.array[EdgeKey], width: int, height: int, flags: wp.array[wp.int32]):
+    """One ray per pixel: a pixel is on an edge where its ray and a 4-neighbour's see different
+    surfaces (same_surface), or one of them an emitter and the other not."""
+    p = wp.tid()
+    x = p % width
+    y = p // width
+    a = keys[p]
+    f = int(0)
+    for i in range(4):
+        nx = x + wp.where(i == 0, 1, wp.where(i == 1, -1, 0))
+        ny = y + wp.where(i == 2, 1, wp.where(i == 3, -1, 0))
+        if nx >= 0 and nx < width and ny >= 0 and ny < height:
+            b = keys[ny * width + nx]
+            if a.emits != b.emits:
+                f = EDGE_EMITTER
+            elif f == 0 and not same_surface(a, b):
+                f = EDGE_SURFACE
+    flags[p] = f
 
 
 @wp.kernel(enable_backward=False)
@@ -181,9 +227,10 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
                 width: int, height: int, k: int, kr: int, mode: int, edges: wp.array[wp.int32],
                 img: wp.array[wp.vec3], counts: wp.array[Counters], flags: wp.array[wp.int32],
-                rows: wp.array[wp.vec3], row_counts: wp.array[Counters]):
-        """mode PASS_COARSE: thread -> pixel, its k x k grid, and flags[pix] = 1 on an edge;
-        mode PASS_FINE: thread -> (edge pixel e, row) of its kr x kr grid, row sums in rows."""
+                rows: wp.array[wp.vec3], row_counts: wp.array[Counters], keys: wp.array[EdgeKey]):
+        """mode PASS_COARSE: thread -> pixel, its k x k grid, and flags[pix] = 1 on an edge (or,
+        with one ray per pixel, keys[pix] for neighbour_edges); mode PASS_FINE: thread ->
+        (edge pixel e, row) of its kr x kr grid, row sums in rows."""
         tid = wp.tid()
         pix = int(0)
         g = k
@@ -216,11 +263,13 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
                     first = cs
                 elif first.emits != cs.emits:
                     edge = EDGE_EMITTER
-                elif edge == 0 and not same_surface(first, cs):
+                elif edge == 0 and not same_surface(edge_key(first), edge_key(cs)):
                     edge = EDGE_SURFACE
         if mode == PASS_COARSE:
             img[pix] = acc / float(n)
-            if kr > k:
+            if kr > k and k == 1:
+                keys[pix] = edge_key(first)  # neighbour_edges flags it
+            elif kr > k:
                 flags[pix] = edge
             if wp.static(VIS != VIS_NONE):
                 counts[pix] = cnt
@@ -247,26 +296,30 @@ def parse_edge_refine(value) -> int:
     return n
 
 
-def fine_grid(k: int, refine: int) -> int:
-    """Side of an edge pixel's fine grid: refine x k, at most FINE_GRID_MAX; k when there is none."""
-    return max(k, min(k * refine, FINE_GRID_MAX)) if refine > 1 and k > 1 else k
+def fine_grid(k: int, refine: int, neighbours: bool = False) -> int:
+    """Side of an edge pixel's fine grid: refine x k, at most FINE_GRID_MAX; k when there is none
+    (one ray per pixel has nothing to compare within the pixel: neighbours=True compares it with
+    the neighbouring pixels' rays instead)."""
+    return max(k, min(k * refine, FINE_GRID_MAX)) if refine > 1 and (k > 1 or neighbours) else k
 
 
-def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int) -> int:
+def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int, neighbours: bool = False) -> int:
     """Camera rays a launch traced: the k x k grid everywhere, plus the refined edge pixels'."""
-    kr = fine_grid(k, refine)
+    kr = fine_grid(k, refine, neighbours)
     return width * height * k * k + (edge_pixels * kr * kr if kr > k else 0)
 
 
 def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
-                   k: int, aniso: bool, visibility: int, refine: int = 1) -> tuple[np.ndarray, np.ndarray | None, float, int]:
+                   k: int, aniso: bool, visibility: int, refine: int = 1,
+                   neighbours: bool = False) -> tuple[np.ndarray, np.ndarray | None, float, int]:
     """Shade an image: the coarse pass over every pixel, then (refine > 1) the fine pass over
-    the edge pixels it flagged, compacted so that every thread of the fine pass has work.
+    the edge pixels it flagged, compacted so that every thread of the fine pass has work. With
+    k = 1, neighbours=True flags edges by comparing each pixel's ray with its 4 neighbours'.
     Returns the (H, W, 3) image, the (H, W, 10) counters (None without visibility), the wall
     time in seconds of both passes and the number of edge pixels refined."""
     dev = dscene.device
     n = width * height
-    kr = fine_grid(k, refine)
+    kr = fine_grid(k, refine, neighbours)
     img = wp.empty(n, dtype=wp.vec3, device=dev)
     counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
     data = shd.data if shd is not None else ShadowData()
@@ -274,11 +327,14 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     cam = camera_data(camera, width, height)
     none_i, none_v, none_c = (wp.empty(1, dtype=t, device=dev) for t in (wp.int32, wp.vec3, Counters))
     flags = wp.empty(n, dtype=wp.int32, device=dev) if kr > k else none_i  # the coarse pass writes every pixel's
+    keys = wp.empty(n if kr > k and k == 1 else 1, dtype=EdgeKey, device=dev)
     fixed = [dscene.data, ltc.data, data, cam, tabs.iso, tabs.aniso, width, height, k, kr]
     t0 = time.perf_counter()
     wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
-              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c])
+              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c, keys])
     n_edges = 0
+    if kr > k and k == 1:
+        wp.launch(neighbour_edges, dim=n, device=dev, inputs=[keys, width, height, flags])
     if kr > k:
         grown = wp.empty(n, dtype=wp.int32, device=dev)
         wp.launch(grow_emitter_edges, dim=n, device=dev, inputs=[flags, width, height, grown])
@@ -292,7 +348,7 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
             rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
             row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
             wp.launch(kernel, dim=n_edges * kr, device=dev,
-                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts])
+                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts, keys])
             wp.launch(finish_edges, dim=n_edges, device=dev,
                       inputs=[edges, kr, rows, row_counts, int(visibility != VIS_NONE), img, counts])
     wp.synchronize_device(dev)

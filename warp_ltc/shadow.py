@@ -269,7 +269,8 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     fallback_rays (default 64), cull (default True; False: no BVH and no per-light skip),
     decompose (default True; False: per-triangle occluder parts), max_loop_edges (default 0;
     N: occluder silhouettes longer than N edges take the fallback, trading exactness for time),
-    edge_refine (camera_kernel; default 4, 1 = off)."""
+    edge_refine (camera_kernel; default 4, 1 = off), edge_neighbours (default False; True: at one
+    camera ray per pixel, edges are found against the neighbouring pixels' rays)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
     from .camera_kernel import launch_shading, parse_edge_refine, refined_rays, shading_kernel
@@ -297,8 +298,9 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
     k = shade.samples_grid(opts.spp)
+    nb = bool(opts.extra.get("edge_neighbours", False))
     img, counts, seconds, edges = launch_shading(dscene, ltc, shd, tabs, scene.camera, w, h, k, dscene.has_aniso,
-                                                 VIS_SHADOWS, refine)
+                                                 VIS_SHADOWS, refine, nb)
     stages["shade_visibility"] = seconds
     c = summarise(counts)
     if shd.stats["occluder_parts"] == 0:
@@ -315,8 +317,8 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
                       stacklevel=2)
     if not scene.curves:
         skipped["hair"] = "no curves in the scene"
-    stats = {"seconds": seconds, "camera_rays": refined_rays(w, h, k, refine, edges), "edge_refine": refine,
-             "edge_pixels": edges, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
+    stats = {"seconds": seconds, "camera_rays": refined_rays(w, h, k, refine, edges, nb), "edge_refine": refine,
+             "edge_pixels": edges, "edge_neighbours": nb, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
              "aniso_kernel": dscene.has_aniso, **ltc.stats, **shd.stats, **c, "stages": stages, "skipped": skipped,
              "_counts": counts}
     return img, stats
