@@ -60,6 +60,9 @@ def test_bad_edge_refine_is_a_clear_error():
     scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "shadow_box.usda"))
     with pytest.raises(ValueError, match="edge-refine"):
         render(scene, "ltc", 4, 0)
+    opts = RenderOptions(spp=4, max_depth=1, device="cpu", resolution=RES, extra={"edge_neighbours": True})
+    with pytest.raises(ValueError, match="edge-neighbours applies at --spp 1"):
+        render_with_stats(scene, "ltc-shadow", opts)
 
 
 def test_slivers_of_a_visible_emitter_are_refined_too():

@@ -317,6 +317,8 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     k = 1, neighbours=True flags edges by comparing each pixel's ray with its 4 neighbours'.
     Returns the (H, W, 3) image, the (H, W, 10) counters (None without visibility), the wall
     time in seconds of both passes and the number of edge pixels refined."""
+    if neighbours and k > 1:
+        raise ValueError(f"--edge-neighbours applies at --spp 1 (one camera ray per pixel); got a {k} x {k} grid")
     dev = dscene.device
     n = width * height
     kr = fine_grid(k, refine, neighbours)
