@@ -84,18 +84,16 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     if light.n < 3:
         return res
 
-    # Step 1: cull against the hull of x and the light; the rest starts over from the first
-    # surviving part, in functions whose storage is paid only by the pairs that reach them.
+    # Step 1: cull against the hull of x and the light (no tangent plane here: n = 0 never
+    # culls); the rest starts over from the first surviving part, in functions whose storage
+    # is paid only by the pairs that reach them.
     f = gnomonic_frame(light)
     h = light_hull(x, light, f)
-    query = wp.bvh_query_aabb(occ.bvh, h.lo, h.hi)
-    part = int(0)
-    while wp.bvh_query_next(query, part):
-        if part < occ.num_parts:
-            if not hull_culls(occ, part, x, f, h):
-                return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res, res.culled)
-            res.tested += 1
-            res.culled += 1
+    first = first_blocker(occ, x, wp.vec3(0.0), -1.0, f, h)
+    if first[0] >= 0:
+        return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res, first[0])
+    res.tested = first[1]
+    res.culled = first[2]
     return res
 
 
