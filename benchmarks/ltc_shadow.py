@@ -5,7 +5,8 @@ occluders and 4 lights, a per-kernel stage breakdown, and what culling saves.
    sampling, MIS) at --ref-spp. ltc-shadow's kernel time T (median) buys the PT floor(T / t_spp)
    samples per pixel (at least 1, which then takes longer than T: reported as such); both images
    are scored against the reference. mse_corrected subtracts the reference's own noise (the mean
-   of its per-pixel variance of the mean), which is in both MSEs.
+   of its per-pixel variance of the mean), which is in both MSEs. grid_variants: the 1 x 1 and
+   2 x 2 grids, each against the PT at its own equal time.
 2. Frame: built here, a floor, 12 boxes (three of them GGX) under 2 rect, 1 disk and 1 sphere
    light; 1 camera ray per pixel. Rows: ltc (no visibility), ltc-shadow analytic, with culling
    off (no BVH: every part is tested, no light-level skip), with per-triangle occluder parts,
@@ -157,6 +158,16 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
     t_spp = rst["seconds"] / ref_spp
     spp = max(1, int(t_ltc / t_spp))
     pt, pst = reference.render_pt(s.dscene, scene.camera, w, h, spp=spp, seed=2, max_depth=1, progress=False)
+    # Coarser camera-ray grids, each against the PT at its own equal time: the LTC's bias does
+    # not shrink with time, so where it dominates a faster grid gains against the PT's noise.
+    grids = []
+    for kg in (1, 2):
+        if kg != k:
+            im, _, tg = s.timed(w, h, reps, kg)
+            n = max(1, int(tg / t_spp))
+            pg, _ = reference.render_pt(s.dscene, scene.camera, w, h, spp=n, seed=3, max_depth=1, progress=False)
+            grids.append({"ltc_grid": kg, "seconds": tg, "edge_pixels": s.edge_pixels, "mse": mse(im, ref), "pt_spp": n,
+                          "pt_mse": mse(pg, ref), "mse_ratio_pt_over_ltc": mse(pg, ref) / max(mse(im, ref), 1e-30)})
     noise = float(np.mean(rst["_variance_of_mean"]))
     inner = interior_mask(s, w, h)
     noise_in = float(np.mean(rst["_variance_of_mean"][inner]))
@@ -173,7 +184,7 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
             "fallback_pairs": c["fallback"], "pairs": c["pairs"], "edge_refine": camera_kernel.DEFAULT_EDGE_REFINE,
             "edge_pixels": edge_pixels,
             "refine_variants": [{**{k_: v for k_, v in r.items() if k_ != "image"}, "mse": mse(r["image"], ref)}
-                                for r in variants]}
+                                for r in variants], "grid_variants": grids}
 
 
 def frame(device, w, h, reps, rays):
@@ -233,6 +244,9 @@ def main():
         for v in r["refine_variants"]:
             print(f"    edge refine x{v['edge_refine']}: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e}, "
                   f"{v['edge_pixels']} edge pixels", flush=True)
+        for v in r["grid_variants"]:
+            print(f"    {v['ltc_grid']}x{v['ltc_grid']} grid: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e} | PT "
+                  f"{v['pt_spp']} spp MSE {v['pt_mse']:.3e} | ratio {v['mse_ratio_pt_over_ltc']:.1f}", flush=True)
     fr = frame(device, fw, fh, reps, (4, 16, 64)) if "frame" in args.sections else {"median_seconds": {}, "counters": None}
     for k, v in fr["median_seconds"].items():
         print(f"frame {fw}x{fh} {k:32s} {v * 1e3:9.2f} ms")
