@@ -195,8 +195,7 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
                 poly = light_polygon(light, light.center - x)
             else:
                 poly = cp
-        else:
-            poly = light_polygon(light, light.center - x)
+        # (no culling: light_visible below builds the polygon and runs step 1 itself)
     elif shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
         out.c[C_SKIPPED] = 1
         out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
