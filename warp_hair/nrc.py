@@ -23,6 +23,7 @@ pixel, k times the training pixels, one step.
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
@@ -45,12 +46,10 @@ def render_hair_nrc(tracer: HairTracer, trainer: OnlineTrainer, spp: int, beta: 
     """tracer must be built with mode=1 (MODE_NRC). Returns the (H, W, 3) mean and stats with
     the keys of render_hair_neural ("_sigma" is thr * cache)."""
     wdev = wp.get_device(tracer.device)
-    if wdev.is_cuda:  # Warp's launches on torch's stream: ordered with the torch ops, no syncs
-        with wp.ScopedStream(wp.stream_from_torch(trainer.device)):
-            return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile,
-                         samples_per_iteration, side_stream)
-    return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile, samples_per_iteration,
-                 side_stream)
+    # Warp's launches on torch's stream: ordered with the torch ops, no syncs (as render_hair_neural).
+    with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
+        return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile,
+                     samples_per_iteration, side_stream)
 
 
 def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, spi, side_stream):

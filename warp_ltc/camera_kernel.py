@@ -38,11 +38,10 @@ EDGE_PLANE = 1.0e-3  # a hit this far (x its distance) off the other's plane is 
 
 
 @wp.struct
-class CameraSample:
-    """One camera ray's radiance, its visibility counters, and what it hit (for same_surface)."""
+class EdgeKey:
+    """What a camera ray hit, as same_surface compares it; kept per pixel where one ray per
+    pixel is compared with its neighbours' (launch_shading, neighbours=True)."""
 
-    L: wp.vec3
-    c: Counters
     hit: wp.int32
     material: wp.int32
     emits: wp.int32  # the ray sees an emitter directly
@@ -52,28 +51,12 @@ class CameraSample:
 
 
 @wp.struct
-class EdgeKey:
-    """What same_surface compares: kept per pixel where one ray per pixel is compared with its
-    neighbours' (launch_shading, neighbours=True)."""
+class CameraSample:
+    """One camera ray's radiance, its visibility counters, and what it hit."""
 
-    hit: wp.int32
-    material: wp.int32
-    emits: wp.int32
-    p: wp.vec3
-    n: wp.vec3
-    t: float
-
-
-@wp.func
-def edge_key(cs: CameraSample) -> EdgeKey:
-    k = EdgeKey()
-    k.hit = cs.hit
-    k.material = cs.material
-    k.emits = cs.emits
-    k.p = cs.p
-    k.n = cs.n
-    k.t = cs.t
-    return k
+    L: wp.vec3
+    c: Counters
+    key: EdgeKey
 
 
 @wp.func
@@ -89,6 +72,16 @@ def same_surface(a: EdgeKey, b: EdgeKey) -> bool:
 
 PASS_COARSE, PASS_FINE = 0, 1
 EDGE_SURFACE, EDGE_EMITTER = 1, 2  # coarse-pass flags: an edge between surfaces, an emitter's outline
+
+
+@wp.func
+def edge_between(edge: int, a: EdgeKey, b: EdgeKey) -> int:
+    """The edge flag so far, updated for rays a and b: an emitter's outline wins over a surface edge."""
+    if a.emits != b.emits:
+        return EDGE_EMITTER
+    if edge == 0 and not same_surface(a, b):
+        return EDGE_SURFACE
+    return edge
 FINE_GRID_MAX = 32  # edge pixels get at most a 32 x 32 grid
 
 
@@ -112,11 +105,7 @@ def neighbour_edges(keys: wp.array[EdgeKey], width: int, height: int, flags: wp.
         nx = x + wp.where(i == 0, 1, wp.where(i == 1, -1, 0))
         ny = y + wp.where(i == 2, 1, wp.where(i == 3, -1, 0))
         if nx >= 0 and nx < width and ny >= 0 and ny < height:
-            b = keys[ny * width + nx]
-            if a.emits != b.emits:
-                f = EDGE_EMITTER
-            elif f == 0 and not same_surface(a, b):
-                f = EDGE_SURFACE
+            f = edge_between(f, a, keys[ny * width + nx])
     flags[p] = f
 
 
@@ -182,19 +171,19 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
         o = cam.origin + (cam.near / cos_f) * d
         q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
         cs.L = camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
-        cs.emits = wp.where(cs.L[0] + cs.L[1] + cs.L[2] > 0.0, 1, 0)
+        cs.key.emits = wp.where(cs.L[0] + cs.L[1] + cs.L[2] > 0.0, 1, 0)
         if not q.result:
             return cs
-        cs.hit = 1
-        cs.t = q.t
-        cs.n = q.normal
-        cs.material = scene.tri_material[q.face]
+        cs.key.hit = 1
+        cs.key.t = q.t
+        cs.key.n = q.normal
+        cs.key.material = scene.tri_material[q.face]
         hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
-        cs.p = hit.p
+        cs.key.p = hit.p
         wo = to_local(hit, -d)
         if wo[2] <= 0.0:
             return cs  # viewed from below its shading hemisphere: the BSDF is zero
-        m = scene.materials[cs.material]
+        m = scene.materials[cs.key.material]
         spec = has_specular(m)
         lobe = LtcLobe()
         if spec:
@@ -250,7 +239,7 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
         base = wp.where(mode == PASS_COARSE, pix * k * k, width * height * k * k + pix * kr * kr)  # shadow-ray keys
         acc = wp.vec3(0.0)
         cnt = Counters()
-        first = CameraSample()
+        first = EdgeKey()
         edge = int(0)
         for j in range(n):
             i = i0 + j
@@ -260,15 +249,13 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             cnt = add_counts(cnt, cs.c)
             if mode == PASS_COARSE and kr > k:  # kr == k: no fine grid, nothing to flag
                 if j == 0:
-                    first = cs
-                elif first.emits != cs.emits:
-                    edge = EDGE_EMITTER
-                elif edge == 0 and not same_surface(edge_key(first), edge_key(cs)):
-                    edge = EDGE_SURFACE
+                    first = cs.key
+                else:
+                    edge = edge_between(edge, first, cs.key)
         if mode == PASS_COARSE:
             img[pix] = acc / float(n)
             if kr > k and k == 1:
-                keys[pix] = edge_key(first)  # neighbour_edges flags it
+                keys[pix] = first  # neighbour_edges flags it
             elif kr > k:
                 flags[pix] = edge
             if wp.static(VIS != VIS_NONE):

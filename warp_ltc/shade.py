@@ -434,8 +434,8 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
     rays = refined_rays(width, height, k, refine, edges, neighbours)
     evals = rays * n_lights
     stats = {"seconds": seconds, "camera_rays": rays, "light_pixel_evaluations": evals, "edge_refine": refine,
-             "edge_pixels": edges, "edge_neighbours": neighbours, "evaluations_per_second": evals / max(seconds, 1e-12), "aniso_kernel": aniso,
-             **ltc.stats}
+             "edge_pixels": edges, "edge_neighbours": neighbours, "evaluations_per_second": evals / max(seconds, 1e-12),
+             "aniso_kernel": aniso, **ltc.stats}
     return img, stats
 
 

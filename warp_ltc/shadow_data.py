@@ -29,7 +29,7 @@ import warp as wp
 
 from usd_scenes.scene import LightKind, Scene
 from .convex_decomposition import convex_parts
-from .occluders import OccluderData, Occluders
+from .occluders import STAGE_ALL, OccluderData, Occluders
 from .shade_data import weld
 
 DECOMPOSE_MAX_TRIS = 4096  # beyond this, per-triangle parts (decomposition time grows ~T^2)
@@ -110,7 +110,7 @@ def _no_cull_bvh(occ: Occluders) -> wp.Bvh:
 
 
 def build(scene: Scene, device, rays: int = 0, fallback_rays: int = 64, cull: bool = True, seed: int = 0,
-          decompose: bool = True, max_loop_edges: int = 0, stages: int = 4) -> ShadowScene:
+          decompose: bool = True, max_loop_edges: int = 0, stages: int = STAGE_ALL) -> ShadowScene:
     """Occluder sets for `scene` on `device` (see the module doc). decompose=False forces
     per-triangle parts everywhere (to measure what the decomposition saves); max_loop_edges
     (0: none) sends longer silhouettes to the shadow-ray fallback (Occluders); stages < 4 stops

@@ -80,9 +80,8 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     x in world axes, positively wound (light_shapes.py); R: world -> shading frame; minv: the
     LTC's M^-1 times R. Returns e = (form factor, LTC integral) of the visible part; e[1] is 0
     unless spec. Valid only where flags == 0."""
-    res = unshadowed_integrals(R, minv, light, spec)
     if light.n < 3:
-        return res
+        return ShadowedIntegral()  # zero-initialised: e = 0, no flags, no counts
 
     # Step 1: cull against the hull of x and the light (no tangent plane here: n = 0 never
     # culls); the rest starts over from the first surviving part, in functions whose storage
@@ -91,7 +90,8 @@ def shadowed_light_integral(occ: OccluderData, x: wp.vec3, R: wp.mat33, minv: wp
     h = light_hull(x, light, f)
     first = first_blocker(occ, x, wp.vec3(0.0), -1.0, f, h)
     if first[0] >= 0:
-        return one_occluder_integrals(occ, x, R, minv, light, spec, f, h, res, first[0])
+        return polygon_light_integral(occ, x, R, minv, light, spec, f, h, first[0])
+    res = unshadowed_integrals(R, minv, light, spec)
     res.tested = first[1]
     res.culled = first[2]
     return res
