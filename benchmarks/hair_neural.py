@@ -1,5 +1,6 @@
 """hair-neural against hair-pt and the NRC baseline: time against error on the bundled hair
-scenes (hair_small: straight, hair_curly), relMSE / MSE / bias against a converged hair-pt
+scenes (sparse brown: hair_small straight, hair_curly; dense blond, 50k strands grown at load
+time: hair_dense straight, hair_dense_curly), relMSE / MSE / bias against a converged hair-pt
 reference cached in benchmarks/cache (a .npy keyed by scene bytes, hair-pt code and
 settings, as benchmarks/references.py keys the PT references).
 
@@ -40,7 +41,7 @@ from .report import pt_time_for
 
 ROOT = Path(__file__).resolve().parent.parent
 HAIR_PT_CODE = ["usd_scenes", "warp_ltc", *(f"warp_hair/{m}.py" for m in
-                ("bsdf", "curves", "pathtrace", "hair_device", "lobes", "tessellate", "methods"))]
+                ("bsdf", "curves", "pathtrace", "hair_device", "lobes", "tessellate", "methods", "generate"))]
 
 
 def code_version() -> str:
@@ -132,7 +133,7 @@ def plot(name: str, rows: list, device: str) -> Path | None:
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default=None)
-    ap.add_argument("--scenes", nargs="+", default=["hair_small", "hair_curly"])
+    ap.add_argument("--scenes", nargs="+", default=["hair_small", "hair_curly", "hair_dense", "hair_dense_curly"])
     ap.add_argument("--resolution", type=int, nargs=2, default=(512, 512))
     ap.add_argument("--ref-spp", type=int, default=4096)
     ap.add_argument("--pt-spp", type=int, nargs="+", default=[4, 16, 64, 256])

@@ -3,7 +3,8 @@
 `load_stage(path)` opens a stage (usda, usdc, usdz), walks it once (instance proxies
 included, invisible subtrees excluded) and hands each prim to its reader:
 
-- UsdGeom.Mesh -> load_mesh (triangulation, primvars), BasisCurves -> load_curves;
+- UsdGeom.Mesh -> load_mesh (triangulation, primvars), BasisCurves -> load_curves, hair
+  GenerativeProcedurals (proceduralSystem "warpPbrHair") -> load_procedural;
 - UsdLux Rect/Disk/Sphere/Cylinder/Dome lights -> load_lights; MeshLightAPI meshes and meshes
   with an emissive UsdPreviewSurface become LightKind.MESH lights;
 - materials (load_materials) are converted once per bound UsdShade.Material;
@@ -28,6 +29,7 @@ from .load_curves import load_curves
 from .load_lights import KINDS, load_light, normalize, scale_factor
 from .load_materials import MaterialTable
 from .load_mesh import load_mesh, mesh_area
+from .load_procedural import is_hair_procedural, load_hair_procedural
 from .load_util import Ctx, warn
 from .scene import Light, LightKind, Scene
 
@@ -118,6 +120,8 @@ def _walk(ctx: Ctx, scene: Scene, table: MaterialTable) -> list[Usd.Prim]:
             _add_mesh(ctx, scene, prim, table)
         elif type_name == "BasisCurves":
             scene.curves.append(load_curves(ctx, prim, table.index_of(prim)))
+        elif type_name == "GenerativeProcedural" and is_hair_procedural(ctx, prim):
+            scene.curves.append(load_hair_procedural(ctx, prim, table.index_of(prim)))
         elif type_name in KINDS:
             scene.lights.append(load_light(ctx, prim, up_axis))
         elif type_name == "Camera":
