@@ -83,13 +83,19 @@ def run(scene, method: str, spp: int, beta: int, device: str, res, extra: dict, 
         out.update(img=img, st=st)
         if method == "hair-pt":
             return st["stages"]["path_trace"]
+        if method.startswith("mitsuba"):
+            return st["stages"]["render"]
         return st["stages"]["warmup"] + st["stages"]["frames"]
 
+    if method.startswith("mitsuba"):
+        once()  # Dr.Jit compiles its kernels for this budget on the first render: not timed
     med, times = median_time(once, reps)
     img, st = out["img"], out["st"]
     row = {"method": method, "beta": beta, "spp": spp, "seconds": med, "times": times,
            "relmse": rel_mse(img, ref), "mse": mse(img, ref), "bias": bias(img, ref)}
-    if method != "hair-pt":
+    if method.startswith("mitsuba"):
+        row.update(variant=st.get("variant"))
+    elif method != "hair-pt":
         row.update(warmup_seconds=st["stages"]["warmup"], nonfinite_targets=st["nonfinite_targets"],
                    train_records=st["train_records"], final_loss=st["losses"][-1] if st["losses"] else None)
     return row
@@ -104,6 +110,30 @@ def speedups(rows: list) -> list:
         t_pt = pt_time_for(pt, max(r["relmse"], 1e-30))
         out.append({"method": r["method"], "beta": r["beta"], "spi": r.get("spi", 1), "spp": r["spp"], "seconds": r["seconds"],
                     "relmse": r["relmse"], "hair_pt_seconds_equal_error": t_pt, "speedup": t_pt / r["seconds"]})
+    return out
+
+
+def peer_speedups(rows: list, peer: str = "mitsuba-path") -> list:
+    """hair-neural against a peer at equal error: the peer's time to reach each hair-neural row's
+    relMSE, interpolated on the peer's measured curve only (no extrapolation: a peer curve that
+    flattens on its own bias may never get there; then the speed-up is a lower bound, '>')."""
+    pc = sorted((r["relmse"], r["seconds"]) for r in rows if r["method"] == peer)
+    out = []
+    if len(pc) < 2:
+        return out
+    le, lt = np.log([e for e, _ in pc]), np.log([t for _, t in pc])
+    for r in rows:
+        if r["method"] != "hair-neural":
+            continue
+        y = np.log(max(r["relmse"], 1e-30))
+        if y < le[0]:  # below the peer's best error: it would need more than its largest budget
+            t, bound = float(np.exp(lt[0])), ">"
+        elif y > le[-1]:  # above the peer's worst error: its smallest budget already gets there
+            t, bound = float(np.exp(lt[-1])), "<"
+        else:
+            t, bound = float(np.exp(np.interp(y, le, lt))), "="
+        out.append({"peer": peer, "beta": r["beta"], "spi": r.get("spi", 1), "spp": r["spp"], "seconds": r["seconds"],
+                    "relmse": r["relmse"], "peer_seconds_equal_error": t, "speedup": t / r["seconds"], "bound": bound})
     return out
 
 
@@ -151,6 +181,9 @@ def main():
                          "curly for hair_curly): dense hair, where deep paths matter")
     ap.add_argument("--samples-per-iteration", type=int, nargs="+", default=[1],
                     help="hair-neural / hair-nrc samples per pixel between training steps (each value is a curve)")
+    ap.add_argument("--peer-spp", type=int, nargs="*", default=[],
+                    help="also render Mitsuba 3's path tracer (mitsuba-path, same depth) at these spp, and "
+                         "hair-neural's equal-error speed-up over it (needs the peers extra)")
     ap.add_argument("--side-stream", choices=("on", "off"), default="on",
                     help="off: training paths on the main CUDA stream, after the short paths (for comparison)")
     args = ap.parse_args()
@@ -159,6 +192,11 @@ def main():
         raise SystemExit(f"benchmarks.hair_neural: --strands regrows hair_small (straight) or hair_curly (curly); "
                          f"got {' '.join(args.scenes)}")
     device = str(wp.get_device(args.device))
+    if args.peer_spp:
+        from .peers import methods as peer_methods
+
+        if peer_methods.mi is None:
+            raise SystemExit("benchmarks.hair_neural: --peer-spp needs Mitsuba 3 (pip install -e '.[peers]')")
     res = args.resolution
     extra = {"batch": args.batch, "train_fraction": args.train_fraction, "side_stream": args.side_stream == "on"}
     if args.warmup_records is not None:
@@ -196,12 +234,13 @@ def main():
                 rows += [{**run(scene, "hair-neural", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
             for beta in args.nrc_betas:
                 rows += [{**run(scene, "hair-nrc", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
+        rows += [run(scene, "mitsuba-path", s, 100, device, res, {}, args.reps, ref, ds) for s in args.peer_spp]
         for r in rows:
             print(f"  {r['method']:11s} beta {r['beta']:3d} spi {r.get('spi', '-')!s:>2} spp {r['spp']:5d}: "
                   f"{r['seconds'] * 1e3:9.1f} ms  relMSE {r['relmse']:.3e}  bias {r['bias']:.2e}", flush=True)
         pt = [r for r in rows if r["method"] == "hair-pt"]
         floor_1024 = min(r["relmse"] * r["spp"] for r in pt) / 1024.0  # hair-pt noise at 1024 spp (slope -1)
-        sp = speedups(rows)
+        sp, psp = speedups(rows), peer_speedups(rows)
         best = max((s for s in sp if s["method"] == "hair-neural" and s["beta"] <= 5), key=lambda s: s["speedup"], default=None)
         breakdown = {}
         kb = args.samples_per_iteration[-1]
@@ -212,10 +251,14 @@ def main():
                                         "warmup_seconds": st["stages"]["warmup"]}
         png = plot(name, rows, device)
         rec["scenes"][name] = {"plot": str(png) if png else None, "reference": info, "rows": rows, "speedups": sp, "best_speedup_beta_le_5": best,
+                               "peer_speedups": psp,
                                "hair_pt_relmse_at_1024spp": floor_1024, "breakdown": breakdown}
         if best:
             print(f"  best equal-error speed-up at beta <= 5: {best['speedup']:.2f}x (beta {best['beta']}, "
                   f"{best['spp']} spp, {best['spi']} per iteration); hair-pt relMSE at 1024 spp ~ {floor_1024:.2e}", flush=True)
+        for q in psp:
+            print(f"  vs {q['peer']}: hair-neural beta {q['beta']} spi {q['spi']} spp {q['spp']}: {q['speedup']:.2f}x "
+                  f"({q['bound']}; peer {q['peer_seconds_equal_error'] * 1e3:.0f} ms to relMSE {q['relmse']:.2e})", flush=True)
         for k, b in breakdown.items():
             print(f"  {k}: {b['stage_shares']}", flush=True)
     print("wrote", save(f"hair_neural_{device.replace(':', '')}{'_melanin' if args.melanin else ''}{'_strands' if args.strands else ''}"

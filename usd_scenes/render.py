@@ -36,6 +36,7 @@ class Method:
     fn: Callable | None
     summary: str
     missing: str = ""  # why it is not available yet
+    curves: bool = False  # renders BasisCurves (hair)
 
 
 class MethodUnavailable(ValueError):
@@ -45,11 +46,13 @@ class MethodUnavailable(ValueError):
 METHODS: dict[str, Method] = {}
 
 
-def register(name: str, summary: str, missing: str = ""):
-    """Decorator: `@register("pt", "reference path tracing")` over fn(scene, dscene, opts)."""
+def register(name: str, summary: str, missing: str = "", curves: bool | None = None):
+    """Decorator: `@register("pt", "reference path tracing")` over fn(scene, dscene, opts);
+    curves: whether it renders curve prims (default: the hair-* methods do)."""
 
     def wrap(fn):
-        METHODS[name] = Method(name, None if missing else fn, summary, missing)
+        METHODS[name] = Method(name, None if missing else fn, summary, missing,
+                               name.startswith("hair") if curves is None else curves)
         return fn
 
     return wrap
@@ -101,7 +104,7 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
         scene = load(scene)
         stages["load"] = time.perf_counter() - t0
     m = resolve_method(method, scene, opts)
-    _warn_unrendered(scene, m.name)
+    _warn_unrendered(scene, m)
     t1 = time.perf_counter()
     if dscene is None:
         dscene = upload(scene, opts.device)
@@ -117,14 +120,14 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
     return img, stats
 
 
-def _warn_unrendered(scene: Scene, method: str) -> None:
+def _warn_unrendered(scene: Scene, method: Method) -> None:
     """Never a silent black image: say when the scene or method leaves the image dark."""
     import warnings
 
     if not scene.lights:
         warnings.warn(f"{scene.source}: the scene has no lights, so the image will be black", stacklevel=3)
-    if scene.curves and not method.startswith("hair"):
-        warnings.warn(f"{scene.source}: method {method!r} does not render the {len(scene.curves)} curve prim(s); use hair-pt", stacklevel=3)
+    if scene.curves and not method.curves:
+        warnings.warn(f"{scene.source}: method {method.name!r} does not render the {len(scene.curves)} curve prim(s); use hair-pt", stacklevel=3)
 
 
 def render(scene: Scene | str, method: str = "auto", spp: int = 16, device: str | None = None, **kwargs) -> np.ndarray:

@@ -58,11 +58,12 @@ def _render(scene, opts: RenderOptions, max_depth: int):
 
 if mi is not None:
 
-    @register("mitsuba-direct", "Mitsuba 3 path tracer at direct lighting (its max_depth 2 = our 1)")
+    @register("mitsuba-direct", "Mitsuba 3 path tracer at direct lighting (its max_depth 2 = our 1)", curves=True)
     def mitsuba_direct(scene, dscene, opts: RenderOptions):
         return _render(scene, opts, 1)
 
-    @register("mitsuba-path", "Mitsuba 3 path tracer at our depth (its max_depth = ours + 1); hair-pt's on hair")
+    @register("mitsuba-path", "Mitsuba 3 path tracer at our depth (its max_depth = ours + 1); hair-pt's on hair",
+              curves=True)
     def mitsuba_path(scene, dscene, opts: RenderOptions):
         from warp_hair.methods import hair_depth
 
