@@ -8,7 +8,8 @@ silhouette against the background, an emitter's outline), k x k rays estimate th
 fractions coarsely. Such pixels (same_surface fails between two of their rays) are shaded
 again with a finer grid (refine k a side, at most FINE_GRID_MAX), which replaces the coarse
 value. That is a second pass over the compacted edge pixels, one thread per row of a pixel's
-fine grid: refined in the first pass, one edge pixel would hold its whole warp. The pixels
+fine grid: refined in the first pass, one edge pixel would hold its whole warp. The fine rays
+follow the R2 low-discrepancy sequence (below). The pixels
 around an emitter's outline are refined too (grow_emitter_edges). Shadow and
 highlight boundaries are not edges: the integrals already resolve them within every ray.
 """
@@ -83,6 +84,10 @@ def edge_between(edge: int, a: EdgeKey, b: EdgeKey) -> int:
         return EDGE_SURFACE
     return edge
 FINE_GRID_MAX = 32  # edge pixels get at most a 32 x 32 grid
+# The fine grid's rays sit on Roberts' R2 sequence, not on a regular grid: its points have
+# distinct x and y, so an edge along a pixel axis (a box's side) is resolved to 1/n of the
+# pixel, not 1/kr (shadow_box, 64 x 64: 64 R2 rays leave the error of 256 grid rays x 2.3).
+R2_A1, R2_A2 = 0.7548776662466927, 0.5698402909980532  # 1/g, 1/g^2, g the plastic number
 
 
 @wp.func
@@ -243,8 +248,12 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
         edge = int(0)
         for j in range(n):
             i = i0 + j
-            cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + (float(i % g) + 0.5) / float(g),
-                               py + (float(i // g) + 0.5) / float(g), base + i)
+            sx = (float(i % g) + 0.5) / float(g)
+            sy = (float(i // g) + 0.5) / float(g)
+            if mode == PASS_FINE:
+                sx = wp.frac(0.5 + float(i) * R2_A1)
+                sy = wp.frac(0.5 + float(i) * R2_A2)
+            cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + sx, py + sy, base + i)
             acc += cs.L
             cnt = add_counts(cnt, cs.c)
             if mode == PASS_COARSE and kr > k:  # kr == k: no fine grid, nothing to flag
