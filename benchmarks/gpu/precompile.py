@@ -8,7 +8,7 @@ the same module hashes the GPU run computes, so Warp there loads them instead of
     WARP_CACHE_PATH=.gpucache/cache python -m benchmarks.gpu.precompile --part 1/2
 
 `--caps 128 80 64 --only pt_kernel shading hair_pt_kernel` adds the register-capped variants
-that benchmarks/occupancy.py times. The GPU side must ask for CUBIN (job.sh sets warp.config.cuda_output through sitecustomize).
+that benchmarks/occupancy.py times. The GPU side loads CUBIN: its driver is older than Warp's NVRTC, so Warp asks for CUBIN there by itself.
 """
 from __future__ import annotations
 
