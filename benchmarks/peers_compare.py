@@ -7,7 +7,8 @@
 2. Time to equal error: `ltc` (and `ltc-shadow` on shadow_box) against Mitsuba's spp sweep on
    Lambert scenes, where the LTC is exact, Mitsuba's BSDF equals ours and both converge to the
    same reference (our cached PT). Ours run at 1 and 16 camera rays per pixel (the latter with
-   edge refinement) and at 1 ray with neighbour edge detection (16 x 16 on the edges, OURS);
+   edge refinement) and at 1 ray with neighbour edge detection (16 x 16 on the edges, ray by
+   ray or multisampled; OURS);
    the summary takes the fastest that reaches Mitsuba's largest budget's
    error, else the most accurate. GGX scenes are left out of (2): Mitsuba's separable Smith G
    makes it converge elsewhere.
@@ -35,8 +36,12 @@ EQUAL_SPP = [("lambert_rect.usda", 1), ("shadow_box.usda", 1), ("default.usda", 
 EQUAL_ERROR = {"lambert_rect.usda": "ltc", "lambert_disk.usda": "ltc", "lambert_sphere.usda": "ltc",
                "shadow_box.usda": "ltc-shadow"}
 # Ours: (camera rays per pixel, extra options): 1 ray, a 4 x 4 grid with edge refinement, and
-# 1 ray whose edges are found against the neighbours' rays and shaded with 16 x 16.
-OURS = [(1, {}), (16, {}), (1, {"edge_neighbours": True, "edge_refine": 16})]
+# 1 ray whose edges are found against the neighbours' rays and shaded with 16 x 16 rays, ray by
+# ray or multisampled (each surface in an edge pixel shaded once a quadrant); multisampled also
+# with 10 x 10 and 32 x 32 rays.
+NB = {"edge_neighbours": True}
+OURS = [(1, {}), (16, {}), (1, {**NB, "edge_refine": 16})] + [
+    (1, {**NB, "edge_refine": r, "edge_msaa": True}) for r in (10, 16, 32)]
 
 
 def timed(name: str, scene, dscene, opts: RenderOptions, reps: int):

@@ -96,3 +96,29 @@ def test_fine_rays_on_r2_beat_a_regular_grid_of_as_many_rays():
     err = lambda img: float(np.mean((img[edge].astype(np.float64) - ref[edge]) ** 2))  # noqa: E731
     assert st["edge_pixels"] > 0 and edge.sum() > 20
     assert err(r2) < 0.3 * err(grid), (err(r2), err(grid))
+
+
+
+def test_msaa_edge_pixels_match_ray_by_ray_shading():
+    """edge_msaa: an edge pixel's fine rays give each surface's coverage; each surface is shaded
+    once per pixel quadrant, at its rays' centroid there. Its error against the path tracer
+    stays that of shading every ray, for far fewer light integrals. With one slot
+    (edge_msaa=1) only the first surface a pixel's rays meet is multisampled and the rays on
+    the others take the one-by-one path: still right, with more light pairs."""
+    res = (20, 20)
+    scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", "shadow_box.usda"))
+    opts = lambda msaa: RenderOptions(spp=1, max_depth=1, device="cpu", resolution=res,  # noqa: E731
+                                      extra={"edge_refine": 16, "edge_neighbours": True, "edge_msaa": msaa})
+    every, se = render_with_stats(scene, "ltc-shadow", opts(False))
+    ref, _ = render_with_stats(scene, "pt", RenderOptions(spp=8192, max_depth=1, device="cpu", resolution=res, seed=7))
+    pairs = []
+    for slots in (True, 1):
+        once, so = render_with_stats(scene, "ltc-shadow", opts(slots))
+        edge = np.any(every != once, axis=-1)
+        assert so["edge_msaa"] and so["edge_pixels"] == se["edge_pixels"] > 0
+        assert edge.sum() <= so["edge_pixels"]  # only the edge pixels are shaded differently
+        err = lambda img: float(np.mean((img[edge].astype(np.float64) - ref[edge]) ** 2))  # noqa: E731
+        assert err(once) < 1.5 * err(every), (slots, err(once), err(every))
+        assert np.isfinite(once).all()
+        pairs.append(so["pairs"])
+    assert pairs[0] < pairs[1] < 0.5 * se["pairs"], (pairs, se["pairs"])

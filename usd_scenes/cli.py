@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-loop-edges", type=int, default=0, help="ltc-shadow: occluder silhouettes longer than this take the shadow-ray fallback (0: none; exact at any length)")
     p.add_argument("--edge-refine", type=int, default=4, help="ltc, ltc-shadow: pixels whose camera rays straddle a geometric edge are shaded again with (N k)^2 rays (1: off)")
     p.add_argument("--edge-neighbours", action="store_true", help="ltc, ltc-shadow at --spp 1: find edges by comparing each pixel's ray with its 4 neighbours' and shade those pixels with N^2 rays")
+    p.add_argument("--edge-msaa", action="store_true", help="ltc, ltc-shadow: shade each surface an edge pixel's fine rays see once, at their centroid, weighted by its coverage (multisampling: faster, smooth shading assumed within a pixel)")
     p.add_argument("--exposure", type=float, default=0.0, help="PNG preview exposure in stops (the EXR is never scaled)")
     p.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         spp=args.spp, seed=args.seed, max_depth=args.max_depth, device=args.device,
         resolution=tuple(args.resolution) if args.resolution else None, beta=args.beta,
         progress=not (args.no_progress or args.json), extra={"visibility": args.visibility, "max_loop_edges": args.max_loop_edges, "edge_refine": args.edge_refine,
-               "edge_neighbours": args.edge_neighbours,
+               "edge_neighbours": args.edge_neighbours, "edge_msaa": args.edge_msaa,
                "samples_per_iteration": args.samples_per_iteration},
     )
     try:

@@ -52,6 +52,19 @@ class EdgeKey:
 
 
 @wp.struct
+class CameraRay:
+    """A traced camera ray: what it hit (key), what it sees of the emitters, and the query."""
+
+    key: EdgeKey
+    L_emit: wp.vec3
+    o: wp.vec3
+    d: wp.vec3
+    face: wp.int32
+    u: float
+    v: float
+
+
+@wp.struct
 class CameraSample:
     """One camera ray's radiance, its visibility counters, and what it hit."""
 
@@ -71,7 +84,8 @@ def same_surface(a: EdgeKey, b: EdgeKey) -> bool:
     return wp.abs(wp.dot(a.n, b.p - a.p)) <= EDGE_PLANE * wp.max(a.t, b.t)
 
 
-PASS_COARSE, PASS_FINE = 0, 1
+PASS_COARSE, PASS_FINE, PASS_MSAA = 0, 1, 2
+MSAA_CLUSTERS = 4  # surfaces an edge pixel's rays may see before the rest are shaded ray by ray
 EDGE_SURFACE, EDGE_EMITTER = 1, 2  # coarse-pass flags: an edge between surfaces, an emitter's outline
 
 
@@ -88,6 +102,12 @@ FINE_GRID_MAX = 32  # edge pixels get at most a 32 x 32 grid
 # distinct x and y, so an edge along a pixel axis (a box's side) is resolved to 1/n of the
 # pixel, not 1/kr (shadow_box, 64 x 64: 64 R2 rays leave the error of 256 grid rays x 2.3).
 R2_A1, R2_A2 = 0.7548776662466927, 0.5698402909980532  # 1/g, 1/g^2, g the plastic number
+
+
+@wp.func
+def fine_offset(i: int) -> wp.vec2:
+    """The i-th fine ray's offset in its pixel: Roberts' R2 sequence."""
+    return wp.vec2(wp.frac(0.5 + float(i) * R2_A1), wp.frac(0.5 + float(i) * R2_A2))
 
 
 @wp.func
@@ -168,27 +188,39 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     ANISO, VIS = key[:2]
 
     @wp.func
-    def camera_sample(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
-                      atab: AnisoTable, width: int, height: int, x: float, y: float, key: int) -> CameraSample:
-        cs = CameraSample()
+    def camera_trace(scene: SceneData, cam: CameraData, width: int, height: int, x: float, y: float) -> CameraRay:
+        cr = CameraRay()
         d = camera_ray_dir(cam, x, y, width, height)
         cos_f = wp.dot(d, cam.forward)
-        o = cam.origin + (cam.near / cos_f) * d
-        q = wp.mesh_query_ray(scene.mesh, o, d, (cam.far - cam.near) / cos_f)
-        cs.L = camera_emission(scene, o, d, q.result, q.t, q.face, q.normal)
-        cs.key.emits = wp.where(cs.L[0] + cs.L[1] + cs.L[2] > 0.0, 1, 0)
-        if not q.result:
+        cr.o = cam.origin + (cam.near / cos_f) * d
+        cr.d = d
+        q = wp.mesh_query_ray(scene.mesh, cr.o, d, (cam.far - cam.near) / cos_f)
+        cr.L_emit = camera_emission(scene, cr.o, d, q.result, q.t, q.face, q.normal)
+        cr.key.emits = wp.where(cr.L_emit[0] + cr.L_emit[1] + cr.L_emit[2] > 0.0, 1, 0)
+        if q.result:
+            cr.key.hit = 1
+            cr.key.t = q.t
+            cr.key.n = q.normal
+            cr.key.material = scene.tri_material[q.face]
+            cr.key.p = cr.o + q.t * d
+            cr.face = q.face
+            cr.u = q.u
+            cr.v = q.v
+        return cr
+
+    @wp.func
+    def camera_shade(scene: SceneData, ltc: LtcData, shd: ShadowData, iso: IsoTable, atab: AnisoTable,
+                     cr: CameraRay, key: int) -> CameraSample:
+        """The light a traced camera ray's surface reflects (cs.L; its emission not included)."""
+        cs = CameraSample()
+        cs.key = cr.key
+        if cr.key.hit == 0:
             return cs
-        cs.key.hit = 1
-        cs.key.t = q.t
-        cs.key.n = q.normal
-        cs.key.material = scene.tri_material[q.face]
-        hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
-        cs.key.p = hit.p
-        wo = to_local(hit, -d)
+        hit = surface_hit(scene, cr.o, cr.d, cr.key.t, cr.face, cr.u, cr.v, cr.key.n)
+        wo = to_local(hit, -cr.d)
         if wo[2] <= 0.0:
             return cs  # viewed from below its shading hemisphere: the BSDF is zero
-        m = scene.materials[cs.key.material]
+        m = scene.materials[cr.key.material]
         spec = has_specular(m)
         lobe = LtcLobe()
         if spec:
@@ -200,7 +232,7 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             else:
                 lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
         if wp.static(VIS == VIS_NONE):
-            cs.L += shade_hit(scene, ltc, hit, m, lobe, spec)
+            cs.L = shade_hit(scene, ltc, hit, m, lobe, spec)
         else:
             R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
             minv = lobe.minv * R
@@ -214,18 +246,98 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
                     fl = cs.c[C_FLAGS] | r.c[C_FLAGS]
                     cs.c += r.c
                     cs.c[C_FLAGS] = fl  # flags are or-ed, the rest summed
-            cs.L += out
+            cs.L = out
         return cs
+
+    @wp.func
+    def camera_sample(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
+                      atab: AnisoTable, width: int, height: int, x: float, y: float, key: int) -> CameraSample:
+        cr = camera_trace(scene, cam, width, height, x, y)
+        cs = camera_shade(scene, ltc, shd, iso, atab, cr, key)
+        cs.L += cr.L_emit
+        return cs
+
+    @wp.func
+    def msaa_pixel(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
+                   atab: AnisoTable, width: int, height: int, pix: int, n: int, base: int,
+                   slots: wp.array[EdgeKey], s0: int, ns: int) -> CameraSample:
+        """An edge pixel by multisampling: n fine rays give each surface's coverage and every
+        ray's emission; each surface (the first ns <= MSAA_CLUSTERS) is shaded once per pixel
+        quadrant it covers, at its rays' centroid there, weighted by their count; rays on
+        further surfaces are shaded one by one. The light integrals vary smoothly over a
+        piece of one surface, the coverage does not: that is where the rays go. Quadrants
+        keep a soft shadow's curvature across a large pixel (one point a surface: 5x the
+        error at 20 x 20 pixels on shadow_box)."""
+        px = float(pix % width)
+        py = float(pix // width)
+        out = CameraSample()
+        cn = wp.mat44(0.0)  # [surface, quadrant]: rays, their summed x and y, the first one
+        cx = wp.mat44(0.0)
+        cy = wp.mat44(0.0)
+        first = wp.mat44(0.0)
+        nc = int(0)
+        for i in range(n):
+            f = fine_offset(i)
+            cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
+            out.L += cr.L_emit  # emission per ray: a light's outline is coverage too
+            k = cr.key
+            k.emits = 0  # the surface behind a light is one surface whether the light covers it or not
+            c = int(-1)
+            for j in range(nc):
+                if c < 0 and same_surface(slots[s0 + j], k):
+                    c = j
+            if c < 0 and nc < ns:
+                slots[s0 + nc] = k
+                c = nc
+                nc += 1
+            if c < 0:  # one surface too many: this ray is shaded on its own
+                cs = camera_shade(scene, ltc, shd, iso, atab, cr, base + i)
+                out.L += cs.L
+                out.c = add_counts(out.c, cs.c)
+            else:
+                q = wp.where(f[0] < 0.5, 0, 1) + wp.where(f[1] < 0.5, 0, 2)
+                if cn[c, q] == 0.0:
+                    first[c, q] = float(i)
+                cn[c, q] = cn[c, q] + 1.0
+                cx[c, q] = cx[c, q] + f[0]
+                cy[c, q] = cy[c, q] + f[1]
+        for j in range(nc):
+            if slots[s0 + j].hit != 0:
+                for q in range(4):
+                    if cn[j, q] > 0.0:
+                        cr = camera_trace(scene, cam, width, height, px + cx[j, q] / cn[j, q], py + cy[j, q] / cn[j, q])
+                        k = cr.key
+                        k.emits = 0
+                        i1 = int(first[j, q])
+                        if not same_surface(slots[s0 + j], k):  # the centroid fell off this surface: its first ray
+                            f = fine_offset(i1)
+                            cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
+                        cs = camera_shade(scene, ltc, shd, iso, atab, cr, base + i1)
+                        out.L += cn[j, q] * cs.L
+                        out.c = add_counts(out.c, cs.c)
+        out.L = out.L / float(n)
+        return out
 
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
                 width: int, height: int, k: int, kr: int, mode: int, edges: wp.array[wp.int32],
                 img: wp.array[wp.vec3], counts: wp.array[Counters], flags: wp.array[wp.int32],
-                rows: wp.array[wp.vec3], row_counts: wp.array[Counters], keys: wp.array[EdgeKey]):
+                rows: wp.array[wp.vec3], row_counts: wp.array[Counters], keys: wp.array[EdgeKey],
+                slots: wp.array[EdgeKey]):
         """mode PASS_COARSE: thread -> pixel, its k x k grid, and flags[pix] = 1 on an edge (or,
         with one ray per pixel, keys[pix] for neighbour_edges); mode PASS_FINE: thread ->
-        (edge pixel e, row) of its kr x kr grid, row sums in rows."""
+        (edge pixel e, row) of its kr x kr fine rays, row sums in rows; mode PASS_MSAA: thread
+        -> edge pixel, msaa_pixel with its kr x kr rays (slots: ns <= MSAA_CLUSTERS keys a pixel)."""
         tid = wp.tid()
+        if mode == PASS_MSAA:
+            pix = edges[tid]
+            ns = slots.shape[0] // edges.shape[0]
+            ms = msaa_pixel(scene, ltc, shd, cam, iso, atab, width, height, pix, kr * kr,
+                            width * height * k * k + pix * kr * kr, slots, tid * ns, ns)
+            img[pix] = ms.L
+            if wp.static(VIS != VIS_NONE):
+                counts[pix] = add_counts(counts[pix], ms.c)
+            return
         pix = int(0)
         g = k
         i0 = int(0)
@@ -251,8 +363,9 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             sx = (float(i % g) + 0.5) / float(g)
             sy = (float(i // g) + 0.5) / float(g)
             if mode == PASS_FINE:
-                sx = wp.frac(0.5 + float(i) * R2_A1)
-                sy = wp.frac(0.5 + float(i) * R2_A2)
+                f = fine_offset(i)
+                sx = f[0]
+                sy = f[1]
             cs = camera_sample(scene, ltc, shd, cam, iso, atab, width, height, px + sx, py + sy, base + i)
             acc += cs.L
             cnt = add_counts(cnt, cs.c)
@@ -292,6 +405,15 @@ def parse_edge_refine(value) -> int:
     return n
 
 
+def parse_edge_msaa(value) -> int:
+    """RenderOptions.extra["edge_msaa"]: False/0 (off), True (MSAA_CLUSTERS surfaces a pixel) or
+    1..MSAA_CLUSTERS (fewer: the rest shaded ray by ray; for tests)."""
+    n = MSAA_CLUSTERS if value is True else int(value or 0)
+    if not 0 <= n <= MSAA_CLUSTERS:
+        raise ValueError(f"edge_msaa must be a bool or 0..{MSAA_CLUSTERS}, got {value!r}")
+    return n
+
+
 def fine_grid(k: int, refine: int, neighbours: bool = False) -> int:
     """Side of an edge pixel's fine grid: refine x k, at most FINE_GRID_MAX; k when there is none
     (one ray per pixel has nothing to compare within the pixel: neighbours=True compares it with
@@ -307,10 +429,12 @@ def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int,
 
 def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
                    k: int, aniso: bool, visibility: int, refine: int = 1,
-                   neighbours: bool = False) -> tuple[np.ndarray, np.ndarray | None, float, int]:
+                   neighbours: bool = False, msaa: int = 0) -> tuple[np.ndarray, np.ndarray | None, float, int]:
     """Shade an image: the coarse pass over every pixel, then (refine > 1) the fine pass over
     the edge pixels it flagged, compacted so that every thread of the fine pass has work. With
     k = 1, neighbours=True flags edges by comparing each pixel's ray with its 4 neighbours'.
+    msaa = S > 0 shades the edge pixels by multisampling (msaa_pixel, S <= MSAA_CLUSTERS surfaces
+    shaded once each) instead of ray by ray.
     Returns the (H, W, 3) image, the (H, W, 10) counters (None without visibility), the wall
     time in seconds of both passes and the number of edge pixels refined."""
     if neighbours and k > 1:
@@ -329,7 +453,7 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     fixed = [dscene.data, ltc.data, data, cam, tabs.iso, tabs.aniso, width, height, k, kr]
     t0 = time.perf_counter()
     wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
-              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c, keys])
+              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c, keys, keys])
     n_edges = 0
     if kr > k and k == 1:
         wp.launch(neighbour_edges, dim=n, device=dev, inputs=[keys, width, height, flags])
@@ -343,10 +467,15 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
         if n_edges > 0:
             edges = wp.empty(n_edges, dtype=wp.int32, device=dev)
             wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
+        if n_edges > 0 and msaa:
+            slots = wp.empty(n_edges * min(int(msaa), MSAA_CLUSTERS), dtype=EdgeKey, device=dev)
+            wp.launch(kernel, dim=n_edges, device=dev,
+                      inputs=fixed + [PASS_MSAA, edges, img, counts, flags, none_v, none_c, keys, slots])
+        elif n_edges > 0:
             rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
             row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
             wp.launch(kernel, dim=n_edges * kr, device=dev,
-                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts, keys])
+                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts, keys, keys])
             wp.launch(finish_edges, dim=n_edges, device=dev,
                       inputs=[edges, kr, rows, row_counts, int(visibility != VIS_NONE), img, counts])
     wp.synchronize_device(dev)

@@ -418,23 +418,24 @@ def samples_grid(spp: int) -> int:
 
 def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, width: int, height: int,
                spp: int = 1, aniso: bool | None = None, refine: int | None = None,
-               neighbours: bool = False) -> tuple[np.ndarray, dict]:
+               neighbours: bool = False, msaa: int = 0) -> tuple[np.ndarray, dict]:
     """Shade a width x height image; returns ((H, W, 3) float32, stats). aniso defaults to
     dscene.has_aniso; pass True to force the anisotropic kernel (tabs must hold its table).
     refine: edge refinement (camera_kernel; default DEFAULT_EDGE_REFINE, 1 = off); neighbours:
-    at one ray per pixel, find edges against the neighbouring pixels' rays."""
+    at one ray per pixel, find edges against the neighbouring pixels' rays; msaa: multisample
+    the edge pixels (camera_kernel.msaa_pixel)."""
     from .camera_kernel import VIS_NONE, launch_shading, parse_edge_refine, refined_rays
 
     aniso = dscene.has_aniso if aniso is None else aniso
     k = samples_grid(spp)
     refine = parse_edge_refine(refine)
     img, _, seconds, edges = launch_shading(dscene, ltc, None, tabs, camera, width, height, k, aniso, VIS_NONE, refine,
-                                            neighbours)
+                                            neighbours, msaa)
     n_lights = int(dscene.stats["lights"]) - int(dscene.data.dome >= 0)
     rays = refined_rays(width, height, k, refine, edges, neighbours)
     evals = rays * n_lights
     stats = {"seconds": seconds, "camera_rays": rays, "light_pixel_evaluations": evals, "edge_refine": refine,
-             "edge_pixels": edges, "edge_neighbours": neighbours, "evaluations_per_second": evals / max(seconds, 1e-12),
+             "edge_pixels": edges, "edge_neighbours": neighbours, "edge_msaa": msaa, "evaluations_per_second": evals / max(seconds, 1e-12),
              "aniso_kernel": aniso, **ltc.stats}
     return img, stats
 
@@ -442,6 +443,7 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
 def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False) -> tuple[np.ndarray, dict]:
     """The registered `ltc` method: tables, light data, compile, shade; with stages/skipped."""
     from usd_scenes.render import image_size
+    from . import camera_kernel
 
     stages, skipped = {}, {}
     t = time.perf_counter()
@@ -458,7 +460,8 @@ def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
     img, stats = render_ltc(dscene, ltc, tabs, scene.camera, w, h, opts.spp, refine=opts.extra.get("edge_refine"),
-                            neighbours=bool(opts.extra.get("edge_neighbours", False)))
+                            neighbours=bool(opts.extra.get("edge_neighbours", False)),
+                            msaa=camera_kernel.parse_edge_msaa(opts.extra.get("edge_msaa")))
     stages["ltc_shade"] = stats["seconds"]
     skipped["shadows"] = "ltc is unshadowed (ltc-shadow adds visibility)"
     if dscene.data.dome >= 0:

@@ -269,10 +269,11 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     decompose (default True; False: per-triangle occluder parts), max_loop_edges (default 0;
     N: occluder silhouettes longer than N edges take the fallback, trading exactness for time),
     edge_refine (camera_kernel; default 4, 1 = off), edge_neighbours (default False; True: at one
-    camera ray per pixel, edges are found against the neighbouring pixels' rays)."""
+    camera ray per pixel, edges are found against the neighbouring pixels' rays), edge_msaa
+    (default False; True: edge pixels multisampled, camera_kernel.msaa_pixel)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
-    from .camera_kernel import launch_shading, parse_edge_refine, refined_rays, shading_kernel
+    from .camera_kernel import launch_shading, parse_edge_msaa, parse_edge_refine, refined_rays, shading_kernel
 
     rays = parse_visibility(opts.extra.get("visibility"))
     refine = parse_edge_refine(opts.extra.get("edge_refine"))
@@ -297,9 +298,9 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
     k = shade.samples_grid(opts.spp)
-    nb = bool(opts.extra.get("edge_neighbours", False))
+    nb, msaa = bool(opts.extra.get("edge_neighbours", False)), parse_edge_msaa(opts.extra.get("edge_msaa"))
     img, counts, seconds, edges = launch_shading(dscene, ltc, shd, tabs, scene.camera, w, h, k, dscene.has_aniso,
-                                                 VIS_SHADOWS, refine, nb)
+                                                 VIS_SHADOWS, refine, nb, msaa)
     stages["shade_visibility"] = seconds
     c = summarise(counts)
     if shd.stats["occluder_parts"] == 0:
@@ -317,7 +318,7 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     if not scene.curves:
         skipped["hair"] = "no curves in the scene"
     stats = {"seconds": seconds, "camera_rays": refined_rays(w, h, k, refine, edges, nb), "edge_refine": refine,
-             "edge_pixels": edges, "edge_neighbours": nb, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
+             "edge_pixels": edges, "edge_neighbours": nb, "edge_msaa": msaa, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
              "aniso_kernel": dscene.has_aniso, **ltc.stats, **shd.stats, **c, "stages": stages, "skipped": skipped,
              "_counts": counts}
     return img, stats
