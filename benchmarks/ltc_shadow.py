@@ -30,7 +30,7 @@ import warp as wp
 import usd_scenes
 from usd_scenes.device import SceneData, upload
 from usd_scenes.scene import Camera, Light, LightKind, Material, Mesh, Scene
-from warp_ltc import camera_kernel, reference, shade, shade_data, shadow, shadow_data
+from warp_ltc import camera_launch, reference, shade, shade_data, shadow, shadow_data
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 from warp_ltc.emitters import emission_along_ray
 from warp_ltc.occluders import STAGE_ALL, STAGE_CULL, STAGE_DIFFERENCE, STAGE_NAMES, STAGE_SILHOUETTES
@@ -126,12 +126,12 @@ class Shadowed:
         self.kw = kw
         self.shd = {}
 
-    def run(self, w, h, k=1, vis=shadow.VIS_SHADOWS, refine=camera_kernel.DEFAULT_EDGE_REFINE, **kw):
+    def run(self, w, h, k=1, vis=shadow.VIS_SHADOWS, refine=camera_launch.DEFAULT_EDGE_REFINE, **kw):
         """(image, counters, seconds); the edge pixels refined land in self.edge_pixels."""
         key = tuple(sorted({**self.kw, **kw}.items()))
         if vis != shadow.VIS_NONE and key not in self.shd:
             self.shd[key] = shadow_data.build(self.scene, self.dscene.device, **dict(key))
-        img, counts, seconds, self.edge_pixels = camera_kernel.launch_shading(
+        img, counts, seconds, self.edge_pixels = camera_launch.launch_shading(
             self.dscene, self.ltc, self.shd.get(key), self.tabs, self.scene.camera, w, h, k, self.dscene.has_aniso,
             vis, refine)
         return img, counts, seconds
@@ -147,7 +147,7 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
     s = Shadowed(scene, device)
     variants = []  # other edge refinements, for comparison: time, MSE and edge pixels of each
     for r in (1, 2, 4, 8):
-        if r != camera_kernel.DEFAULT_EDGE_REFINE:
+        if r != camera_launch.DEFAULT_EDGE_REFINE:
             im, _, t = s.timed(w, h, reps, k, refine=r)
             variants.append({"edge_refine": r, "seconds": t, "edge_pixels": s.edge_pixels, "image": im})
     img, counts, t_ltc = s.timed(w, h, reps, k)
@@ -181,7 +181,7 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
             "pt_seconds": pst["seconds"], "ref_spp": ref_spp, "ref_noise_mse": noise, "ltc_shadow": e_ltc, "pt": e_pt,
             "mse_ratio_pt_over_ltc": e_pt["mse"] / max(e_ltc["mse"], 1e-30), "interior_fraction": float(inner.mean()),
             "interior_mse_ratio_pt_over_ltc": e_pt["interior"]["mse"] / max(e_ltc["interior"]["mse"], 1e-30),
-            "fallback_pairs": c["fallback"], "pairs": c["pairs"], "edge_refine": camera_kernel.DEFAULT_EDGE_REFINE,
+            "fallback_pairs": c["fallback"], "pairs": c["pairs"], "edge_refine": camera_launch.DEFAULT_EDGE_REFINE,
             "edge_pixels": edge_pixels,
             "refine_variants": [{**{k_: v for k_, v in r.items() if k_ != "image"}, "mse": mse(r["image"], ref)}
                                 for r in variants], "grid_variants": grids}

@@ -1,5 +1,6 @@
-"""Edge refinement of the camera-ray kernel (warp_ltc/camera_kernel.py): pixels whose k x k rays
-straddle a geometric edge are reshaded with a finer grid; the others are untouched."""
+"""Edge refinement of the camera-ray kernel (warp_ltc/camera_kernel.py, camera_launch.py):
+pixels whose k x k rays straddle a geometric edge are reshaded with a finer grid; the others
+are untouched."""
 
 import numpy as np
 

@@ -9,30 +9,27 @@ fractions coarsely. Such pixels (same_surface fails between two of their rays) a
 again with a finer grid (refine k a side, at most FINE_GRID_MAX), which replaces the coarse
 value. That is a second pass over the compacted edge pixels, one thread per row of a pixel's
 fine grid: refined in the first pass, one edge pixel would hold its whole warp. The fine rays
-follow the R2 low-discrepancy sequence (below). The pixels
-around an emitter's outline are refined too (grow_emitter_edges). Shadow and
-highlight boundaries are not edges: the integrals already resolve them within every ray.
+follow the R2 low-discrepancy sequence (below). The pixels around an emitter's outline are
+refined too. Shadow and highlight boundaries are not edges: the integrals already resolve
+them within every ray. The edge passes and the host launch are in camera_launch.py.
 """
 
 from __future__ import annotations
 
-import time
-
-import numpy as np
 import warp as wp
 
-from usd_scenes.device import DeviceScene, SceneData
-from .camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
+from usd_scenes.device import SceneData
+from .camera import CameraData, camera_ray_dir, tile_pixel
 from .material import has_specular
 from .shade import camera_emission, light_above, light_colour, shade_hit, specular_scale
-from .shade_data import LtcData, LtcScene
+from .shade_data import LtcData
 from .shadow import C_FLAGS, VIS_NONE, VIS_SHADOWS, Counters, shade_light
-from .shadow_data import ShadowData, ShadowScene
+from .shadow_data import ShadowData
 from .surface import surface_hit, to_local
 from .tables import AnisoTable, IsoTable, LtcLobe
 from . import occupancy, tables
 
-__all__ = ["VIS_NONE", "VIS_SHADOWS", "launch_shading", "shading_kernel"]
+__all__ = ["VIS_NONE", "VIS_SHADOWS", "shading_kernel"]
 
 EDGE_COS = 0.9  # rays whose geometric normals differ by more (about 26 degrees) see a crease
 EDGE_PLANE = 1.0e-3  # a hit this far (x its distance) off the other's plane is another surface
@@ -115,64 +112,6 @@ def add_counts(a: Counters, b: Counters) -> Counters:
     s = a + b
     s[C_FLAGS] = a[C_FLAGS] | b[C_FLAGS]  # flags are or-ed, the rest summed
     return s
-
-
-@wp.kernel(enable_backward=False)
-def neighbour_edges(keys: wp.array[EdgeKey], width: int, height: int, flags: wp.array[wp.int32]):
-    """One ray per pixel: a pixel is on an edge where its ray and a 4-neighbour's see different
-    surfaces (same_surface), or one of them an emitter and the other not."""
-    p = wp.tid()
-    x = p % width
-    y = p // width
-    a = keys[p]
-    f = int(0)
-    for i in range(4):
-        nx = x + wp.where(i == 0, 1, wp.where(i == 1, -1, 0))
-        ny = y + wp.where(i == 2, 1, wp.where(i == 3, -1, 0))
-        if nx >= 0 and nx < width and ny >= 0 and ny < height:
-            f = edge_between(f, a, keys[ny * width + nx])
-    flags[p] = f
-
-
-@wp.kernel(enable_backward=False)
-def grow_emitter_edges(flags: wp.array[wp.int32], width: int, height: int, grown: wp.array[wp.int32]):
-    """Edge pixels, plus the 8 neighbours of every emitter-outline pixel: an emitter is tens of
-    times brighter than what it lights, and a sliver of it that no coarse ray met (so nothing
-    flagged that pixel) would be most of the pixel's error."""
-    p = wp.tid()
-    x = p % width
-    y = p // width
-    g = wp.where(flags[p] != 0, 1, 0)
-    for dy in range(-1, 2):
-        for dx in range(-1, 2):
-            if x + dx >= 0 and x + dx < width and y + dy >= 0 and y + dy < height:
-                if flags[(y + dy) * width + x + dx] == EDGE_EMITTER:
-                    g = 1
-    grown[p] = g
-
-
-@wp.kernel(enable_backward=False)
-def compact_edges(flags: wp.array[wp.int32], slot: wp.array[wp.int32], edges: wp.array[wp.int32]):
-    i = wp.tid()
-    if flags[i] != 0:
-        edges[slot[i]] = i
-
-
-@wp.kernel(enable_backward=False)
-def finish_edges(edges: wp.array[wp.int32], kr: int, rows: wp.array[wp.vec3], row_counts: wp.array[Counters],
-                 with_counts: int, img: wp.array[wp.vec3], counts: wp.array[Counters]):
-    """An edge pixel's value: its fine rows summed in order (deterministic), over kr^2."""
-    e = wp.tid()
-    pix = edges[e]
-    acc = wp.vec3(0.0)
-    cnt = Counters()
-    for r in range(kr):
-        acc += rows[e * kr + r]
-        if with_counts != 0:
-            cnt = add_counts(cnt, row_counts[e * kr + r])
-    img[pix] = acc / float(kr * kr)
-    if with_counts != 0:
-        counts[pix] = add_counts(counts[pix], cnt)
 
 
 _KERNELS: dict[tuple, wp.Kernel] = {}
@@ -389,96 +328,3 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
 
     _KERNELS[key] = shading
     return shading
-
-
-DEFAULT_EDGE_REFINE = 4
-
-
-def parse_edge_refine(value) -> int:
-    """RenderOptions.extra["edge_refine"]: 1 (off) or more; default DEFAULT_EDGE_REFINE."""
-    try:
-        n = int(DEFAULT_EDGE_REFINE if value is None else value)
-    except (TypeError, ValueError):
-        n = 0
-    if n < 1:
-        raise ValueError(f"--edge-refine must be an integer >= 1 (1: off), got {value!r}")
-    return n
-
-
-def parse_edge_msaa(value) -> int:
-    """RenderOptions.extra["edge_msaa"]: False/0 (off), True (MSAA_CLUSTERS surfaces a pixel) or
-    1..MSAA_CLUSTERS (fewer: the rest shaded ray by ray; for tests)."""
-    n = MSAA_CLUSTERS if value is True else int(value or 0)
-    if not 0 <= n <= MSAA_CLUSTERS:
-        raise ValueError(f"edge_msaa must be a bool or 0..{MSAA_CLUSTERS}, got {value!r}")
-    return n
-
-
-def fine_grid(k: int, refine: int, neighbours: bool = False) -> int:
-    """Side of an edge pixel's fine grid: refine x k, at most FINE_GRID_MAX; k when there is none
-    (one ray per pixel has nothing to compare within the pixel: neighbours=True compares it with
-    the neighbouring pixels' rays instead)."""
-    return max(k, min(k * refine, FINE_GRID_MAX)) if refine > 1 and (k > 1 or neighbours) else k
-
-
-def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int, neighbours: bool = False) -> int:
-    """Camera rays a launch traced: the k x k grid everywhere, plus the refined edge pixels'."""
-    kr = fine_grid(k, refine, neighbours)
-    return width * height * k * k + (edge_pixels * kr * kr if kr > k else 0)
-
-
-def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, tabs, camera, width: int, height: int,
-                   k: int, aniso: bool, visibility: int, refine: int = 1,
-                   neighbours: bool = False, msaa: int = 0) -> tuple[np.ndarray, np.ndarray | None, float, int]:
-    """Shade an image: the coarse pass over every pixel, then (refine > 1) the fine pass over
-    the edge pixels it flagged, compacted so that every thread of the fine pass has work. With
-    k = 1, neighbours=True flags edges by comparing each pixel's ray with its 4 neighbours'.
-    msaa = S > 0 shades the edge pixels by multisampling (msaa_pixel, S <= MSAA_CLUSTERS surfaces
-    shaded once each) instead of ray by ray.
-    Returns the (H, W, 3) image, the (H, W, 10) counters (None without visibility), the wall
-    time in seconds of both passes and the number of edge pixels refined."""
-    if neighbours and k > 1:
-        raise ValueError(f"--edge-neighbours applies at --spp 1 (one camera ray per pixel); got a {k} x {k} grid")
-    dev = dscene.device
-    n = width * height
-    kr = fine_grid(k, refine, neighbours)
-    img = wp.empty(n, dtype=wp.vec3, device=dev)
-    counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
-    data = shd.data if shd is not None else ShadowData()
-    kernel = shading_kernel(aniso, visibility)
-    cam = camera_data(camera, width, height)
-    none_i, none_v, none_c = (wp.empty(1, dtype=t, device=dev) for t in (wp.int32, wp.vec3, Counters))
-    flags = wp.empty(n, dtype=wp.int32, device=dev) if kr > k else none_i  # the coarse pass writes every pixel's
-    keys = wp.empty(n if kr > k and k == 1 else 1, dtype=EdgeKey, device=dev)
-    fixed = [dscene.data, ltc.data, data, cam, tabs.iso, tabs.aniso, width, height, k, kr]
-    t0 = time.perf_counter()
-    wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
-              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c, keys, keys])
-    n_edges = 0
-    if kr > k and k == 1:
-        wp.launch(neighbour_edges, dim=n, device=dev, inputs=[keys, width, height, flags])
-    if kr > k:
-        grown = wp.empty(n, dtype=wp.int32, device=dev)
-        wp.launch(grow_emitter_edges, dim=n, device=dev, inputs=[flags, width, height, grown])
-        flags = grown
-        slot = wp.empty(n, dtype=wp.int32, device=dev)
-        wp.utils.array_scan(flags, slot, inclusive=False)
-        n_edges = int(slot[n - 1: n].numpy()[0] + flags[n - 1: n].numpy()[0])
-        if n_edges > 0:
-            edges = wp.empty(n_edges, dtype=wp.int32, device=dev)
-            wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
-        if n_edges > 0 and msaa:
-            slots = wp.empty(n_edges * min(int(msaa), MSAA_CLUSTERS), dtype=EdgeKey, device=dev)
-            wp.launch(kernel, dim=n_edges, device=dev,
-                      inputs=fixed + [PASS_MSAA, edges, img, counts, flags, none_v, none_c, keys, slots])
-        elif n_edges > 0:
-            rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
-            row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
-            wp.launch(kernel, dim=n_edges * kr, device=dev,
-                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts, keys, keys])
-            wp.launch(finish_edges, dim=n_edges, device=dev,
-                      inputs=[edges, kr, rows, row_counts, int(visibility != VIS_NONE), img, counts])
-    wp.synchronize_device(dev)
-    seconds = time.perf_counter() - t0
-    c = counts.numpy().reshape(height, width, -1) if visibility != VIS_NONE else None
-    return img.numpy().reshape(height, width, 3), c, seconds, n_edges

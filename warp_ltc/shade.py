@@ -424,7 +424,7 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
     refine: edge refinement (camera_kernel; default DEFAULT_EDGE_REFINE, 1 = off); neighbours:
     at one ray per pixel, find edges against the neighbouring pixels' rays; msaa: multisample
     the edge pixels (camera_kernel.msaa_pixel)."""
-    from .camera_kernel import VIS_NONE, launch_shading, parse_edge_refine, refined_rays
+    from .camera_launch import VIS_NONE, launch_shading, parse_edge_refine, refined_rays
 
     aniso = dscene.has_aniso if aniso is None else aniso
     k = samples_grid(spp)
@@ -443,7 +443,7 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
 def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False) -> tuple[np.ndarray, dict]:
     """The registered `ltc` method: tables, light data, compile, shade; with stages/skipped."""
     from usd_scenes.render import image_size
-    from . import camera_kernel
+    from . import camera_launch
 
     stages, skipped = {}, {}
     t = time.perf_counter()
@@ -461,7 +461,7 @@ def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False
     w, h = image_size(scene, opts)
     img, stats = render_ltc(dscene, ltc, tabs, scene.camera, w, h, opts.spp, refine=opts.extra.get("edge_refine"),
                             neighbours=bool(opts.extra.get("edge_neighbours", False)),
-                            msaa=camera_kernel.parse_edge_msaa(opts.extra.get("edge_msaa")))
+                            msaa=camera_launch.parse_edge_msaa(opts.extra.get("edge_msaa")))
     stages["ltc_shade"] = stats["seconds"]
     skipped["shadows"] = "ltc is unshadowed (ltc-shadow adds visibility)"
     if dscene.data.dome >= 0:

@@ -273,7 +273,8 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     (default False; True: edge pixels multisampled, camera_kernel.msaa_pixel)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
-    from .camera_kernel import launch_shading, parse_edge_msaa, parse_edge_refine, refined_rays, shading_kernel
+    from .camera_kernel import shading_kernel
+    from .camera_launch import launch_shading, parse_edge_msaa, parse_edge_refine, refined_rays
 
     rays = parse_visibility(opts.extra.get("visibility"))
     refine = parse_edge_refine(opts.extra.get("edge_refine"))
