@@ -81,7 +81,7 @@ def same_surface(a: EdgeKey, b: EdgeKey) -> bool:
     return wp.abs(wp.dot(a.n, b.p - a.p)) <= EDGE_PLANE * wp.max(a.t, b.t)
 
 
-PASS_COARSE, PASS_FINE, PASS_MSAA = 0, 1, 2
+PASS_COARSE, PASS_FINE = 0, 1
 MSAA_CLUSTERS = 4  # surfaces an edge pixel's rays may see before the rest are shaded ray by ray
 EDGE_SURFACE, EDGE_EMITTER = 1, 2  # coarse-pass flags: an edge between surfaces, an emitter's outline
 
@@ -114,17 +114,18 @@ def add_counts(a: Counters, b: Counters) -> Counters:
     return s
 
 
+_FUNCS: dict[tuple, tuple] = {}
 _KERNELS: dict[tuple, wp.Kernel] = {}
 
 
-def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
-    """aniso=False compiles no anisotropic lookup; VIS_NONE compiles no visibility at all
-    (`ltc`), VIS_SHADOWS the shadowed path of shadow.shade_light."""
-    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
-    key = (bool(aniso), int(visibility), tuple(sorted(opts.items())))
-    if key in _KERNELS:
-        return _KERNELS[key]
-    ANISO, VIS = key[:2]
+def camera_funcs(aniso: bool, visibility: int) -> tuple:
+    """(camera_trace, camera_shade, camera_sample) for this table and visibility choice; each
+    kernel calls camera_shade from one place only (its code is large: a second call site
+    would double the kernel's size and compile time)."""
+    key = (bool(aniso), int(visibility))
+    if key in _FUNCS:
+        return _FUNCS[key]
+    ANISO, VIS = key
 
     @wp.func
     def camera_trace(scene: SceneData, cam: CameraData, width: int, height: int, x: float, y: float) -> CameraRay:
@@ -196,87 +197,29 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
         cs.L += cr.L_emit
         return cs
 
-    @wp.func
-    def msaa_pixel(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
-                   atab: AnisoTable, width: int, height: int, pix: int, n: int, base: int,
-                   slots: wp.array[EdgeKey], s0: int, ns: int) -> CameraSample:
-        """An edge pixel by multisampling: n fine rays give each surface's coverage and every
-        ray's emission; each surface (the first ns <= MSAA_CLUSTERS) is shaded once per pixel
-        quadrant it covers, at its rays' centroid there, weighted by their count; rays on
-        further surfaces are shaded one by one. The light integrals vary smoothly over a
-        piece of one surface, the coverage does not: that is where the rays go. Quadrants
-        keep a soft shadow's curvature across a large pixel (one point a surface: 5x the
-        error at 20 x 20 pixels on shadow_box)."""
-        px = float(pix % width)
-        py = float(pix // width)
-        out = CameraSample()
-        cn = wp.mat44(0.0)  # [surface, quadrant]: rays, their summed x and y, the first one
-        cx = wp.mat44(0.0)
-        cy = wp.mat44(0.0)
-        first = wp.mat44(0.0)
-        nc = int(0)
-        for i in range(n):
-            f = fine_offset(i)
-            cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
-            out.L += cr.L_emit  # emission per ray: a light's outline is coverage too
-            k = cr.key
-            k.emits = 0  # the surface behind a light is one surface whether the light covers it or not
-            c = int(-1)
-            for j in range(nc):
-                if c < 0 and same_surface(slots[s0 + j], k):
-                    c = j
-            if c < 0 and nc < ns:
-                slots[s0 + nc] = k
-                c = nc
-                nc += 1
-            if c < 0:  # one surface too many: this ray is shaded on its own
-                cs = camera_shade(scene, ltc, shd, iso, atab, cr, base + i)
-                out.L += cs.L
-                out.c = add_counts(out.c, cs.c)
-            else:
-                q = wp.where(f[0] < 0.5, 0, 1) + wp.where(f[1] < 0.5, 0, 2)
-                if cn[c, q] == 0.0:
-                    first[c, q] = float(i)
-                cn[c, q] = cn[c, q] + 1.0
-                cx[c, q] = cx[c, q] + f[0]
-                cy[c, q] = cy[c, q] + f[1]
-        for j in range(nc):
-            if slots[s0 + j].hit != 0:
-                for q in range(4):
-                    if cn[j, q] > 0.0:
-                        cr = camera_trace(scene, cam, width, height, px + cx[j, q] / cn[j, q], py + cy[j, q] / cn[j, q])
-                        k = cr.key
-                        k.emits = 0
-                        i1 = int(first[j, q])
-                        if not same_surface(slots[s0 + j], k):  # the centroid fell off this surface: its first ray
-                            f = fine_offset(i1)
-                            cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
-                        cs = camera_shade(scene, ltc, shd, iso, atab, cr, base + i1)
-                        out.L += cn[j, q] * cs.L
-                        out.c = add_counts(out.c, cs.c)
-        out.L = out.L / float(n)
-        return out
+    _FUNCS[key] = (camera_trace, camera_shade, camera_sample)
+    return _FUNCS[key]
+
+
+def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
+    """aniso=False compiles no anisotropic lookup; VIS_NONE compiles no visibility at all
+    (`ltc`), VIS_SHADOWS the shadowed path of shadow.shade_light."""
+    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
+    key = ("shading", bool(aniso), int(visibility), tuple(sorted(opts.items())))
+    if key in _KERNELS:
+        return _KERNELS[key]
+    VIS = key[2]
+    camera_trace, camera_shade, camera_sample = camera_funcs(aniso, visibility)
 
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
                 width: int, height: int, k: int, kr: int, mode: int, edges: wp.array[wp.int32],
                 img: wp.array[wp.vec3], counts: wp.array[Counters], flags: wp.array[wp.int32],
-                rows: wp.array[wp.vec3], row_counts: wp.array[Counters], keys: wp.array[EdgeKey],
-                slots: wp.array[EdgeKey]):
+                rows: wp.array[wp.vec3], row_counts: wp.array[Counters], keys: wp.array[EdgeKey]):
         """mode PASS_COARSE: thread -> pixel, its k x k grid, and flags[pix] = 1 on an edge (or,
         with one ray per pixel, keys[pix] for neighbour_edges); mode PASS_FINE: thread ->
-        (edge pixel e, row) of its kr x kr fine rays, row sums in rows; mode PASS_MSAA: thread
-        -> edge pixel, msaa_pixel with its kr x kr rays (slots: ns <= MSAA_CLUSTERS keys a pixel)."""
+        (edge pixel e, row) of its kr x kr fine rays, row sums in rows."""
         tid = wp.tid()
-        if mode == PASS_MSAA:
-            pix = edges[tid]
-            ns = slots.shape[0] // edges.shape[0]
-            ms = msaa_pixel(scene, ltc, shd, cam, iso, atab, width, height, pix, kr * kr,
-                            width * height * k * k + pix * kr * kr, slots, tid * ns, ns)
-            img[pix] = ms.L
-            if wp.static(VIS != VIS_NONE):
-                counts[pix] = add_counts(counts[pix], ms.c)
-            return
         pix = int(0)
         g = k
         i0 = int(0)
@@ -328,3 +271,105 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
 
     _KERNELS[key] = shading
     return shading
+
+
+def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
+    """The edge pixels by multisampling, one thread a pixel (camera_launch, msaa): its kr x kr
+    fine rays give each surface's coverage and every ray's emission; each surface (the first
+    ns <= MSAA_CLUSTERS; slots holds their keys, ns a pixel) is shaded once per pixel quadrant
+    it covers, at its rays' centroid there, weighted by their count. The light integrals vary
+    smoothly over a piece of one surface, the coverage does not: that is where the rays go.
+    Quadrants keep a soft shadow's curvature across a large pixel (one point a surface: 5x
+    the error at 20 x 20 pixels on shadow_box). Rays on further surfaces are shaded one by one."""
+    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
+    key = ("msaa", bool(aniso), int(visibility), tuple(sorted(opts.items())))
+    if key in _KERNELS:
+        return _KERNELS[key]
+    VIS = key[2]
+    camera_trace, camera_shade, _ = camera_funcs(aniso, visibility)
+
+    @wp.func
+    def slot_of(slots: wp.array[EdgeKey], s0: int, nc: int, k: EdgeKey) -> int:
+        c = int(-1)
+        for j in range(nc):
+            if c < 0 and same_surface(slots[s0 + j], k):
+                c = j
+        return c
+
+    @wp.kernel(module="unique", enable_backward=False, **opts)
+    def msaa_shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
+                     atab: AnisoTable, width: int, height: int, k: int, kr: int, edges: wp.array[wp.int32],
+                     img: wp.array[wp.vec3], counts: wp.array[Counters], slots: wp.array[EdgeKey]):
+        tid = wp.tid()
+        pix = edges[tid]
+        n = kr * kr
+        ns = slots.shape[0] // edges.shape[0]
+        s0 = tid * ns
+        base = width * height * k * k + pix * kr * kr  # shadow-ray keys, as the fine pass's
+        px = float(pix % width)
+        py = float(pix // width)
+        L = wp.vec3(0.0)
+        cnt = Counters()
+        cn = wp.mat44(0.0)  # [surface, quadrant]: rays, their summed x and y, the first one
+        cx = wp.mat44(0.0)
+        cy = wp.mat44(0.0)
+        first = wp.mat44(0.0)
+        nc = int(0)
+        spill = int(0)
+        for i in range(n):  # coverage
+            f = fine_offset(i)
+            cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
+            L += cr.L_emit  # emission per ray: a light's outline is coverage too
+            kk = cr.key
+            kk.emits = 0  # the surface behind a light is one surface whether the light covers it or not
+            c = slot_of(slots, s0, nc, kk)
+            if c < 0 and nc < ns:
+                slots[s0 + nc] = kk
+                c = nc
+                nc += 1
+            if c < 0:
+                spill = 1
+            else:
+                q = wp.where(f[0] < 0.5, 0, 1) + wp.where(f[1] < 0.5, 0, 2)
+                if cn[c, q] == 0.0:
+                    first[c, q] = float(i)
+                cn[c, q] = cn[c, q] + 1.0
+                cx[c, q] = cx[c, q] + f[0]
+                cy[c, q] = cy[c, q] + f[1]
+        # Shading, from one call site: the (surface, quadrant) cells, then (if any ray found no
+        # slot) every such ray, traced again.
+        for j in range(4 * nc + spill * n):
+            weight = float(1.0)
+            i1 = j - 4 * nc
+            ki = i1  # the shadow-ray key: the cell's first ray, or the spilled ray itself
+            cr = CameraRay()
+            if j < 4 * nc:
+                c = j // 4
+                q = j % 4
+                if slots[s0 + c].hit == 0 or cn[c, q] == 0.0:
+                    continue
+                weight = cn[c, q]
+                i1 = int(first[c, q])
+                ki = i1
+                cr = camera_trace(scene, cam, width, height, px + cx[c, q] / weight, py + cy[c, q] / weight)
+                kk = cr.key
+                kk.emits = 0
+                if same_surface(slots[s0 + c], kk):
+                    i1 = -1  # the centroid is on this surface: shade there
+            if i1 >= 0:  # a spilled ray, or a cell whose centroid fell off its surface: its first ray
+                f = fine_offset(i1)
+                cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
+                if j >= 4 * nc:
+                    kk = cr.key
+                    kk.emits = 0
+                    if slot_of(slots, s0, nc, kk) >= 0:
+                        continue  # in a slot: shaded with its cell
+            cs = camera_shade(scene, ltc, shd, iso, atab, cr, base + ki)
+            L += weight * cs.L
+            cnt = add_counts(cnt, cs.c)
+        img[pix] = L / float(n)
+        if wp.static(VIS != VIS_NONE):
+            counts[pix] = add_counts(counts[pix], cnt)
+
+    _KERNELS[key] = msaa_shading
+    return msaa_shading

@@ -2,7 +2,7 @@
 host launch of the whole: the coarse pass over every pixel, the edge flags (within a pixel's
 k x k rays, or against the 4 neighbours' rays at one ray per pixel, neighbour_edges), the
 emitter-outline growth (grow_emitter_edges), compaction, and the fine pass over the edge pixels:
-ray by ray (rows summed by finish_edges) or multisampled (camera_kernel, PASS_MSAA).
+ray by ray (rows summed by finish_edges) or multisampled (camera_kernel.msaa_kernel).
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import warp as wp
 
 from usd_scenes.device import DeviceScene
 from .camera import camera_data, tiled_launch_dim
-from .camera_kernel import (EDGE_EMITTER, FINE_GRID_MAX, MSAA_CLUSTERS, PASS_COARSE, PASS_FINE, PASS_MSAA, EdgeKey,
-                            add_counts, edge_between, shading_kernel)
+from .camera_kernel import (EDGE_EMITTER, FINE_GRID_MAX, MSAA_CLUSTERS, PASS_COARSE, PASS_FINE, EdgeKey, add_counts,
+                            edge_between, msaa_kernel, shading_kernel)
 from .shade_data import LtcScene
 from .shadow import VIS_NONE, Counters
 from .shadow_data import ShadowData, ShadowScene
@@ -123,8 +123,8 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     """Shade an image: the coarse pass over every pixel, then (refine > 1) the fine pass over
     the edge pixels it flagged, compacted so that every thread of the fine pass has work. With
     k = 1, neighbours=True flags edges by comparing each pixel's ray with its 4 neighbours'.
-    msaa = S > 0 shades the edge pixels by multisampling (msaa_pixel, S <= MSAA_CLUSTERS surfaces
-    shaded once each) instead of ray by ray.
+    msaa = S > 0 shades the edge pixels by multisampling (camera_kernel.msaa_kernel, S <=
+    MSAA_CLUSTERS surfaces a pixel shaded once a quadrant each) instead of ray by ray.
     Returns the (H, W, 3) image, the (H, W, 10) counters (None without visibility), the wall
     time in seconds of both passes and the number of edge pixels refined."""
     if neighbours and k > 1:
@@ -143,7 +143,7 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     fixed = [dscene.data, ltc.data, data, cam, tabs.iso, tabs.aniso, width, height, k, kr]
     t0 = time.perf_counter()
     wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
-              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c, keys, keys])
+              inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c, keys])
     n_edges = 0
     if kr > k and k == 1:
         wp.launch(neighbour_edges, dim=n, device=dev, inputs=[keys, width, height, flags])
@@ -159,13 +159,12 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
             wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
         if n_edges > 0 and msaa:
             slots = wp.empty(n_edges * min(int(msaa), MSAA_CLUSTERS), dtype=EdgeKey, device=dev)
-            wp.launch(kernel, dim=n_edges, device=dev,
-                      inputs=fixed + [PASS_MSAA, edges, img, counts, flags, none_v, none_c, keys, slots])
+            wp.launch(msaa_kernel(aniso, visibility), dim=n_edges, device=dev, inputs=fixed + [edges, img, counts, slots])
         elif n_edges > 0:
             rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
             row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
             wp.launch(kernel, dim=n_edges * kr, device=dev,
-                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts, keys, keys])
+                      inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts, keys])
             wp.launch(finish_edges, dim=n_edges, device=dev,
                       inputs=[edges, kr, rows, row_counts, int(visibility != VIS_NONE), img, counts])
     wp.synchronize_device(dev)

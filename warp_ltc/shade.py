@@ -423,7 +423,7 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
     dscene.has_aniso; pass True to force the anisotropic kernel (tabs must hold its table).
     refine: edge refinement (camera_kernel; default DEFAULT_EDGE_REFINE, 1 = off); neighbours:
     at one ray per pixel, find edges against the neighbouring pixels' rays; msaa: multisample
-    the edge pixels (camera_kernel.msaa_pixel)."""
+    the edge pixels (camera_kernel.msaa_kernel)."""
     from .camera_launch import VIS_NONE, launch_shading, parse_edge_refine, refined_rays
 
     aniso = dscene.has_aniso if aniso is None else aniso

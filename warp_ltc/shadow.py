@@ -270,7 +270,7 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     N: occluder silhouettes longer than N edges take the fallback, trading exactness for time),
     edge_refine (camera_kernel; default 4, 1 = off), edge_neighbours (default False; True: at one
     camera ray per pixel, edges are found against the neighbouring pixels' rays), edge_msaa
-    (default False; True: edge pixels multisampled, camera_kernel.msaa_pixel)."""
+    (default False; True: edge pixels multisampled, camera_kernel.msaa_kernel)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
     from .camera_kernel import shading_kernel
