@@ -41,6 +41,7 @@ def build_factory_kernels(aniso_options) -> None:
     for aniso in aniso_options:
         for vis in (VIS_NONE, VIS_SHADOWS):
             camera_kernel.shading_kernel(aniso, vis)
+            camera_kernel.msaa_kernel(aniso, vis)
     reference.pt_kernel()
     pathtrace.hair_pt_kernel()
 
