@@ -6,7 +6,8 @@ occluders and 4 lights, a per-kernel stage breakdown, and what culling saves.
    samples per pixel (at least 1, which then takes longer than T: reported as such); both images
    are scored against the reference. mse_corrected subtracts the reference's own noise (the mean
    of its per-pixel variance of the mean), which is in both MSEs. grid_variants: the 1 x 1 and
-   2 x 2 grids, each against the PT at its own equal time.
+   2 x 2 grids, and the 1 x 1 grid with neighbour edges multisampled at 16 x 16, each against
+   the PT at its own equal time.
 2. Frame: built here, a floor, 12 boxes (three of them GGX) under 2 rect, 1 disk and 1 sphere
    light; 1 camera ray per pixel. Rows: ltc (no visibility), ltc-shadow analytic, with culling
    off (no BVH: every part is tested, no light-level skip), with per-triangle occluder parts,
@@ -126,14 +127,15 @@ class Shadowed:
         self.kw = kw
         self.shd = {}
 
-    def run(self, w, h, k=1, vis=shadow.VIS_SHADOWS, refine=camera_launch.DEFAULT_EDGE_REFINE, **kw):
-        """(image, counters, seconds); the edge pixels refined land in self.edge_pixels."""
+    def run(self, w, h, k=1, vis=shadow.VIS_SHADOWS, refine=camera_launch.DEFAULT_EDGE_REFINE, neighbours=False, msaa=0,
+            **kw):
+        """(image, counters, seconds); the edge pixels refined land in self.edge_pixels; kw: shadow_data.build's."""
         key = tuple(sorted({**self.kw, **kw}.items()))
         if vis != shadow.VIS_NONE and key not in self.shd:
             self.shd[key] = shadow_data.build(self.scene, self.dscene.device, **dict(key))
         img, counts, seconds, self.edge_pixels = camera_launch.launch_shading(
             self.dscene, self.ltc, self.shd.get(key), self.tabs, self.scene.camera, w, h, k, self.dscene.has_aniso,
-            vis, refine)
+            vis, refine, neighbours, msaa)
         return img, counts, seconds
 
     def timed(self, w, h, reps, k=1, vis=shadow.VIS_SHADOWS, **kw):
@@ -160,14 +162,16 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
     pt, pst = reference.render_pt(s.dscene, scene.camera, w, h, spp=spp, seed=2, max_depth=1, progress=False)
     # Coarser camera-ray grids, each against the PT at its own equal time: the LTC's bias does
     # not shrink with time, so where it dominates a faster grid gains against the PT's noise.
+    # The 1 x 1 grid also with its edges found against the neighbours' rays and multisampled
+    # with 16 x 16 fine rays (`--edge-neighbours --edge-refine 16 --edge-msaa`).
     grids = []
-    for kg in (1, 2):
+    for kg, extra in ((1, {}), (2, {}), (1, {"refine": 16, "neighbours": True, "msaa": camera_launch.parse_edge_msaa(True)})):
         if kg != k:
-            im, _, tg = s.timed(w, h, reps, kg)
+            im, _, tg = s.timed(w, h, reps, kg, **extra)
             n = max(1, int(tg / t_spp))
             pg, _ = reference.render_pt(s.dscene, scene.camera, w, h, spp=n, seed=3, max_depth=1, progress=False)
-            grids.append({"ltc_grid": kg, "seconds": tg, "edge_pixels": s.edge_pixels, "mse": mse(im, ref), "pt_spp": n,
-                          "pt_mse": mse(pg, ref), "mse_ratio_pt_over_ltc": mse(pg, ref) / max(mse(im, ref), 1e-30)})
+            grids.append({"ltc_grid": kg, **extra, "seconds": tg, "edge_pixels": s.edge_pixels, "mse": mse(im, ref),
+                          "pt_spp": n, "pt_mse": mse(pg, ref), "mse_ratio_pt_over_ltc": mse(pg, ref) / max(mse(im, ref), 1e-30)})
     noise = float(np.mean(rst["_variance_of_mean"]))
     inner = interior_mask(s, w, h)
     noise_in = float(np.mean(rst["_variance_of_mean"][inner]))
@@ -223,6 +227,9 @@ def main():
     ap.add_argument("--quick", action="store_true", help="small sizes (CPU)")
     ap.add_argument("--reps", type=int, default=None)
     ap.add_argument("--sections", nargs="+", choices=["equal_time", "frame"], default=["equal_time", "frame"])
+    ap.add_argument("--scenes", nargs="+", default=None, help="equal_time scenes (default shadow_box.usda, default.usda)")
+    ap.add_argument("--resolution", type=int, nargs=2, default=None, help="equal_time resolution (default 512 512 on CUDA)")
+    ap.add_argument("--ref-spp", type=int, default=None, help="equal_time reference spp (default 8192 on CUDA)")
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
     device = str(wp.get_device(args.device))
@@ -230,7 +237,8 @@ def main():
     reps = args.reps or (10 if cuda else 2)
     eq_res, ref_spp, fw, fh = ((512, 512), 8192, 1920, 1080) if cuda else ((32, 32), 256, 96, 54)
     t0 = time.perf_counter()
-    scenes = ["shadow_box.usda"] + (["default.usda"] if shade.aniso_table_available() else [])
+    eq_res, ref_spp = tuple(args.resolution or eq_res), args.ref_spp or ref_spp
+    scenes = args.scenes or ["shadow_box.usda"] + (["default.usda"] if shade.aniso_table_available() else [])
     eq = []
     for name in scenes if "equal_time" in args.sections else []:
         r = equal_time(name, device, *eq_res, ref_spp, 4, reps)
@@ -245,7 +253,8 @@ def main():
             print(f"    edge refine x{v['edge_refine']}: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e}, "
                   f"{v['edge_pixels']} edge pixels", flush=True)
         for v in r["grid_variants"]:
-            print(f"    {v['ltc_grid']}x{v['ltc_grid']} grid: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e} | PT "
+            how = f" neighbours, {v['refine']}^2 msaa" if v.get("msaa") else ""
+            print(f"    {v['ltc_grid']}x{v['ltc_grid']} grid{how}: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e} | PT "
                   f"{v['pt_spp']} spp MSE {v['pt_mse']:.3e} | ratio {v['mse_ratio_pt_over_ltc']:.1f}", flush=True)
     fr = frame(device, fw, fh, reps, (4, 16, 64)) if "frame" in args.sections else {"median_seconds": {}, "counters": None}
     for k, v in fr["median_seconds"].items():
