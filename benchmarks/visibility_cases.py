@@ -10,7 +10,8 @@ import warp as wp
 
 from warp_ltc.light_shapes import rect_polygon
 from warp_ltc.occluders import OccluderData, Occluders
-from warp_ltc.visibility import ShadowedIntegral, gnomonic_frame, light_hull, visible_integrals
+from warp_ltc.gnomonic import gnomonic_frame
+from warp_ltc.visibility import ShadowedIntegral, light_hull, visible_integrals
 from warp_ltc.visible_light import shadowed_light_integral
 
 

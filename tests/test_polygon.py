@@ -11,7 +11,6 @@ import warp as wp
 from benchmarks.polygon64 import form_factor_ref, random_polygons
 from warp_ltc.polygon import (
     CAPACITY, clip_to_horizon, edge_integral, polygon_add, polygon_empty, polygon_form_factor,
-    polygon_form_factor_vector,
 )
 
 wp.init()

@@ -8,7 +8,6 @@ ray hits a small occluder) plus the integrator's own error, 1e-5 max(FF, 0.01) (
 """
 
 import numpy as np
-import pytest
 import warp as wp
 
 from benchmarks.visibility_cases import (

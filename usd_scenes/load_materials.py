@@ -120,7 +120,7 @@ def hair(ctx: Ctx, path: str, shader: UsdShade.Shader) -> Material:
         if value is not None:
             value = tuple(map(float, value)) if name == "sigma_a" else float(value)
             if not np.all(np.isfinite(value)) or np.any(np.asarray(value) < 0):
-                raise ctx.error(shader.GetPrim(), f"inputs:{name}", f"must be finite and >= 0")
+                raise ctx.error(shader.GetPrim(), f"inputs:{name}", f"must be finite and >= 0, got {value!r}")
         params[name] = value
     for name in ("beta_m", "beta_n"):
         _check_range(ctx, shader, name, params[name], 0.0, 1.0)

@@ -39,7 +39,8 @@ from .shade_data import LtcData
 from .shadow_data import ShadowData
 from .silhouette import MeshEdges, silhouette_first, silhouette_next
 from .surface import SurfaceHit, spawn_origin, to_local
-from .visibility import FLAG_LOOP, GnomonicFrame, LightHull, ShadowedIntegral, box_outside, gnomonic_frame, light_hull
+from .gnomonic import GnomonicFrame, gnomonic_frame
+from .visibility import FLAG_LOOP, LightHull, ShadowedIntegral, box_outside, light_hull
 from .visible_light import first_blocker, polygon_light_integral, shadowed_light_integral
 
 VIS_NONE, VIS_SHADOWS = 0, 1  # kernel specialisations (wp.static)

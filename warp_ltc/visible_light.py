@@ -15,10 +15,10 @@ import warp as wp
 from .clip2d import Piece
 from .occluders import STAGE_ALL, STAGE_SILHOUETTES, OccluderData
 from .polygon import Polygon, ltc_evaluate
+from .gnomonic import GnomonicFrame, gnomonic_frame
 from .visibility import (
-    AREA_EPS, EPS_SNAP, FLAG_PIECES, PART_INSIDE, PART_OVERLAPS, GnomonicFrame, LightHull, ShadowedIntegral,
-    box_outside, gnomonic_frame, hull_culls, light_hull, light_minus, light_piece, part_cone, piece_pair, piece_radius,
-    visible_integrals,
+    AREA_EPS, EPS_SNAP, FLAG_PIECES, PART_INSIDE, PART_OVERLAPS, LightHull, ShadowedIntegral, box_outside, hull_culls,
+    light_hull, light_minus, light_piece, part_cone, piece_pair, piece_radius, visible_integrals,
 )
 
 wp.set_module_options({"enable_backward": False})
