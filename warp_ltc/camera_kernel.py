@@ -201,11 +201,16 @@ def camera_funcs(aniso: bool, visibility: int) -> tuple:
     return _FUNCS[key]
 
 
+def _kernel_key(kind: str, aniso: bool, visibility: int) -> tuple[tuple, dict]:
+    """The kernel cache's key, and the launch options (register caps) it includes."""
+    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
+    return (kind, bool(aniso), int(visibility), tuple(sorted(opts.items()))), opts
+
+
 def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     """aniso=False compiles no anisotropic lookup; VIS_NONE compiles no visibility at all
     (`ltc`), VIS_SHADOWS the shadowed path of shadow.shade_light."""
-    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
-    key = ("shading", bool(aniso), int(visibility), tuple(sorted(opts.items())))
+    key, opts = _kernel_key("shading", aniso, visibility)
     if key in _KERNELS:
         return _KERNELS[key]
     VIS = key[2]
@@ -281,8 +286,7 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     smoothly over a piece of one surface, the coverage does not: that is where the rays go.
     Quadrants keep a soft shadow's curvature across a large pixel (one point a surface: 5x
     the error at 20 x 20 pixels on shadow_box). Rays on further surfaces are shaded one by one."""
-    opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
-    key = ("msaa", bool(aniso), int(visibility), tuple(sorted(opts.items())))
+    key, opts = _kernel_key("msaa", aniso, visibility)
     if key in _KERNELS:
         return _KERNELS[key]
     VIS = key[2]
