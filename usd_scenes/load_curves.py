@@ -78,8 +78,13 @@ def load_curves(ctx: Ctx, prim: Usd.Prim, material: int) -> Curves:
     if wrap == "periodic":
         raise ctx.error(prim, "wrap", "periodic curves are not supported")
     widths = _widths(ctx, prim, curves, counts, ctype, basis, wrap)
+    world_points, world_widths = curves_to_world(ctx, prim, points, widths)
+    return Curves(path=str(prim.GetPath()), points=world_points, vertex_counts=counts.astype(np.int32),
+                  widths=world_widths, curve_type=ctype, basis=basis, wrap=wrap, material=material)
+
+
+def curves_to_world(ctx: Ctx, prim: Usd.Prim, points: np.ndarray, widths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Local control points and widths to world space (widths by the cube root of |det|)."""
     m = world_matrix(ctx, prim)
     scale = abs(np.linalg.det(m[:3, :3])) ** (1.0 / 3.0)
-    return Curves(path=str(prim.GetPath()), points=transform_points(m, points),
-                  vertex_counts=counts.astype(np.int32), widths=(widths * scale).astype(np.float32),
-                  curve_type=ctype, basis=basis, wrap=wrap, material=material)
+    return transform_points(m, points), (widths * scale).astype(np.float32)

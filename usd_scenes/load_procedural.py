@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdProc
 
-from .load_util import Ctx, transform_points, world_matrix
+from .load_curves import curves_to_world
+from .load_util import Ctx
 from .scene import Curves
 
 HAIR_SYSTEM = "warpPbrHair"
@@ -67,9 +68,6 @@ def load_hair_procedural(ctx: Ctx, prim: Usd.Prim, material: int) -> Curves:
     c = hair_on_sphere(a["strands"], head_radius=a["headRadius"], length=a["length"], style=a["style"],
                        points=a["points"] or (8 if a["style"] == "straight" else 24), width_root=a["widthRoot"],
                        width_tip=a["widthTip"], seed=a["seed"], path=str(prim.GetPath()))
-    m = world_matrix(ctx, prim)
-    scale = abs(np.linalg.det(m[:3, :3])) ** (1.0 / 3.0)
-    c.points = transform_points(m, np.asarray(c.points, np.float64))
-    c.widths = (c.widths * scale).astype(np.float32)
+    c.points, c.widths = curves_to_world(ctx, prim, np.asarray(c.points, np.float64), c.widths)
     c.material = material
     return c

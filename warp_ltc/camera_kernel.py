@@ -108,6 +108,25 @@ def fine_offset(i: int) -> wp.vec2:
 
 
 @wp.func
+def surface_key(k: EdgeKey) -> EdgeKey:
+    """k as multisampling groups rays: the surface behind a light is one surface whether the
+    light covers it there or not (each ray's emission is added on its own)."""
+    s = k
+    s.emits = 0
+    return s
+
+
+@wp.func
+def slot_of(slots: wp.array[EdgeKey], s0: int, nc: int, k: EdgeKey) -> int:
+    """The first of slots[s0 : s0 + nc] on k's surface, or -1."""
+    c = int(-1)
+    for j in range(nc):
+        if c < 0 and same_surface(slots[s0 + j], k):
+            c = j
+    return c
+
+
+@wp.func
 def add_counts(a: Counters, b: Counters) -> Counters:
     s = a + b
     s[C_FLAGS] = a[C_FLAGS] | b[C_FLAGS]  # flags are or-ed, the rest summed
@@ -292,14 +311,6 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     VIS = key[2]
     camera_trace, camera_shade, _ = camera_funcs(aniso, visibility)
 
-    @wp.func
-    def slot_of(slots: wp.array[EdgeKey], s0: int, nc: int, k: EdgeKey) -> int:
-        c = int(-1)
-        for j in range(nc):
-            if c < 0 and same_surface(slots[s0 + j], k):
-                c = j
-        return c
-
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def msaa_shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,
                      atab: AnisoTable, width: int, height: int, k: int, kr: int, edges: wp.array[wp.int32],
@@ -324,8 +335,7 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             f = fine_offset(i)
             cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
             L += cr.L_emit  # emission per ray: a light's outline is coverage too
-            kk = cr.key
-            kk.emits = 0  # the surface behind a light is one surface whether the light covers it or not
+            kk = surface_key(cr.key)
             c = slot_of(slots, s0, nc, kk)
             if c < 0 and nc < ns:
                 slots[s0 + nc] = kk
@@ -356,18 +366,13 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
                 i1 = int(first[c, q])
                 ki = i1
                 cr = camera_trace(scene, cam, width, height, px + cx[c, q] / weight, py + cy[c, q] / weight)
-                kk = cr.key
-                kk.emits = 0
-                if same_surface(slots[s0 + c], kk):
+                if same_surface(slots[s0 + c], surface_key(cr.key)):
                     i1 = -1  # the centroid is on this surface: shade there
             if i1 >= 0:  # a spilled ray, or a cell whose centroid fell off its surface: its first ray
                 f = fine_offset(i1)
                 cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
-                if j >= 4 * nc:
-                    kk = cr.key
-                    kk.emits = 0
-                    if slot_of(slots, s0, nc, kk) >= 0:
-                        continue  # in a slot: shaded with its cell
+                if j >= 4 * nc and slot_of(slots, s0, nc, surface_key(cr.key)) >= 0:
+                    continue  # in a slot: shaded with its cell
             cs = camera_shade(scene, ltc, shd, iso, atab, cr, base + ki)
             L += weight * cs.L
             cnt = add_counts(cnt, cs.c)

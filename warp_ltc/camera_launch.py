@@ -154,13 +154,13 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
         slot = wp.empty(n, dtype=wp.int32, device=dev)
         wp.utils.array_scan(flags, slot, inclusive=False)
         n_edges = int(slot[n - 1: n].numpy()[0] + flags[n - 1: n].numpy()[0])
-        if n_edges > 0:
-            edges = wp.empty(n_edges, dtype=wp.int32, device=dev)
-            wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
-        if n_edges > 0 and msaa:
+    if n_edges > 0:
+        edges = wp.empty(n_edges, dtype=wp.int32, device=dev)
+        wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
+        if msaa:
             slots = wp.empty(n_edges * min(int(msaa), MSAA_CLUSTERS), dtype=EdgeKey, device=dev)
             wp.launch(msaa_kernel(aniso, visibility), dim=n_edges, device=dev, inputs=fixed + [edges, img, counts, slots])
-        elif n_edges > 0:
+        else:
             rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
             row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
             wp.launch(kernel, dim=n_edges * kr, device=dev,
