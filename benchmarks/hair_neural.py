@@ -98,7 +98,13 @@ def run(scene, method: str, spp: int, beta: int, device: str, res, extra: dict, 
     elif method != "hair-pt":
         row.update(warmup_seconds=st["stages"]["warmup"], nonfinite_targets=st["nonfinite_targets"],
                    train_records=st["train_records"], final_loss=st["losses"][-1] if st["losses"] else None)
+    print_row(row, extra.get("samples_per_iteration"))  # as it lands: a run cut short still logs its rows
     return row
+
+
+def print_row(r: dict, spi=None) -> None:
+    print(f"  {r['method']:11s} beta {r['beta']:3d} spi {spi or '-'!s:>2} spp {r['spp']:5d}: "
+          f"{r['seconds'] * 1e3:9.1f} ms  relMSE {r['relmse']:.3e}  bias {r['bias']:.2e}", flush=True)
 
 
 def speedups(rows: list) -> list:
@@ -235,9 +241,6 @@ def main():
             for beta in args.nrc_betas:
                 rows += [{**run(scene, "hair-nrc", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
         rows += [run(scene, "mitsuba-path", s, 100, device, res, {}, args.reps, ref, ds) for s in args.peer_spp]
-        for r in rows:
-            print(f"  {r['method']:11s} beta {r['beta']:3d} spi {r.get('spi', '-')!s:>2} spp {r['spp']:5d}: "
-                  f"{r['seconds'] * 1e3:9.1f} ms  relMSE {r['relmse']:.3e}  bias {r['bias']:.2e}", flush=True)
         pt = [r for r in rows if r["method"] == "hair-pt"]
         floor_1024 = min(r["relmse"] * r["spp"] for r in pt) / 1024.0  # hair-pt noise at 1024 spp (slope -1)
         sp, psp = speedups(rows), peer_speedups(rows)
@@ -261,8 +264,9 @@ def main():
                   f"({q['bound']}; peer {q['peer_seconds_equal_error'] * 1e3:.0f} ms to relMSE {q['relmse']:.2e})", flush=True)
         for k, b in breakdown.items():
             print(f"  {k}: {b['stage_shares']}", flush=True)
-    print("wrote", save(f"hair_neural_{device.replace(':', '')}{'_melanin' if args.melanin else ''}{'_strands' if args.strands else ''}"
-                          f"{'_noside' if args.side_stream == 'off' else ''}", rec))
+    only = f"_{args.scenes[0]}" if len(args.scenes) == 1 else ""  # one scene per call on the GPU: one record each
+    print("wrote", save(f"hair_neural_{device.replace(':', '')}{only}{'_melanin' if args.melanin else ''}"
+                          f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}", rec))
 
 
 if __name__ == "__main__":
