@@ -121,3 +121,22 @@ def test08_cli_renders_the_bundled_scene(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert rc == 0 and out.exists() and summary["method"] == "hair-pt" and summary["max_depth"] == 100
     assert {"curve_bvh", "compile", "path_trace"} <= set(summary["stages"])
+
+
+@pytest.mark.parametrize("name", ["small", "furnace"])
+def test06c_wavefront_tracer_gives_the_megakernels_image(name, request):
+    """One kernel per stage (warp_hair.wavefront) runs the same paths with the same seeds:
+    image, L', E, variance, histogram and ray count are equal."""
+    scene = request.getfixturevalue(name)
+    a, sa = _render(scene, spp=5, samples_per_launch=2)
+    b, sb = _render(scene, spp=5, tracer="wavefront")
+    assert np.array_equal(a, b) and a.mean() > 0
+    for k in ("_L_prime", "_E", "_variance_of_mean", "_hair_coverage"):
+        assert np.array_equal(sa[k], sb[k]), k
+    assert sa["path_length_histogram"] == sb["path_length_histogram"] and sa["rays"] == sb["rays"]
+    assert sb["waves"] >= 5 * 2  # at least two vertices for each of 5 samples in a row
+
+
+def test06d_unknown_tracer_is_an_error(small):
+    with pytest.raises(ValueError, match="tracer 'fast'"):
+        _render(small, spp=1, tracer="fast")

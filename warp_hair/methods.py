@@ -4,7 +4,8 @@ Depth: hair needs deep paths, so `hair-pt` traces max(opts.max_depth, 100) verti
 always passes --max-depth (default 8, tuned for the mesh PT), so only a larger value there
 raises it. `opts.extra["hair_max_depth"]` sets the depth exactly (any value >= 1, e.g. for
 shallow tests). Other `opts.extra` keys: "rr_start" (default 8), "split_aspect" (segment
-splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default pathtrace.SAMPLES_PER_LAUNCH).
+splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default pathtrace.SAMPLES_PER_LAUNCH), "tracer" ("megakernel", the default, or
+"wavefront": warp_hair.wavefront).
 
 hair-neural and hair-nrc (torch, imported only when they run) take opts.beta and these
 `opts.extra` keys: "batch" (training records per step, default 16384), "train_fraction"
@@ -57,13 +58,20 @@ def render_hair_pt_method(scene, dscene, opts: RenderOptions):
     if not scene.curves:
         skipped["curves"] = "no curves in the scene: curve queries are switched off"
     t0 = time.perf_counter()
-    wp.load_module(pathtrace.hair_pt_kernel().module, device=dscene.device)
+    tracer = str(opts.extra.get("tracer", "megakernel"))
+    if tracer == "wavefront":
+        from . import wavefront
+
+        wp.load_module(wavefront, device=dscene.device)
+    else:
+        wp.load_module(pathtrace.hair_pt_kernel().module, device=dscene.device)
     stages["compile"] = time.perf_counter() - t0
     w, h = image_size(scene, opts)
     img, stats = pathtrace.render_hair_pt(
         dscene, hair, scene.camera, w, h, spp=opts.spp, seed=opts.seed, max_depth=hair_depth(opts),
         beta=opts.beta, rr_start=int(opts.extra.get("rr_start", pathtrace.RR_START)),
         samples_per_launch=int(opts.extra.get("samples_per_launch", pathtrace.SAMPLES_PER_LAUNCH)), progress=opts.progress,
+        tracer=tracer,
     )
     stages["path_trace"] = stats["seconds"]
     stats.update(stages=stages, skipped=skipped, segments=hair.segments, strands=hair.strands)

@@ -16,7 +16,6 @@ from warp_ltc.emitters import (
     sample_one_light, upper_bound,
 )
 from warp_ltc.light_sampling import INF
-from warp_ltc.light_sampling_base import DirectSample
 from warp_ltc.material import preview_bounce, preview_eval, preview_pdf
 from warp_ltc.sampling import power_heuristic
 from warp_ltc.surface import SurfaceHit, spawn_origin, surface_hit, to_local
@@ -66,48 +65,68 @@ def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: fl
     return False
 
 
+@wp.struct
+class ShadowRay:
+    """A next-event estimate waiting for its occlusion test (shadow_resolve): the wavefront
+    tracer tests it in a kernel of its own."""
+    o: wp.vec3
+    d: wp.vec3
+    dist: float
+    strand: int  # the fibre the ray leaves (-1: a mesh vertex)
+    ignore_t: float
+    L: wp.vec3  # throughput x MIS-weighted light sample: what it adds when unoccluded
+    depth: int
+    active: int  # 1 where a shadow ray is cast
+
+
 @wp.func
-def nee_mesh(scene: SceneData, hair: HairData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, u: wp.vec4) -> DirectSample:
-    """One MIS-weighted light sample at a mesh vertex (the caller passes the uniforms); traced
-    is 1 where a shadow ray was cast."""
-    r = DirectSample()
+def nee_mesh(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, thr: wp.vec3, depth: int, u: wp.vec4) -> ShadowRay:
+    """One MIS-weighted light sample at a mesh vertex (the caller passes the uniforms)."""
+    sh = ShadowRay()
     li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
     ls = sample_one_light(scene, li, hit.p, u[1], u[2], u[3])
     if ls.pdf <= 0.0 or wp.dot(ls.wi, hit.ng) <= 0.0:
-        return r
+        return sh
     m = scene.materials[m_idx]
     wi = to_local(hit, ls.wi)
     f = preview_eval(m, wo, wi)
     if f[0] + f[1] + f[2] <= 0.0:
-        return r
-    r.traced = 1
-    if occluded(scene, hair, spawn_origin(hit), ls.wi, ls.dist, -1, 0.0):
-        return r
+        return sh
     pdf_l = light_select_pdf(scene, li) * ls.pdf
     w = power_heuristic(pdf_l, preview_pdf(m, wo, wi))
-    r.L = wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l)
-    return r
+    sh.L = wp.cw_mul(thr, wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l))
+    sh.o = spawn_origin(hit)
+    sh.d = ls.wi
+    sh.dist = ls.dist
+    sh.strand = -1
+    sh.depth = depth
+    sh.active = 1
+    return sh
 
 
 @wp.func
 def nee_hair(scene: SceneData, hair: HairData, ch: CurveHit, b: HairBSDF, frame: wp.mat33, wo: wp.vec3,
-             u: wp.vec4) -> DirectSample:
+             thr: wp.vec3, depth: int, u: wp.vec4) -> ShadowRay:
     """One MIS-weighted light sample at a fibre vertex; f already includes the cosine."""
-    r = DirectSample()
+    sh = ShadowRay()
     li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
     ls = sample_one_light(scene, li, ch.axis, u[1], u[2], u[3])
     if ls.pdf <= 0.0:
-        return r
+        return sh
     fp = hair_bsdf_eval_pdf(b, wo, frame * ls.wi)
     f = wp.vec3(fp[0], fp[1], fp[2])
     if f[0] + f[1] + f[2] <= 0.0:
-        return r
-    r.traced = 1
-    if occluded(scene, hair, ch.axis, ls.wi, ls.dist, ch.strand, 2.0 * ch.radius):
-        return r
+        return sh
     pdf_l = light_select_pdf(scene, li) * ls.pdf
-    r.L = wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (power_heuristic(pdf_l, fp[3]) / pdf_l)
-    return r
+    sh.L = wp.cw_mul(thr, wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (power_heuristic(pdf_l, fp[3]) / pdf_l))
+    sh.o = ch.axis
+    sh.d = ls.wi
+    sh.dist = ls.dist
+    sh.strand = ch.strand
+    sh.ignore_t = 2.0 * ch.radius
+    sh.depth = depth
+    sh.active = 1
+    return sh
 
 
 @wp.func
@@ -155,31 +174,55 @@ def path_end(st: PathState, r: PathResult) -> PathState:
     return out
 
 
+@wp.struct
+class PathHit:
+    """What the path's next ray hit (path_intersect), for path_scatter."""
+    kind: int  # HIT_MISS, HIT_MESH or HIT_HAIR
+    t: float  # distance to the hit (the ray's far end on a miss)
+    face: int  # mesh hit: mesh_query_ray's face, barycentrics and normal
+    u: float
+    v: float
+    normal: wp.vec3
+    ch: CurveHit
+
+
 @wp.func
-def path_step(scene: SceneData, hair: HairData, prm: PathParams, st: PathState) -> PathState:
-    """Trace the path's next ray and scatter at its hit (one vertex)."""
+def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
+    """The closest mesh or fibre hit along the path's next ray."""
+    h = PathHit()
+    t_far = wp.where(st.bounce == 0, st.t_far, INF)
+    q = wp.mesh_query_ray(scene.mesh, st.o, st.d, t_far)
+    h.t = wp.where(q.result, q.t, t_far)
+    h.ch.seg = -1
+    if hair.enabled != 0:
+        h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.strand, st.ignore_t)
+    h.kind = wp.where(h.ch.seg >= 0, HIT_HAIR, wp.where(q.result, HIT_MESH, HIT_MISS))
+    if h.ch.seg >= 0:
+        h.t = h.ch.t
+    if q.result:
+        h.face = q.face
+        h.u = q.u
+        h.v = q.v
+        h.normal = q.normal
+    return h
+
+
+@wp.func
+def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathState, h: PathHit):
+    """Scatter at the hit: emission, one next-event estimate (returned as a ShadowRay, still
+    untested) and the next ray, or the path's end. Returns (PathState, ShadowRay)."""
     bounce = st.bounce
-    o = st.o
     d = st.d
     thr = st.thr
     pdf_prev = st.pdf_prev
-    strand = st.strand
-    ignore_t = st.ignore_t
-    t_far = st.t_far
     rng = st.rng
     r = st.r
+    sh = ShadowRay()
     r.depth = bounce
     use_mis = wp.where(bounce > 0, 1, 0)
-    q = wp.mesh_query_ray(scene.mesh, o, d, wp.where(bounce == 0, t_far, INF))
-    t_hit = wp.where(q.result, q.t, wp.where(bounce == 0, t_far, INF))
-    ch = CurveHit()
-    ch.seg = -1
-    if hair.enabled != 0:
-        ch = curves_closest_hit(hair.curves, o, d, 0.0, t_hit, strand, ignore_t)
     r.rays += 1
-    kind = wp.where(ch.seg >= 0, HIT_HAIR, wp.where(q.result, HIT_MESH, HIT_MISS))
-    if ch.seg >= 0:
-        t_hit = ch.t
+    kind = h.kind
+    ch = h.ch
     if bounce == 0:
         r.first = kind
     if bounce == prm.record:
@@ -189,57 +232,56 @@ def path_step(scene: SceneData, hair: HairData, prm: PathParams, st: PathState) 
         if kind == HIT_HAIR:
             r.x1 = ch.axis
             r.t1 = ch.tangent
-    r = add_at_depth(r, wp.cw_mul(thr, emission_along_ray(scene, o, d, t_hit, pdf_prev, use_mis)), bounce, prm.beta)
+    r = add_at_depth(r, wp.cw_mul(thr, emission_along_ray(scene, st.o, d, h.t, pdf_prev, use_mis)), bounce, prm.beta)
     if kind == HIT_MISS:
         if scene.dome >= 0:
             w = float(1.0)
             if use_mis != 0:
                 w = power_heuristic(pdf_prev, light_select_pdf(scene, scene.dome) * dome_pdf(scene, d))
             r = add_at_depth(r, wp.cw_mul(thr, dome_radiance(scene, d)) * w, bounce, prm.beta)
-        return path_end(st, r)
+        return path_end(st, r), sh
+    o = st.o
+    strand = int(-1)
+    ignore_t = float(0.0)
     if kind == HIT_MESH:
-        hit = surface_hit(scene, o, d, q.t, q.face, q.u, q.v, q.normal)
+        hit = surface_hit(scene, o, d, h.t, h.face, h.u, h.v, h.normal)
         if bounce == prm.record:
             r.x1 = hit.p
             r.t1 = hit.ns
-        li = scene.tri_light[q.face]
+        li = scene.tri_light[h.face]
         if li >= 0 and (hit.front == 1 or scene.lights[li].two_sided != 0):
             w = float(1.0)
             if use_mis != 0:
-                w = power_heuristic(pdf_prev, light_select_pdf(scene, li) * mesh_light_pdf(scene.lights[li], d, q.t, hit.ng))
+                w = power_heuristic(pdf_prev, light_select_pdf(scene, li) * mesh_light_pdf(scene.lights[li], d, h.t, hit.ng))
             r = add_at_depth(r, wp.cw_mul(thr, scene.lights[li].radiance) * w, bounce, prm.beta)
         if bounce == prm.max_depth:
-            return path_end(st, r)
+            return path_end(st, r), sh
         wo = to_local(hit, -d)
-        m_idx = scene.tri_material[q.face]
+        m_idx = scene.tri_material[h.face]
         if scene.num_lights > 0:
             u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
-            ds = nee_mesh(scene, hair, hit, m_idx, wo, u)
-            r = add_at_depth(r, wp.cw_mul(thr, ds.L), bounce + 1, prm.beta)
-            r.rays += ds.traced
+            sh = nee_mesh(scene, hit, m_idx, wo, thr, bounce + 1, u)
+            r.rays += sh.active
         bn = preview_bounce(scene.materials[m_idx], wo, hit.t, hit.b, hit.ns, hit.ng, wp.randf(rng), wp.randf(rng), wp.randf(rng))
         if bn.pdf <= 0.0:
-            return path_end(st, r)
+            return path_end(st, r), sh
         thr = wp.cw_mul(thr, bn.weight)
         pdf_prev = bn.pdf
         o = spawn_origin(hit)
         d = bn.wi
-        strand = -1
-        ignore_t = 0.0
     else:
         if bounce == prm.max_depth:
-            return path_end(st, r)
+            return path_end(st, r), sh
         frame = hair_frame(ch.tangent, -d)
         wo = frame * (-d)
         b = hair_bsdf_setup(hair.materials[ch.prim], ch.h)
         if scene.num_lights > 0:
             u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
-            ds = nee_hair(scene, hair, ch, b, frame, wo, u)
-            r = add_at_depth(r, wp.cw_mul(thr, ds.L), bounce + 1, prm.beta)
-            r.rays += ds.traced
+            sh = nee_hair(scene, hair, ch, b, frame, wo, thr, bounce + 1, u)
+            r.rays += sh.active
         hs = hair_bsdf_sample(b, wo, wp.randf(rng), wp.vec2(wp.randf(rng), wp.randf(rng)))
         if hs.pdf <= 0.0:
-            return path_end(st, r)
+            return path_end(st, r), sh
         thr = wp.cw_mul(thr, hs.f) / hs.pdf
         pdf_prev = hs.pdf
         o = ch.axis
@@ -251,7 +293,7 @@ def path_step(scene: SceneData, hair: HairData, prm: PathParams, st: PathState) 
         if wp.randf(rng) >= survive:
             r.depth = bounce + 1
             r.rr_killed = 1
-            return path_end(st, r)
+            return path_end(st, r), sh
         thr = thr / survive
     out = st
     out.o = o
@@ -264,6 +306,24 @@ def path_step(scene: SceneData, hair: HairData, prm: PathParams, st: PathState) 
     out.r = r
     out.bounce = bounce + 1
     out.done = wp.where(bounce + 1 > prm.max_depth, 1, 0)
+    return out, sh
+
+
+@wp.func
+def shadow_resolve(scene: SceneData, hair: HairData, prm: PathParams, r: PathResult, sh: ShadowRay) -> PathResult:
+    """Add the next-event estimate where its shadow ray reaches the light."""
+    if sh.active != 0:
+        if not occluded(scene, hair, sh.o, sh.d, sh.dist, sh.strand, sh.ignore_t):
+            return add_at_depth(r, sh.L, sh.depth, prm.beta)
+    return r
+
+
+@wp.func
+def path_step(scene: SceneData, hair: HairData, prm: PathParams, st: PathState) -> PathState:
+    """Trace the path's next ray and scatter at its hit (one vertex), its shadow ray included.
+    The wavefront tracer runs the same three stages as kernels of their own."""
+    out, sh = path_scatter(scene, hair, prm, st, path_intersect(scene, hair, st))
+    out.r = shadow_resolve(scene, hair, prm, out.r, sh)
     return out
 
 

@@ -88,17 +88,22 @@ def hair_pt_kernel() -> wp.Kernel:
 HAIR_MIN_DEPTH = 100
 RR_START = 8
 SAMPLES_PER_LAUNCH = 16  # paths per pixel per launch: what path regeneration balances across lanes
+TRACERS = ("megakernel", "wavefront")  # the same images; warp_hair.wavefront says how they differ
 
 
 def render_hair_pt(
     dscene, hair: DeviceHair, camera, width: int, height: int, spp: int = 16, seed: int = 0,
     max_depth: int = HAIR_MIN_DEPTH, beta: int = 5, rr_start: int = RR_START, samples_per_launch: int = SAMPLES_PER_LAUNCH,
-    progress: bool = False,
+    progress: bool = False, tracer: str = "megakernel",
 ) -> tuple[np.ndarray, dict]:
     """Accumulate `spp` paths per pixel; returns the (H, W, 3) mean of L and stats with the
     private per-pixel arrays "_L_prime", "_E" (same paths as L), "_variance_of_mean" and
     "_hair_coverage" (fraction of camera rays whose first hit is a fibre), plus
-    "path_length_histogram" (paths per number of scattering vertices, 0..max_depth)."""
+    "path_length_histogram" (paths per number of scattering vertices, 0..max_depth).
+    tracer: "megakernel" (samples_per_launch paths per pixel per launch) or "wavefront"
+    (one kernel per stage, warp_hair.wavefront; samples_per_launch unused)."""
+    if tracer not in TRACERS:
+        raise ValueError(f"hair-pt: tracer {tracer!r} is not one of {TRACERS}")
     from warp_ltc.reference import progress_bar  # tqdm only when shown
 
     device = dscene.device
@@ -112,18 +117,26 @@ def render_hair_pt(
     prm = PathParams()
     prm.max_depth, prm.beta, prm.rr_start = int(max_depth), int(beta), int(rr_start)
     cam = camera_data(camera, width, height)
-    kernel = hair_pt_kernel()
     bar = progress_bar(spp, "hair-pt", progress)
     t0 = time.perf_counter()
-    done = 0
-    while done < spp:
-        k = min(samples_per_launch, spp - done)
-        wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, inputs=[
-            dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed,
-            accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
-        ])
-        done += k
-        bar.update(k)
+    waves = None
+    if tracer == "wavefront":
+        from .wavefront import trace_wavefront
+
+        waves = trace_wavefront(dscene, hair, cam, prm, width, height, spp, seed,
+                                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters)
+        bar.update(spp)
+    else:
+        kernel = hair_pt_kernel()
+        done = 0
+        while done < spp:
+            k = min(samples_per_launch, spp - done)
+            wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, inputs=[
+                dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed,
+                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
+            ])
+            done += k
+            bar.update(k)
     wp.synchronize_device(device)
     bar.close()
     seconds = time.perf_counter() - t0
@@ -136,7 +149,7 @@ def render_hair_pt(
     stats = {
         "seconds": seconds, "rays": total_rays, "rays_per_second": total_rays / max(seconds, 1e-12),
         "samples_per_second": n * spp / max(seconds, 1e-12), "rejected_samples": rejected, "rr_kills": rr_kills,
-        "max_depth": int(max_depth), "beta": int(beta), "rr_start": int(rr_start),
+        "max_depth": int(max_depth), "beta": int(beta), "rr_start": int(rr_start), "tracer": tracer, "waves": waves,
         "path_length_histogram": hist.tolist(),
         "mean_path_length": float((hist * np.arange(len(hist))).sum() / max(hist.sum(), 1)),
         "_L_prime": (accum_lp.numpy().astype(np.float64) / spp).reshape(shape).astype(np.float32),

@@ -1,0 +1,121 @@
+"""Wavefront hair path tracing: `path_step`'s three stages as kernels of their own.
+
+The megakernel (warp_hair.pathtrace) runs a whole vertex per loop iteration, so the lanes of a
+warp sit in different stages (traversal loops of different lengths, fibre or mesh shading,
+shadow rays) and the inlined kernel outgrows the instruction cache. Here each wave runs, over
+the queue of live paths, closest-hit traversal (`wf_intersect`), scattering (`wf_scatter`:
+emission, the next-event sample, the BSDF sample) and the shadow test with the per-pixel
+bookkeeping (`wf_resolve`), which also starts a finished path's next sample and compacts the
+queue for the next wave.
+
+Each path slot owns one pixel and runs its samples in order, with the megakernel's seeds, so
+both tracers give the same images, E and ray counts (tests/test_hair_wavefront.py); they
+differ only in speed.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from usd_scenes.device import SceneData
+from warp_ltc.camera import CameraData, tile_pixel, tiled_launch_dim
+from .hair_device import HairData
+from .path_vertex import HIT_HAIR, PathHit, PathParams, PathState, ShadowRay, path_intersect, path_scatter, shadow_resolve
+from .pathtrace import camera_sample
+
+
+@wp.kernel
+def wf_start(cam: CameraData, width: int, height: int, spp_total: int, seed: int,
+             states: wp.array[PathState], queue: wp.array[wp.int32], count: wp.array[wp.int32]):
+    """Every pixel's first camera path; slot = the tiled thread index, as the megakernel maps it."""
+    s = wp.tid()
+    pix = tile_pixel(s, width, height)
+    if pix < 0:
+        return
+    states[s] = camera_sample(cam, width, height, pix, seed, pix * spp_total)
+    queue[wp.atomic_add(count, 0, 1)] = s
+
+
+@wp.kernel
+def wf_intersect(scene: SceneData, hair: HairData, queue: wp.array[wp.int32], states: wp.array[PathState],
+                 hits: wp.array[PathHit]):
+    s = queue[wp.tid()]
+    hits[s] = path_intersect(scene, hair, states[s])
+
+
+@wp.kernel
+def wf_scatter(scene: SceneData, hair: HairData, prm: PathParams, queue: wp.array[wp.int32],
+               states: wp.array[PathState], hits: wp.array[PathHit], shadows: wp.array[ShadowRay]):
+    s = queue[wp.tid()]
+    st, sh = path_scatter(scene, hair, prm, states[s], hits[s])
+    states[s] = st
+    shadows[s] = sh
+
+
+@wp.kernel
+def wf_resolve(
+    scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int, spp_total: int, seed: int,
+    queue: wp.array[wp.int32], states: wp.array[PathState], shadows: wp.array[ShadowRay], sample: wp.array[wp.int32],
+    next_queue: wp.array[wp.int32], next_count: wp.array[wp.int32],
+    accum: wp.array[wp.vec3], accum_lp: wp.array[wp.vec3], accum_e: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3],
+    hair_hits: wp.array[wp.int32], rays: wp.array[wp.int64], path_len: wp.array[wp.int64], counters: wp.array[wp.int32],
+):
+    """The shadow test, then, for a finished path, the megakernel's accumulation and its
+    pixel's next sample; live paths go to next_queue."""
+    s = queue[wp.tid()]
+    st = states[s]
+    st.r = shadow_resolve(scene, hair, prm, st.r, shadows[s])
+    if st.done != 0:
+        pix = tile_pixel(s, width, height)
+        r = st.r
+        L = r.lp + r.e
+        rays[pix] = rays[pix] + wp.int64(r.rays)
+        wp.atomic_add(path_len, r.depth, wp.int64(1))
+        if r.rr_killed != 0:
+            wp.atomic_add(counters, 1, 1)
+        if r.first == HIT_HAIR:
+            hair_hits[pix] = hair_hits[pix] + 1
+        if wp.isfinite(L):
+            accum[pix] = accum[pix] + L
+            accum_lp[pix] = accum_lp[pix] + r.lp
+            accum_e[pix] = accum_e[pix] + r.e
+            accum_sq[pix] = accum_sq[pix] + wp.cw_mul(L, L)
+        else:
+            wp.atomic_add(counters, 0, 1)  # rejected samples
+        k = sample[s] + 1
+        sample[s] = k
+        if k >= spp_total:
+            return
+        st = camera_sample(cam, width, height, pix, seed, pix * spp_total + k)
+    states[s] = st
+    next_queue[wp.atomic_add(next_count, 0, 1)] = s
+
+
+def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, height: int, spp: int, seed: int,
+                    accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters, on_wave=None) -> int:
+    """All `spp` samples of every pixel into the megakernel's accumulators; returns the number
+    of waves. on_wave(live paths) is called after each wave (progress)."""
+    device = dscene.device
+    slots = tiled_launch_dim(width, height)
+    states = wp.empty(slots, dtype=PathState, device=device)
+    hits = wp.empty(slots, dtype=PathHit, device=device)
+    shadows = wp.empty(slots, dtype=ShadowRay, device=device)
+    sample = wp.zeros(slots, dtype=wp.int32, device=device)
+    queues = [wp.empty(slots, dtype=wp.int32, device=device) for _ in range(2)]
+    counts = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(2)]
+    wp.launch(wf_start, dim=slots, device=device, inputs=[cam, width, height, spp, seed, states, queues[0], counts[0]])
+    live, waves = int(counts[0].numpy()[0]), 0
+    while live > 0:
+        q, nq, nc = queues[waves % 2], queues[(waves + 1) % 2], counts[(waves + 1) % 2]
+        nc.zero_()
+        wp.launch(wf_intersect, dim=live, device=device, inputs=[dscene.data, hair.data, q, states, hits])
+        wp.launch(wf_scatter, dim=live, device=device, inputs=[dscene.data, hair.data, prm, q, states, hits, shadows])
+        wp.launch(wf_resolve, dim=live, device=device, inputs=[
+            dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, sample, nq, nc,
+            accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
+        ])
+        live = int(nc.numpy()[0])  # the host waits for each wave: the next launch size
+        waves += 1
+        if on_wave is not None:
+            on_wave(live)
+    return waves
