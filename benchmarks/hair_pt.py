@@ -2,7 +2,8 @@
 camera and hair material of usd_scenes/data/hair_small.usda with N strands in place of its own.
 
   primary    camera-ray curve intersection rays/s per segment-split aspect (BVH quality)
-  frame      one W x H image at S spp, default depth (100): time, rays/s, path lengths
+  frame      one W x H image at S spp, default depth (100): time, rays/s, path lengths, per
+             --tracers (megakernel, wavefront: one after the other in this run, images compared)
   depth      frame time against max_depth (the marginal cost of deeper bounces)
   e_share    E's share of L (luminance) at beta = 1, 5, 13, from the same paths as L
 
@@ -147,6 +148,7 @@ def frame(dscene, hair, camera, w, h, spp, reps, **kw):
     cdf = np.cumsum(hist) / hist.sum()
     hair = st["_hair_coverage"] > 0.5  # E's share where the camera sees hair, not the dome
     return {"spp": spp, "resolution": [w, h], "seconds": med, "samples_per_launch": kw.get("samples_per_launch"),
+            "tracer": st["tracer"], "waves": st["waves"], "_img": st["img"],
             "times": times, "rays": st["rays"],
             "rays_per_second": st["rays"] / med, "samples_per_second": w * h * spp / med,
             "mean_path_length": st["mean_path_length"], "p99_path_length": int(np.searchsorted(cdf, 0.99)),
@@ -174,6 +176,8 @@ def main():
     ap.add_argument("--sections", nargs="+", default=SECTIONS, choices=SECTIONS)
     ap.add_argument("--samples-per-launch", type=int, default=pathtrace.SAMPLES_PER_LAUNCH,
                     help="paths per pixel per launch of the frame (1: no path regeneration across samples)")
+    ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
+                    help="frame section: one row per tracer (the depth and e_share sections use the first)")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
@@ -191,24 +195,30 @@ def main():
     hair = upload_hair(scene, device)
     wp.synchronize_device(device)
     rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, curve_bvh_seconds=time.perf_counter() - t0)
-    pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1)  # compile + warm-up
+    for tr in args.tracers:  # compile + warm-up
+        pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1, tracer=tr)
     if "frame" in on:
-        rec["frame"] = f = frame(dscene, hair, scene.camera, w, h, args.spp, args.reps,
-                                 samples_per_launch=args.samples_per_launch)
-        print(f"frame {w}x{h} {args.spp} spp: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
-              f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']})", flush=True)
+        rows = [frame(dscene, hair, scene.camera, w, h, args.spp, args.reps, samples_per_launch=args.samples_per_launch, tracer=tr)
+                for tr in args.tracers]
+        for f in rows:
+            f["same_image_as_first"] = bool(np.array_equal(f.pop("_img"), rows[0]["_img"])) if f is not rows[0] else True
+            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
+                  f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']}), "
+                  f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
+        rows[0].pop("_img", None)
+        rec["frame"], rec["frames"] = rows[0], rows
         save(name, rec)
     if "depth" in on:
         rec["depth"] = []
         for k in (1, 2, 4, 8, 16, 32, 100):
-            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, args.reps, max_depth=k)
+            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, args.reps, max_depth=k, tracer=args.tracers[0])
             rec["depth"].append({"max_depth": k, "seconds": r["seconds"], "rays_per_second": r["rays_per_second"]})
             print(f"depth {k:3d}: {r['seconds'] * 1e3:9.2f} ms at {args.aux_spp} spp", flush=True)
         save(name, rec)
     if "e_share" in on:
         rec["e_share"] = []
         for beta in (1, 5, 13):
-            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, 1, beta=beta)
+            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, 1, beta=beta, tracer=args.tracers[0])
             rec["e_share"].append({"beta": beta, "spp": args.aux_spp, **{k: r[k] for k in ("e_share", "e_share_hair_pixels", "hair_pixels")}})
             print(f"beta {beta:2d}: E / L = {r['e_share']:.4f} (image), {r['e_share_hair_pixels']:.4f} (hair pixels)", flush=True)
     print("wrote", save(name, rec))
