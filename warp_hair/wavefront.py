@@ -23,6 +23,8 @@ from .hair_device import HairData
 from .path_vertex import HIT_HAIR, PathHit, PathParams, PathState, ShadowRay, path_intersect, path_scatter, shadow_resolve
 from .pathtrace import camera_sample
 
+wp.set_module_options({"enable_backward": False})
+
 
 @wp.kernel
 def wf_start(cam: CameraData, width: int, height: int, spp_total: int, seed: int,
@@ -104,16 +106,26 @@ def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, 
     queues = [wp.empty(slots, dtype=wp.int32, device=device) for _ in range(2)]
     counts = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(2)]
     wp.launch(wf_start, dim=slots, device=device, inputs=[cam, width, height, spp, seed, states, queues[0], counts[0]])
+    # Recorded launches, one set per queue parity: a wave only resizes them (little host time).
+    waves_of = []
+    for p in (0, 1):
+        q, nq, nc = queues[p], queues[1 - p], counts[1 - p]
+        waves_of.append((nc, [
+            wp.launch(wf_intersect, dim=1, device=device, record_cmd=True, inputs=[dscene.data, hair.data, q, states, hits]),
+            wp.launch(wf_scatter, dim=1, device=device, record_cmd=True,
+                      inputs=[dscene.data, hair.data, prm, q, states, hits, shadows]),
+            wp.launch(wf_resolve, dim=1, device=device, record_cmd=True, inputs=[
+                dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, sample, nq, nc,
+                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
+            ]),
+        ]))
     live, waves = int(counts[0].numpy()[0]), 0
     while live > 0:
-        q, nq, nc = queues[waves % 2], queues[(waves + 1) % 2], counts[(waves + 1) % 2]
+        nc, launches = waves_of[waves % 2]
         nc.zero_()
-        wp.launch(wf_intersect, dim=live, device=device, inputs=[dscene.data, hair.data, q, states, hits])
-        wp.launch(wf_scatter, dim=live, device=device, inputs=[dscene.data, hair.data, prm, q, states, hits, shadows])
-        wp.launch(wf_resolve, dim=live, device=device, inputs=[
-            dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, sample, nq, nc,
-            accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
-        ])
+        for cmd in launches:
+            cmd.set_dim(live)
+            cmd.launch()
         live = int(nc.numpy()[0])  # the host waits for each wave: the next launch size
         waves += 1
         if on_wave is not None:
