@@ -207,6 +207,12 @@ def main():
                   f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
         rows[0].pop("_img", None)
         rec["frame"], rec["frames"] = rows[0], rows
+        if "wavefront" in args.tracers:  # one more run, each kernel timed (events between launches)
+            st = pathtrace.render_hair_pt(dscene, hair, scene.camera, w, h, spp=args.spp, tracer="wavefront", profile=True)[1]
+            tot = sum(st["stage_seconds"].values())
+            rec["wavefront_stages"] = {"seconds": st["seconds"], "stage_seconds": st["stage_seconds"],
+                                       "stage_shares": {k: v / tot for k, v in st["stage_seconds"].items()}}
+            print("wavefront stages:", {k: f"{v:.3f} s" for k, v in st["stage_seconds"].items()}, f"(frame {st['seconds']:.2f} s)", flush=True)
         save(name, rec)
     if "depth" in on:
         rec["depth"] = []

@@ -94,14 +94,15 @@ TRACERS = ("megakernel", "wavefront")  # the same images; warp_hair.wavefront sa
 def render_hair_pt(
     dscene, hair: DeviceHair, camera, width: int, height: int, spp: int = 16, seed: int = 0,
     max_depth: int = HAIR_MIN_DEPTH, beta: int = 5, rr_start: int = RR_START, samples_per_launch: int = SAMPLES_PER_LAUNCH,
-    progress: bool = False, tracer: str = "megakernel",
+    progress: bool = False, tracer: str = "megakernel", profile: bool = False,
 ) -> tuple[np.ndarray, dict]:
     """Accumulate `spp` paths per pixel; returns the (H, W, 3) mean of L and stats with the
     private per-pixel arrays "_L_prime", "_E" (same paths as L), "_variance_of_mean" and
     "_hair_coverage" (fraction of camera rays whose first hit is a fibre), plus
     "path_length_histogram" (paths per number of scattering vertices, 0..max_depth).
     tracer: "megakernel" (samples_per_launch paths per pixel per launch) or "wavefront"
-    (one kernel per stage, warp_hair.wavefront; samples_per_launch unused)."""
+    (one kernel per stage, warp_hair.wavefront; samples_per_launch unused; profile: its
+    per-kernel times in stats["stage_seconds"])."""
     if tracer not in TRACERS:
         raise ValueError(f"hair-pt: tracer {tracer!r} is not one of {TRACERS}")
     from warp_ltc.reference import progress_bar  # tqdm only when shown
@@ -119,12 +120,13 @@ def render_hair_pt(
     cam = camera_data(camera, width, height)
     bar = progress_bar(spp, "hair-pt", progress)
     t0 = time.perf_counter()
-    waves = None
+    waves, stage_seconds = None, ({} if profile else None)
     if tracer == "wavefront":
         from .wavefront import trace_wavefront
 
         waves = trace_wavefront(dscene, hair, cam, prm, width, height, spp, seed,
-                                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters)
+                                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
+                                stage_seconds=stage_seconds)
         bar.update(spp)
     else:
         kernel = hair_pt_kernel()
@@ -150,6 +152,7 @@ def render_hair_pt(
         "seconds": seconds, "rays": total_rays, "rays_per_second": total_rays / max(seconds, 1e-12),
         "samples_per_second": n * spp / max(seconds, 1e-12), "rejected_samples": rejected, "rr_kills": rr_kills,
         "max_depth": int(max_depth), "beta": int(beta), "rr_start": int(rr_start), "tracer": tracer, "waves": waves,
+        "stage_seconds": stage_seconds,
         "path_length_histogram": hist.tolist(),
         "mean_path_length": float((hist * np.arange(len(hist))).sum() / max(hist.sum(), 1)),
         "_L_prime": (accum_lp.numpy().astype(np.float64) / spp).reshape(shape).astype(np.float32),

@@ -15,6 +15,8 @@ differ only in speed.
 
 from __future__ import annotations
 
+import time
+
 import warp as wp
 
 from usd_scenes.device import SceneData
@@ -93,10 +95,37 @@ def wf_resolve(
     next_queue[wp.atomic_add(next_count, 0, 1)] = s
 
 
+class StageTimer:
+    """Per-kernel time of the waves, summed into `out` (None: off)."""
+
+    STAGES = ("intersect", "scatter", "resolve")
+
+    def __init__(self, device, out: dict | None):
+        self.out, self.cuda = out, wp.get_device(device).is_cuda
+        if out is not None:
+            out.update({k: 0.0 for k in self.STAGES})
+            self.marks = [wp.Event(device, enable_timing=True) if self.cuda else 0.0 for _ in range(len(self.STAGES) + 1)]
+
+    def mark(self, i: int) -> None:
+        if self.out is not None:
+            if self.cuda:
+                wp.record_event(self.marks[i])
+            else:
+                self.marks[i] = time.perf_counter()
+
+    def add(self) -> None:  # after the wave's host sync
+        if self.out is not None:
+            for k, name in enumerate(self.STAGES):
+                a, b = self.marks[k], self.marks[k + 1]
+                self.out[name] += wp.get_event_elapsed_time(a, b) / 1e3 if self.cuda else b - a
+
+
 def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, height: int, spp: int, seed: int,
-                    accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters, on_wave=None) -> int:
+                    accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters, on_wave=None,
+                    stage_seconds: dict | None = None) -> int:
     """All `spp` samples of every pixel into the megakernel's accumulators; returns the number
-    of waves. on_wave(live paths) is called after each wave (progress)."""
+    of waves. on_wave(live paths) is called after each wave (progress); stage_seconds, when
+    given, receives each kernel's summed time (CUDA events; host clock on the CPU)."""
     device = dscene.device
     slots = tiled_launch_dim(width, height)
     states = wp.empty(slots, dtype=PathState, device=device)
@@ -119,14 +148,18 @@ def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, 
                 accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
             ]),
         ]))
+    timer = StageTimer(device, stage_seconds)
     live, waves = int(counts[0].numpy()[0]), 0
     while live > 0:
         nc, launches = waves_of[waves % 2]
         nc.zero_()
-        for cmd in launches:
+        timer.mark(0)
+        for i, cmd in enumerate(launches):
             cmd.set_dim(live)
             cmd.launch()
+            timer.mark(i + 1)
         live = int(nc.numpy()[0])  # the host waits for each wave: the next launch size
+        timer.add()
         waves += 1
         if on_wave is not None:
             on_wave(live)
