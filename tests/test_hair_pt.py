@@ -101,28 +101,6 @@ def test06b_path_regeneration_changes_no_sample(small):
     assert max(i for i, c in enumerate(sa["path_length_histogram"]) if c) >= 3  # paths of unequal length
 
 
-def test07_no_nan_at_roughness_clamps_on_curly_hair():
-    s = _scene("hair_curly", width_scale=3.0)
-    for m in s.materials:
-        if m.hair:
-            m.hair.update(beta_m=0.0, beta_n=0.0, alpha=0.0)  # clamped to 0.01 by the BSDF
-    img, st = _render(s, spp=4)
-    assert st["rejected_samples"] == 0 and np.all(np.isfinite(img)) and img.mean() > 0
-
-
-def test08_cli_renders_the_bundled_scene(tmp_path, capsys):
-    import json
-
-    from usd_scenes.cli import main
-
-    out = tmp_path / "hair.exr"
-    rc = main([f"{DATA}/hair_small.usda", "-o", str(out), "--method", "hair-pt", "--resolution", "16", "12",
-               "--spp", "2", "--device", "cpu", "--json", "--no-preview"])
-    summary = json.loads(capsys.readouterr().out)
-    assert rc == 0 and out.exists() and summary["method"] == "hair-pt" and summary["max_depth"] == 100
-    assert {"curve_bvh", "compile", "path_trace"} <= set(summary["stages"])
-
-
 @pytest.mark.parametrize("name", ["small", "furnace"])
 def test06c_wavefront_tracer_gives_the_megakernels_image(name, request):
     """One kernel per stage (warp_hair.wavefront) runs the same paths with the same seeds:
@@ -140,3 +118,27 @@ def test06c_wavefront_tracer_gives_the_megakernels_image(name, request):
 def test06d_unknown_tracer_is_an_error(small):
     with pytest.raises(ValueError, match="tracer 'fast'"):
         _render(small, spp=1, tracer="fast")
+
+
+def test07_no_nan_at_roughness_clamps_on_curly_hair():
+    s = _scene("hair_curly", width_scale=3.0)
+    for m in s.materials:
+        if m.hair:
+            m.hair.update(beta_m=0.0, beta_n=0.0, alpha=0.0)  # clamped to 0.01 by the BSDF
+    img, st = _render(s, spp=4)
+    assert st["rejected_samples"] == 0 and np.all(np.isfinite(img)) and img.mean() > 0
+
+
+@pytest.mark.parametrize("tracer", ["megakernel", "wavefront"])
+def test08_cli_renders_the_bundled_scene(tmp_path, capsys, tracer):
+    import json
+
+    from usd_scenes.cli import main
+
+    out = tmp_path / "hair.exr"
+    rc = main([f"{DATA}/hair_small.usda", "-o", str(out), "--method", "hair-pt", "--resolution", "16", "12",
+               "--spp", "2", "--device", "cpu", "--json", "--no-preview", "--tracer", tracer])
+    summary = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out.exists() and summary["method"] == "hair-pt" and summary["max_depth"] == 100
+    assert {"curve_bvh", "compile", "path_trace"} <= set(summary["stages"])
+
