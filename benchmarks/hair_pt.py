@@ -3,7 +3,8 @@ camera and hair material of usd_scenes/data/hair_small.usda with N strands in pl
 
   primary    camera-ray curve intersection rays/s per segment-split aspect (BVH quality)
   frame      one W x H image at S spp, default depth (100): time, rays/s, path lengths, per
-             --tracers (megakernel, wavefront: one after the other in this run, images compared)
+             --tracers (megakernel, wavefront, wavefront-fused: one after another in this run, images
+             compared; each wavefront tracer once more with its kernels timed)
   depth      frame time against max_depth (the marginal cost of deeper bounces)
   e_share    E's share of L (luminance) at beta = 1, 5, 13, from the same paths as L
 
@@ -207,12 +208,13 @@ def main():
                   f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
         rows[0].pop("_img", None)
         rec["frame"], rec["frames"] = rows[0], rows
-        if "wavefront" in args.tracers:  # one more run, each kernel timed (events between launches)
-            st = pathtrace.render_hair_pt(dscene, hair, scene.camera, w, h, spp=args.spp, tracer="wavefront", profile=True)[1]
+        rec["wavefront_stages"] = {}
+        for tr in (t for t in args.tracers if t.startswith("wavefront")):  # one more run, each kernel timed (events)
+            st = pathtrace.render_hair_pt(dscene, hair, scene.camera, w, h, spp=args.spp, tracer=tr, profile=True)[1]
             tot = sum(st["stage_seconds"].values())
-            rec["wavefront_stages"] = {"seconds": st["seconds"], "stage_seconds": st["stage_seconds"],
-                                       "stage_shares": {k: v / tot for k, v in st["stage_seconds"].items()}}
-            print("wavefront stages:", {k: f"{v:.3f} s" for k, v in st["stage_seconds"].items()}, f"(frame {st['seconds']:.2f} s)", flush=True)
+            rec["wavefront_stages"][tr] = {"seconds": st["seconds"], "stage_seconds": st["stage_seconds"],
+                                           "stage_shares": {k: v / tot for k, v in st["stage_seconds"].items()}}
+            print(f"{tr} stages:", {k: f"{v:.3f} s" for k, v in st["stage_seconds"].items()}, f"(frame {st['seconds']:.2f} s)", flush=True)
         save(name, rec)
     if "depth" in on:
         rec["depth"] = []

@@ -102,12 +102,13 @@ def test06b_path_regeneration_changes_no_sample(small):
 
 
 @pytest.mark.parametrize("name", ["small", "furnace"])
-def test06c_wavefront_tracer_gives_the_megakernels_image(name, request):
+@pytest.mark.parametrize("tracer", ["wavefront", "wavefront-fused"])
+def test06c_wavefront_tracer_gives_the_megakernels_image(name, tracer, request):
     """One kernel per stage (warp_hair.wavefront) runs the same paths with the same seeds:
     image, L', E, variance, histogram and ray count are equal."""
     scene = request.getfixturevalue(name)
     a, sa = _render(scene, spp=5, samples_per_launch=2)
-    b, sb = _render(scene, spp=5, tracer="wavefront")
+    b, sb = _render(scene, spp=5, tracer=tracer)
     assert np.array_equal(a, b) and a.mean() > 0
     for k in ("_L_prime", "_E", "_variance_of_mean", "_hair_coverage"):
         assert np.array_equal(sa[k], sb[k]), k

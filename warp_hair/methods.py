@@ -4,8 +4,8 @@ Depth: hair needs deep paths, so `hair-pt` traces max(opts.max_depth, 100) verti
 always passes --max-depth (default 8, tuned for the mesh PT), so only a larger value there
 raises it. `opts.extra["hair_max_depth"]` sets the depth exactly (any value >= 1, e.g. for
 shallow tests). Other `opts.extra` keys: "rr_start" (default 8), "split_aspect" (segment
-splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default pathtrace.SAMPLES_PER_LAUNCH), "tracer" ("megakernel", the default, or
-"wavefront": warp_hair.wavefront).
+splitting, default 8; None keeps the tessellation as is), "samples_per_launch" (default pathtrace.SAMPLES_PER_LAUNCH), "tracer" ("megakernel", the default,
+"wavefront" or "wavefront-fused": warp_hair.wavefront).
 
 hair-neural and hair-nrc (torch, imported only when they run) take opts.beta and these
 `opts.extra` keys: "batch" (training records per step, default 16384), "train_fraction"
@@ -59,7 +59,7 @@ def render_hair_pt_method(scene, dscene, opts: RenderOptions):
         skipped["curves"] = "no curves in the scene: curve queries are switched off"
     t0 = time.perf_counter()
     tracer = str(opts.extra.get("tracer", "megakernel"))
-    if tracer == "wavefront":
+    if tracer.startswith("wavefront"):
         from . import wavefront
 
         wp.load_module(wavefront, device=dscene.device)

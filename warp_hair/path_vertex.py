@@ -310,6 +310,11 @@ def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathStat
 
 
 @wp.func
+def shadow_blocked(scene: SceneData, hair: HairData, sh: ShadowRay) -> bool:
+    return occluded(scene, hair, sh.o, sh.d, sh.dist, sh.strand, sh.ignore_t)
+
+
+@wp.func
 def shadow_resolve(scene: SceneData, hair: HairData, prm: PathParams, r: PathResult, sh: ShadowRay) -> PathResult:
     """Add the next-event estimate where its shadow ray reaches the light."""
     if sh.active != 0:

@@ -88,7 +88,7 @@ def hair_pt_kernel() -> wp.Kernel:
 HAIR_MIN_DEPTH = 100
 RR_START = 8
 SAMPLES_PER_LAUNCH = 16  # paths per pixel per launch: what path regeneration balances across lanes
-TRACERS = ("megakernel", "wavefront")  # the same images; warp_hair.wavefront says how they differ
+TRACERS = ("megakernel", "wavefront", "wavefront-fused")  # the same images; warp_hair.wavefront says how they differ
 
 
 def render_hair_pt(
@@ -100,9 +100,10 @@ def render_hair_pt(
     private per-pixel arrays "_L_prime", "_E" (same paths as L), "_variance_of_mean" and
     "_hair_coverage" (fraction of camera rays whose first hit is a fibre), plus
     "path_length_histogram" (paths per number of scattering vertices, 0..max_depth).
-    tracer: "megakernel" (samples_per_launch paths per pixel per launch) or "wavefront"
-    (one kernel per stage, warp_hair.wavefront; samples_per_launch unused; profile: its
-    per-kernel times in stats["stage_seconds"])."""
+    tracer: "megakernel" (samples_per_launch paths per pixel per launch), "wavefront" (one
+    kernel per stage, warp_hair.wavefront; samples_per_launch unused; profile: its per-kernel
+    times in stats["stage_seconds"]) or "wavefront-fused" (shadow rays traced in the
+    bookkeeping kernel)."""
     if tracer not in TRACERS:
         raise ValueError(f"hair-pt: tracer {tracer!r} is not one of {TRACERS}")
     from warp_ltc.reference import progress_bar  # tqdm only when shown
@@ -121,12 +122,12 @@ def render_hair_pt(
     bar = progress_bar(spp, "hair-pt", progress)
     t0 = time.perf_counter()
     waves, stage_seconds = None, ({} if profile else None)
-    if tracer == "wavefront":
+    if tracer.startswith("wavefront"):
         from .wavefront import trace_wavefront
 
         waves = trace_wavefront(dscene, hair, cam, prm, width, height, spp, seed,
                                 accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
-                                stage_seconds=stage_seconds)
+                                stage_seconds=stage_seconds, shadow_queue=tracer == "wavefront")
         bar.update(spp)
     else:
         kernel = hair_pt_kernel()

@@ -1,15 +1,16 @@
-"""Wavefront hair path tracing: `path_step`'s three stages as kernels of their own.
+"""Wavefront hair path tracing: `path_step`'s stages as kernels of their own.
 
 The megakernel (warp_hair.pathtrace) runs a whole vertex per loop iteration, so the lanes of a
 warp sit in different stages (traversal loops of different lengths, fibre or mesh shading,
 shadow rays) and the inlined kernel outgrows the instruction cache. Here each wave runs, over
-the queue of live paths, closest-hit traversal (`wf_intersect`), scattering (`wf_scatter`:
-emission, the next-event sample, the BSDF sample) and the shadow test with the per-pixel
-bookkeeping (`wf_resolve`), which also starts a finished path's next sample and compacts the
-queue for the next wave.
+the queue of live paths: closest-hit traversal (`wf_intersect`); scattering (`wf_scatter`:
+emission, the next-event sample, the BSDF sample), which queues the shadow rays it casts; their
+any-hit traversal (`wf_shadow`); and the per-pixel bookkeeping (`wf_resolve`), which starts a
+finished path's next sample and compacts the queue for the next wave. Without the shadow
+queue ("wavefront-fused"), wf_resolve traces each path's shadow ray itself.
 
 Each path slot owns one pixel and runs its samples in order, with the megakernel's seeds, so
-both tracers give the same images, E and ray counts (tests/test_hair_wavefront.py); they
+every tracer gives the same images, E and ray counts (tests/test_hair_pt.py::test06c); they
 differ only in speed.
 """
 
@@ -22,7 +23,9 @@ import warp as wp
 from usd_scenes.device import SceneData
 from warp_ltc.camera import CameraData, tile_pixel, tiled_launch_dim
 from .hair_device import HairData
-from .path_vertex import HIT_HAIR, PathHit, PathParams, PathState, ShadowRay, path_intersect, path_scatter, shadow_resolve
+from .path_vertex import (
+    HIT_HAIR, PathHit, PathParams, PathState, ShadowRay, add_at_depth, path_intersect, path_scatter, shadow_blocked, shadow_resolve,
+)
 from .pathtrace import camera_sample
 
 wp.set_module_options({"enable_backward": False})
@@ -49,26 +52,48 @@ def wf_intersect(scene: SceneData, hair: HairData, queue: wp.array[wp.int32], st
 
 @wp.kernel
 def wf_scatter(scene: SceneData, hair: HairData, prm: PathParams, queue: wp.array[wp.int32],
-               states: wp.array[PathState], hits: wp.array[PathHit], shadows: wp.array[ShadowRay]):
+               states: wp.array[PathState], hits: wp.array[PathHit], shadows: wp.array[ShadowRay],
+               shadow_queue: wp.array[wp.int32], shadow_count: wp.array[wp.int32], queue_shadows: int):
     s = queue[wp.tid()]
     st, sh = path_scatter(scene, hair, prm, states[s], hits[s])
     states[s] = st
     shadows[s] = sh
+    if queue_shadows != 0 and sh.active != 0:
+        shadow_queue[wp.atomic_add(shadow_count, 0, 1)] = s
+
+
+@wp.kernel
+def wf_shadow(scene: SceneData, hair: HairData, shadow_queue: wp.array[wp.int32], shadow_count: wp.array[wp.int32],
+              shadows: wp.array[ShadowRay]):
+    """The queued shadow rays (launched over every live path: the queue's length stays on the
+    device); a blocked one is switched off."""
+    i = wp.tid()
+    if i >= shadow_count[0]:
+        return
+    s = shadow_queue[i]
+    if shadow_blocked(scene, hair, shadows[s]):
+        shadows[s] = ShadowRay()
 
 
 @wp.kernel
 def wf_resolve(
     scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int, spp_total: int, seed: int,
-    queue: wp.array[wp.int32], states: wp.array[PathState], shadows: wp.array[ShadowRay], sample: wp.array[wp.int32],
+    queue: wp.array[wp.int32], states: wp.array[PathState], shadows: wp.array[ShadowRay], tested: int, sample: wp.array[wp.int32],
     next_queue: wp.array[wp.int32], next_count: wp.array[wp.int32],
     accum: wp.array[wp.vec3], accum_lp: wp.array[wp.vec3], accum_e: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3],
     hair_hits: wp.array[wp.int32], rays: wp.array[wp.int64], path_len: wp.array[wp.int64], counters: wp.array[wp.int32],
 ):
-    """The shadow test, then, for a finished path, the megakernel's accumulation and its
-    pixel's next sample; live paths go to next_queue."""
+    """The next-event estimate (its shadow ray traced here unless wf_shadow `tested` it), then,
+    for a finished path, the megakernel's accumulation and its pixel's next sample; live paths
+    go to next_queue."""
     s = queue[wp.tid()]
     st = states[s]
-    st.r = shadow_resolve(scene, hair, prm, st.r, shadows[s])
+    sh = shadows[s]
+    if tested != 0:
+        if sh.active != 0:
+            st.r = add_at_depth(st.r, sh.L, sh.depth, prm.beta)
+    else:
+        st.r = shadow_resolve(scene, hair, prm, st.r, sh)
     if st.done != 0:
         pix = tile_pixel(s, width, height)
         r = st.r
@@ -98,7 +123,7 @@ def wf_resolve(
 class StageTimer:
     """Per-kernel time of the waves, summed into `out` (None: off)."""
 
-    STAGES = ("intersect", "scatter", "resolve")
+    STAGES = ("intersect", "scatter", "shadow", "resolve")
 
     def __init__(self, device, out: dict | None):
         self.out, self.cuda = out, wp.get_device(device).is_cuda
@@ -122,19 +147,22 @@ class StageTimer:
 
 def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, height: int, spp: int, seed: int,
                     accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters, on_wave=None,
-                    stage_seconds: dict | None = None) -> int:
+                    stage_seconds: dict | None = None, shadow_queue: bool = True) -> int:
     """All `spp` samples of every pixel into the megakernel's accumulators; returns the number
     of waves. on_wave(live paths) is called after each wave (progress); stage_seconds, when
-    given, receives each kernel's summed time (CUDA events; host clock on the CPU)."""
+    given, receives each kernel's summed time (CUDA events; host clock on the CPU).
+    shadow_queue: trace the shadow rays in a kernel of their own over a queue of the paths that
+    cast one (else in wf_resolve, beside paths that cast none)."""
     device = dscene.device
     slots = tiled_launch_dim(width, height)
     states = wp.empty(slots, dtype=PathState, device=device)
     hits = wp.empty(slots, dtype=PathHit, device=device)
     shadows = wp.empty(slots, dtype=ShadowRay, device=device)
     sample = wp.zeros(slots, dtype=wp.int32, device=device)
-    queues = [wp.empty(slots, dtype=wp.int32, device=device) for _ in range(2)]
-    counts = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(2)]
+    queues = [wp.empty(slots, dtype=wp.int32, device=device) for _ in range(3)]  # 2: shadow rays
+    counts = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(3)]
     wp.launch(wf_start, dim=slots, device=device, inputs=[cam, width, height, spp, seed, states, queues[0], counts[0]])
+    sq, sc, qs = queues[2], counts[2], int(shadow_queue)
     # Recorded launches, one set per queue parity: a wave only resizes them (little host time).
     waves_of = []
     for p in (0, 1):
@@ -142,9 +170,11 @@ def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, 
         waves_of.append((nc, [
             wp.launch(wf_intersect, dim=1, device=device, record_cmd=True, inputs=[dscene.data, hair.data, q, states, hits]),
             wp.launch(wf_scatter, dim=1, device=device, record_cmd=True,
-                      inputs=[dscene.data, hair.data, prm, q, states, hits, shadows]),
+                      inputs=[dscene.data, hair.data, prm, q, states, hits, shadows, sq, sc, qs]),
+            wp.launch(wf_shadow, dim=1, device=device, record_cmd=True, inputs=[dscene.data, hair.data, sq, sc, shadows])
+            if shadow_queue else None,
             wp.launch(wf_resolve, dim=1, device=device, record_cmd=True, inputs=[
-                dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, sample, nq, nc,
+                dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, qs, sample, nq, nc,
                 accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
             ]),
         ]))
@@ -153,10 +183,12 @@ def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, 
     while live > 0:
         nc, launches = waves_of[waves % 2]
         nc.zero_()
+        sc.zero_()
         timer.mark(0)
         for i, cmd in enumerate(launches):
-            cmd.set_dim(live)
-            cmd.launch()
+            if cmd is not None:
+                cmd.set_dim(live)
+                cmd.launch()
             timer.mark(i + 1)
         live = int(nc.numpy()[0])  # the host waits for each wave: the next launch size
         timer.add()
