@@ -83,6 +83,68 @@ def test03_hit_t_and_h_across_the_fibre():
 
 
 @wp.kernel
+def random_segment_kernel(o: wp.array[wp.vec3], d: wp.array[wp.vec3], p0: wp.array[wp.vec3], p1: wp.array[wp.vec3],
+                          r0: wp.array[float], r1: wp.array[float], out: wp.array[wp.vec4]):
+    i = wp.tid()
+    out[i] = ray_segment(o[i], d[i], p0[i], p1[i], r0[i], r1[i])
+
+
+def capsule_entry(o, d, p0, p1, r):
+    """Textbook ray-capsule entry in float64 (points within r of the segment), inf if missed:
+    the infinite cylinder's quadratic kept between the end planes, else the end spheres."""
+    a = p1 - p0
+    L = np.linalg.norm(a)
+    ah = a / L
+    best = np.inf
+    w = o - p0
+    dp, wp_ = d - np.dot(d, ah) * ah, w - np.dot(w, ah) * ah  # components across the axis
+    A, B, C = np.dot(dp, dp), 2 * np.dot(dp, wp_), np.dot(wp_, wp_) - r * r
+    if A > 1e-14 and B * B - 4 * A * C >= 0:
+        t = (-B - np.sqrt(B * B - 4 * A * C)) / (2 * A)
+        if t >= 0 and 0 <= np.dot(w + t * d, ah) <= L:
+            best = t
+    for c in (p0, p1):
+        s = np.dot(c - o, d)
+        q = r * r - np.dot(o + s * d - c, o + s * d - c)
+        if q >= 0 and s - np.sqrt(q) >= 0:
+            best = min(best, s - np.sqrt(q))
+    return best
+
+
+def test03b_segment_hits_match_a_float64_capsule():
+    """Rays passing each side of a capsule's surface (cylinder, end caps, beyond the ends) hit
+    exactly where a float64 textbook capsule says, away from grazing."""
+    rng = np.random.default_rng(12)
+    n = 6000
+    p0 = rng.normal(size=(n, 3))
+    a = rng.normal(size=(n, 3))
+    p1 = p0 + a * rng.uniform(0.05, 2.0, (n, 1))
+    r = rng.uniform(0.005, 0.2, n)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    u = rng.uniform(-0.3, 1.3, (n, 1))
+    side = np.cross(d, rng.normal(size=(n, 3)))
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    target = p0 + u * (p1 - p0) + side * (rng.uniform(0, 1.5, (n, 1)) * r[:, None])
+    o = target - d * rng.uniform(1.0, 4.0, (n, 1))
+    f32 = lambda x, dt=wp.vec3: wp.array(x.astype(np.float32), dtype=dt, device=DEVICE)  # noqa: E731
+    out = wp.empty(n, dtype=wp.vec4, device=DEVICE)
+    wp.launch(random_segment_kernel, n, [f32(o), f32(d), f32(p0), f32(p1), f32(r, float), f32(r, float), out], device=DEVICE)
+    t = out.numpy()[:, 0]
+    ref = np.array([capsule_entry(o[i], d[i], p0[i], p1[i], r[i]) for i in range(n)])
+    # grazing: the ray's distance to the segment within 1e-4 r of the radius
+    seg_u = np.clip(np.einsum("ik,ik->i", target - p0, p1 - p0) / np.einsum("ik,ik->i", p1 - p0, p1 - p0), 0, 1)
+    hit, clear = np.isfinite(ref), np.ones(n, bool)
+    for i in range(n):  # distance from the ray's line to the segment, by dense sampling of the axis
+        q = p0[i] + np.linspace(0, 1, 2001)[:, None] * (p1[i] - p0[i]) - o[i]
+        dist = np.min(np.linalg.norm(q - np.outer(q @ d[i], d[i]), axis=1))
+        clear[i] = abs(dist - r[i]) > 2e-3 * r[i]
+    assert 0.3 < hit.mean() < 0.7 and clear.mean() > 0.95 and seg_u.std() > 0.2
+    assert np.array_equal((t >= 0)[clear], hit[clear])
+    assert np.allclose(t[clear & hit], ref[clear & hit], rtol=0, atol=2e-5 * (1 + np.abs(ref[clear & hit]).max()))
+
+
+@wp.kernel
 def mirror_kernel(g: CurveGeometry, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec3]):
     i = wp.tid()
     hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
