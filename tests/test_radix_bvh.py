@@ -1,10 +1,14 @@
-"""warp_hair.radix_bvh: the tree holds every item once, each stored child box contains its
-subtree, no path is deeper than MAX_DEPTH (also for coincident boxes), and 0 or 1 items work."""
+"""warp_hair.radix_bvh and ploc_bvh: the tree holds every item once, each stored child box
+contains its subtree, no path is deeper than MAX_DEPTH (also for coincident boxes), and 0 or 1
+items work (tree quality is measured in benchmarks.hair_pt, not here)."""
 
 import numpy as np
 import pytest
 
+from warp_hair.ploc_bvh import build_ploc_tree
 from warp_hair.radix_bvh import EMPTY, MAX_DEPTH, build_radix_tree
+
+BUILDERS = {"radix": build_radix_tree, "ploc": build_ploc_tree}
 
 
 def walk(tree):
@@ -23,8 +27,9 @@ def walk(tree):
     return np.array(items), np.array(depths), pairs
 
 
+@pytest.mark.parametrize("builder", BUILDERS)
 @pytest.mark.parametrize("kind", ["random", "coincident", "line"])
-def test01_every_item_once_boxes_contain_subtrees_depth_bounded(kind):
+def test01_every_item_once_boxes_contain_subtrees_depth_bounded(kind, builder):
     rng = np.random.default_rng(1)
     n = 3000
     if kind == "random":
@@ -34,7 +39,7 @@ def test01_every_item_once_boxes_contain_subtrees_depth_bounded(kind):
     else:
         lo = np.outer(np.linspace(0, 1, n) ** 8, [1.0, 2.0, 3.0])  # clustered codes
     hi = lo + (0.05 if kind == "coincident" else rng.uniform(0, 0.1, (n, 3)))
-    tree = build_radix_tree(lo, hi)
+    tree = BUILDERS[builder](lo, hi)
     items, depths, pairs = walk(tree)
     assert np.array_equal(np.sort(items), np.arange(n))
     assert depths.max() <= MAX_DEPTH and tree.depth == depths.max()
@@ -44,8 +49,12 @@ def test01_every_item_once_boxes_contain_subtrees_depth_bounded(kind):
         assert depths.max() <= int(np.ceil(np.log2(n))) + 1
 
 
-def test02_empty_and_single_item():
-    empty = build_radix_tree(np.zeros((0, 3)), np.zeros((0, 3)))
+@pytest.mark.parametrize("builder", BUILDERS)
+def test02_empty_and_single_item(builder):
+    empty = BUILDERS[builder](np.zeros((0, 3)), np.zeros((0, 3)))
     assert empty.root == int(EMPTY) and len(empty.child) == 0
-    one = build_radix_tree(np.zeros((1, 3)), np.ones((1, 3)))
+    one = BUILDERS[builder](np.zeros((1, 3)), np.ones((1, 3)))
     assert one.root == -1 and list(one.order) == [0]
+    two = BUILDERS[builder](np.zeros((2, 3)), np.ones((2, 3)))
+    assert two.root == 0 and sorted(walk(two)[0]) == [0, 1]
+

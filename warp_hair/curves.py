@@ -1,4 +1,5 @@
-"""USD BasisCurves -> linear segments -> our BVH (radix_bvh), and ray-fibre hits that return h.
+"""USD BasisCurves -> linear segments -> our BVH (radix_bvh's layout, built by ploc_bvh), and
+ray-fibre hits that return h.
 
 Each segment is a capsule: a cylinder around p0-p1 whose radius is r0..r1 interpolated at the
 ray's closest approach, closed by spheres of radius r0 and r1 at the ends. A hit
@@ -17,7 +18,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 import warp as wp
 
-from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
+from .ploc_bvh import build_ploc_tree
+from .radix_bvh import EMPTY, EntryStack, NodeStack, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
 
 
@@ -243,7 +245,7 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
 
 
 class CurveBVH:
-    """Device-side fibre segments and their tree (warp_hair.radix_bvh); `geometry` is what
+    """Device-side fibre segments and their tree (warp_hair.ploc_bvh); `geometry` is what
     kernels take. `segments` are held in the tree's leaf order, which is how hits index them."""
 
     def __init__(self, seg: Segments, device=None, split_aspect: float | None = None):
@@ -251,7 +253,7 @@ class CurveBVH:
             seg = split_long_segments(seg, split_aspect)
         r = np.maximum(seg.r0, seg.r1)[:, None]
         t0 = time.perf_counter()
-        tree = build_radix_tree(np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r)
+        tree = build_ploc_tree(np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r)
         self.build_seconds = time.perf_counter() - t0
         self.depth = tree.depth
         seg = Segments(*(np.ascontiguousarray(getattr(seg, f.name)[tree.order]) for f in fields(Segments)))
