@@ -29,7 +29,7 @@ from usd_scenes.device import SceneData
 from warp_ltc import occupancy
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from .hair_device import DeviceHair, HairData
-from .path_vertex import HIT_HAIR, PathParams, PathState, path_begin, path_step
+from .path_vertex import HIT_HAIR, PathParams, PathResult, PathState, path_begin, path_step
 
 
 
@@ -42,11 +42,41 @@ def camera_sample(cam: CameraData, width: int, height: int, pix: int, seed: int,
     return path_begin(cam.origin + (cam.near / cos_f) * d, d, (cam.far - cam.near) / cos_f, rng)
 
 
+@wp.struct
+class HairFilm:
+    """Per-pixel sums over a render's finished paths, and its counters."""
+    accum: wp.array[wp.vec3]  # L
+    accum_lp: wp.array[wp.vec3]  # L'
+    accum_e: wp.array[wp.vec3]  # E
+    accum_sq: wp.array[wp.vec3]  # L^2 (variance)
+    hair_hits: wp.array[wp.int32]  # camera rays whose first hit is a fibre
+    rays: wp.array[wp.int64]
+    path_len: wp.array[wp.int64]  # paths per number of scattering vertices
+    counters: wp.array[wp.int32]  # rejected (non-finite) samples, Russian-roulette kills
+
+
+@wp.func
+def film_add(film: HairFilm, pix: int, r: PathResult):
+    """One finished path of pixel pix (a whole sample is rejected, and counted, when not finite)."""
+    L = r.lp + r.e
+    film.rays[pix] = film.rays[pix] + wp.int64(r.rays)
+    wp.atomic_add(film.path_len, r.depth, wp.int64(1))
+    if r.rr_killed != 0:
+        wp.atomic_add(film.counters, 1, 1)
+    if r.first == HIT_HAIR:
+        film.hair_hits[pix] = film.hair_hits[pix] + 1
+    if wp.isfinite(L):
+        film.accum[pix] = film.accum[pix] + L
+        film.accum_lp[pix] = film.accum_lp[pix] + r.lp
+        film.accum_e[pix] = film.accum_e[pix] + r.e
+        film.accum_sq[pix] = film.accum_sq[pix] + wp.cw_mul(L, L)
+    else:
+        wp.atomic_add(film.counters, 0, 1)
+
+
 def hair_pt_kernel_body(
     scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int,
-    spp_total: int, sample0: int, samples: int, seed: int,
-    accum: wp.array[wp.vec3], accum_lp: wp.array[wp.vec3], accum_e: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3],
-    hair_hits: wp.array[wp.int32], rays: wp.array[wp.int64], path_len: wp.array[wp.int64], counters: wp.array[wp.int32],
+    spp_total: int, sample0: int, samples: int, seed: int, film: HairFilm,
 ):
     """`samples` paths of one pixel, one vertex per loop iteration: a lane whose path ends
     starts its next sample at once (path regeneration, see warp_hair.path_vertex)."""
@@ -58,21 +88,7 @@ def hair_pt_kernel_body(
     while s < samples:
         st = path_step(scene, hair, prm, st)
         if st.done != 0:
-            r = st.r
-            L = r.lp + r.e
-            rays[pix] = rays[pix] + wp.int64(r.rays)
-            wp.atomic_add(path_len, r.depth, wp.int64(1))
-            if r.rr_killed != 0:
-                wp.atomic_add(counters, 1, 1)
-            if r.first == HIT_HAIR:
-                hair_hits[pix] = hair_hits[pix] + 1
-            if wp.isfinite(L):
-                accum[pix] = accum[pix] + L
-                accum_lp[pix] = accum_lp[pix] + r.lp
-                accum_e[pix] = accum_e[pix] + r.e
-                accum_sq[pix] = accum_sq[pix] + wp.cw_mul(L, L)
-            else:
-                wp.atomic_add(counters, 0, 1)  # rejected samples
+            film_add(film, pix, st.r)
             s += 1
             if s < samples:
                 st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0 + s)
@@ -116,6 +132,9 @@ def render_hair_pt(
     rays = wp.zeros(n, dtype=wp.int64, device=device)
     path_len = wp.zeros(max_depth + 2, dtype=wp.int64, device=device)
     counters = wp.zeros(2, dtype=wp.int32, device=device)  # rejected samples, Russian-roulette kills
+    film = HairFilm()
+    film.accum, film.accum_lp, film.accum_e, film.accum_sq = accum, accum_lp, accum_e, accum_sq
+    film.hair_hits, film.rays, film.path_len, film.counters = hair_hits, rays, path_len, counters
     prm = PathParams()
     prm.max_depth, prm.beta, prm.rr_start = int(max_depth), int(beta), int(rr_start)
     cam = camera_data(camera, width, height)
@@ -125,8 +144,7 @@ def render_hair_pt(
     if tracer.startswith("wavefront"):
         from .wavefront import trace_wavefront
 
-        waves = trace_wavefront(dscene, hair, cam, prm, width, height, spp, seed,
-                                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
+        waves = trace_wavefront(dscene, hair, cam, prm, width, height, spp, seed, film,
                                 stage_seconds=stage_seconds, shadow_queue=tracer == "wavefront")
         bar.update(spp)
     else:
@@ -135,8 +153,7 @@ def render_hair_pt(
         while done < spp:
             k = min(samples_per_launch, spp - done)
             wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, inputs=[
-                dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed,
-                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
+                dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed, film,
             ])
             done += k
             bar.update(k)

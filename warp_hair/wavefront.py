@@ -24,9 +24,9 @@ from usd_scenes.device import SceneData
 from warp_ltc.camera import CameraData, tile_pixel, tiled_launch_dim
 from .hair_device import HairData
 from .path_vertex import (
-    HIT_HAIR, PathHit, PathParams, PathState, ShadowRay, add_at_depth, path_intersect, path_scatter, shadow_blocked, shadow_resolve,
+    PathHit, PathParams, PathState, ShadowRay, add_at_depth, path_intersect, path_scatter, shadow_blocked, shadow_resolve,
 )
-from .pathtrace import camera_sample
+from .pathtrace import HairFilm, camera_sample, film_add
 
 wp.set_module_options({"enable_backward": False})
 
@@ -79,9 +79,7 @@ def wf_shadow(scene: SceneData, hair: HairData, shadow_queue: wp.array[wp.int32]
 def wf_resolve(
     scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int, spp_total: int, seed: int,
     queue: wp.array[wp.int32], states: wp.array[PathState], shadows: wp.array[ShadowRay], tested: int, sample: wp.array[wp.int32],
-    next_queue: wp.array[wp.int32], next_count: wp.array[wp.int32],
-    accum: wp.array[wp.vec3], accum_lp: wp.array[wp.vec3], accum_e: wp.array[wp.vec3], accum_sq: wp.array[wp.vec3],
-    hair_hits: wp.array[wp.int32], rays: wp.array[wp.int64], path_len: wp.array[wp.int64], counters: wp.array[wp.int32],
+    next_queue: wp.array[wp.int32], next_count: wp.array[wp.int32], film: HairFilm,
 ):
     """The next-event estimate (its shadow ray traced here unless wf_shadow `tested` it), then,
     for a finished path, the megakernel's accumulation and its pixel's next sample; live paths
@@ -96,21 +94,7 @@ def wf_resolve(
         st.r = shadow_resolve(scene, hair, prm, st.r, sh)
     if st.done != 0:
         pix = tile_pixel(s, width, height)
-        r = st.r
-        L = r.lp + r.e
-        rays[pix] = rays[pix] + wp.int64(r.rays)
-        wp.atomic_add(path_len, r.depth, wp.int64(1))
-        if r.rr_killed != 0:
-            wp.atomic_add(counters, 1, 1)
-        if r.first == HIT_HAIR:
-            hair_hits[pix] = hair_hits[pix] + 1
-        if wp.isfinite(L):
-            accum[pix] = accum[pix] + L
-            accum_lp[pix] = accum_lp[pix] + r.lp
-            accum_e[pix] = accum_e[pix] + r.e
-            accum_sq[pix] = accum_sq[pix] + wp.cw_mul(L, L)
-        else:
-            wp.atomic_add(counters, 0, 1)  # rejected samples
+        film_add(film, pix, st.r)
         k = sample[s] + 1
         sample[s] = k
         if k >= spp_total:
@@ -146,9 +130,9 @@ class StageTimer:
 
 
 def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, height: int, spp: int, seed: int,
-                    accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters, on_wave=None,
+                    film: HairFilm, on_wave=None,
                     stage_seconds: dict | None = None, shadow_queue: bool = True) -> int:
-    """All `spp` samples of every pixel into the megakernel's accumulators; returns the number
+    """All `spp` samples of every pixel into the megakernel's film; returns the number
     of waves. on_wave(live paths) is called after each wave (progress); stage_seconds, when
     given, receives each kernel's summed time (CUDA events; host clock on the CPU).
     shadow_queue: trace the shadow rays in a kernel of their own over a queue of the paths that
@@ -174,8 +158,7 @@ def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, 
             wp.launch(wf_shadow, dim=1, device=device, record_cmd=True, inputs=[dscene.data, hair.data, sq, sc, shadows])
             if shadow_queue else None,
             wp.launch(wf_resolve, dim=1, device=device, record_cmd=True, inputs=[
-                dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, qs, sample, nq, nc,
-                accum, accum_lp, accum_e, accum_sq, hair_hits, rays, path_len, counters,
+                dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, qs, sample, nq, nc, film,
             ]),
         ]))
     timer = StageTimer(device, stage_seconds)
