@@ -25,7 +25,7 @@ from .tessellate import tessellate_curves
 
 @wp.struct
 class CurveGeometry:
-    root: int  # the tree of warp_hair.radix_bvh over the segments, in its leaf order
+    root: int  # the tree (warp_hair.radix_bvh layout) over the segments, in its leaf order
     child: wp.array[wp.vec2i]
     lo: wp.array[wp.vec3]
     hi: wp.array[wp.vec3]

@@ -1,4 +1,6 @@
-"""A binary BVH over boxes that kernels traverse nearest child first (the fibres' BVH).
+"""A binary BVH over boxes that kernels traverse nearest child first (the fibres' BVH): its
+layout, its traversal helpers, and the LBVH build (warp_hair.ploc_bvh builds the fibres' tree in
+this layout since commit fff5e62, and falls back to this build).
 
 wp.Bvh keeps its nodes private and visits children in a fixed order, so a closest-hit ray that
 starts inside dense hair tests far fibres before its near one. This tree is ours: a binary
