@@ -25,7 +25,7 @@ import warp as wp
 import usd_scenes
 from usd_scenes.device import upload
 from warp_hair import pathtrace
-from warp_hair.curves import CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
+from warp_hair.curves import TREE_BUILDERS, CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
 from warp_hair.generate import hair_on_sphere
 from warp_hair.hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
@@ -111,11 +111,11 @@ def _hair_mask(bvh, cam, w, h, device):
     return hits.numpy()
 
 
-def secondary(scene, device, w, h, reps, aspect):
+def secondary(scene, device, w, h, reps, aspect, builder="ploc"):
     """Incoherent rays leaving the fibres (what path tracing traces), against camera rays: their
     rates are (hair pixels) / (time with them - time of the camera rays alone)."""
     t0 = time.perf_counter()
-    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect)
+    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect, builder)
     wp.synchronize_device(device)
     build = time.perf_counter() - t0
     cam = camera_data(scene.camera, w, h)
@@ -177,23 +177,25 @@ def main():
     ap.add_argument("--sections", nargs="+", default=SECTIONS, choices=SECTIONS)
     ap.add_argument("--samples-per-launch", type=int, default=pathtrace.SAMPLES_PER_LAUNCH,
                     help="paths per pixel per launch of the frame (1: no path regeneration across samples)")
+    ap.add_argument("--builder", choices=sorted(TREE_BUILDERS), default="ploc",
+                    help="fibre tree build of the secondary and frame sections (radix: the LBVH, for comparison)")
     ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
                     help="frame section: one row per tracer (the depth and e_share sections use the first)")
     args = ap.parse_args()
     device = str(wp.get_device(args.device))
     w, h = args.resolution
     scene = hair_scene(args.strands, args.style, args.melanin)
-    rec = {**provenance(device), "strands": args.strands, "style": args.style, "melanin": args.melanin}
-    name = f"hair_pt_{device.replace(':', '')}"
+    rec = {**provenance(device), "strands": args.strands, "style": args.style, "melanin": args.melanin, "builder": args.builder}
+    name = f"hair_pt_{device.replace(':', '')}{'' if args.builder == 'ploc' else '_' + args.builder}"
     on = set(args.sections)
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     if "secondary" in on:
-        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT)]
+        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, args.builder)]
     save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
     t0 = time.perf_counter()
-    hair = upload_hair(scene, device)
+    hair = upload_hair(scene, device, builder=args.builder)
     wp.synchronize_device(device)
     rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, curve_bvh_seconds=time.perf_counter() - t0)
     for tr in args.tracers:  # compile + warm-up

@@ -193,27 +193,30 @@ def brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.
     out[i] = best
 
 
+@pytest.mark.parametrize("builder", ["ploc", "radix"])
 @pytest.mark.parametrize("style", ["straight", "curly"])
-def test05_bvh_matches_brute_force_and_splitting_keeps_hits(style):
+def test05_bvh_matches_brute_force_and_splitting_keeps_hits(style, builder):
     c = hair_on_sphere(60, style=style, width_root=0.01, width_tip=0.01, seed=3)
     seg = curves_to_segments([c])
     rng = np.random.default_rng(4)
     o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.2, 1.2, (4000, 3)) * [1, 1, 0]
     d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (4000, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    bvh = CurveBVH(seg, DEVICE, split_aspect=None)
+    bvh = CurveBVH(seg, DEVICE, split_aspect=None, builder=builder)
     out = wp.empty(len(o), dtype=float, device=DEVICE)
     wo, wd = wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE), wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE)
     wp.launch(brute_kernel, len(o), [bvh.geometry, len(seg.p0), wo, wd, out], device=DEVICE)
     ref = out.numpy()
     hits = bvh.intersect(o, d)[0]
-    split = CurveBVH(seg, DEVICE, split_aspect=1.0).intersect(o, d)[0]
+    split = CurveBVH(seg, DEVICE, split_aspect=1.0, builder=builder).intersect(o, d)[0]
     assert 0.05 < (ref < 1e30).mean() < 0.95
     assert np.array_equal(hits[:, 2] >= 0, ref < 1e30)
     assert np.allclose(hits[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-6)
     # Constant width: the pieces' union is the same surface, so the same rays hit at the same t.
     assert np.array_equal(split[:, 2] >= 0, ref < 1e30)
     assert np.allclose(split[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-4)
+    with pytest.raises(ValueError, match="builder 'sah'"):
+        CurveBVH(seg, DEVICE, builder="sah")
 
 
 def test05c_axis_aligned_rays_match_brute_force():

@@ -19,7 +19,7 @@ import numpy as np
 import warp as wp
 
 from .ploc_bvh import build_ploc_tree
-from .radix_bvh import EMPTY, EntryStack, NodeStack, ray_box_entry, safe_inverse
+from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
 
 
@@ -244,16 +244,21 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
     return Segments(*cols)
 
 
+TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": build_radix_tree}  # radix: the LBVH, for comparison
+
+
 class CurveBVH:
     """Device-side fibre segments and their tree (warp_hair.ploc_bvh); `geometry` is what
     kernels take. `segments` are held in the tree's leaf order, which is how hits index them."""
 
-    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None):
+    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None, builder: str = "ploc"):
+        if builder not in TREE_BUILDERS:
+            raise ValueError(f"CurveBVH: builder {builder!r} is not one of {sorted(TREE_BUILDERS)}")
         if split_aspect is not None:
             seg = split_long_segments(seg, split_aspect)
         r = np.maximum(seg.r0, seg.r1)[:, None]
         t0 = time.perf_counter()
-        tree = build_ploc_tree(np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r)
+        tree = TREE_BUILDERS[builder](np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r)
         self.build_seconds = time.perf_counter() - t0
         self.depth = tree.depth
         seg = Segments(*(np.ascontiguousarray(getattr(seg, f.name)[tree.order]) for f in fields(Segments)))
