@@ -179,6 +179,7 @@ def main():
                     help="paths per pixel per launch of the frame (1: no path regeneration across samples)")
     ap.add_argument("--builder", choices=sorted(TREE_BUILDERS), default="ploc",
                     help="fibre tree build of the secondary and frame sections (radix: the LBVH, for comparison)")
+    ap.add_argument("--tag", default="", help="appended to the record's name (keeps earlier records)")
     ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
                     help="frame section: one row per tracer (the depth and e_share sections use the first)")
     args = ap.parse_args()
@@ -186,7 +187,7 @@ def main():
     w, h = args.resolution
     scene = hair_scene(args.strands, args.style, args.melanin)
     rec = {**provenance(device), "strands": args.strands, "style": args.style, "melanin": args.melanin, "builder": args.builder}
-    name = f"hair_pt_{device.replace(':', '')}{'' if args.builder == 'ploc' else '_' + args.builder}"
+    name = f"hair_pt_{device.replace(':', '')}{'' if args.builder == 'ploc' else '_' + args.builder}{'_' + args.tag if args.tag else ''}"
     on = set(args.sections)
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
