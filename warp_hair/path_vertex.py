@@ -318,7 +318,7 @@ def shadow_blocked(scene: SceneData, hair: HairData, sh: ShadowRay) -> bool:
 def shadow_resolve(scene: SceneData, hair: HairData, prm: PathParams, r: PathResult, sh: ShadowRay) -> PathResult:
     """Add the next-event estimate where its shadow ray reaches the light."""
     if sh.active != 0:
-        if not occluded(scene, hair, sh.o, sh.d, sh.dist, sh.strand, sh.ignore_t):
+        if not shadow_blocked(scene, hair, sh):
             return add_at_depth(r, sh.L, sh.depth, prm.beta)
     return r
 
