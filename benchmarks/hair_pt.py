@@ -204,12 +204,12 @@ def main():
     if "frame" in on:
         rows = [frame(dscene, hair, scene.camera, w, h, args.spp, args.reps, samples_per_launch=args.samples_per_launch, tracer=tr)
                 for tr in args.tracers]
+        first = rows[0]["_img"]
         for f in rows:
-            f["same_image_as_first"] = bool(np.array_equal(f.pop("_img"), rows[0]["_img"])) if f is not rows[0] else True
+            f["same_image_as_first"] = bool(np.array_equal(f.pop("_img"), first))
             print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
                   f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']}), "
                   f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
-        rows[0].pop("_img", None)
         rec["frame"], rec["frames"] = rows[0], rows
         rec["wavefront_stages"] = {}
         for tr in (t for t in args.tracers if t.startswith("wavefront")):  # one more run, each kernel timed (events)
