@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .radix_bvh import BOX_PAD, MAX_DEPTH, RadixTree, build_radix_tree, morton_codes
+from .radix_bvh import BOX_PAD, MAX_DEPTH, RadixTree, build_radix_tree, child_boxes, morton_codes
 
 
 def _area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -92,13 +92,5 @@ def _relabel(child: np.ndarray, root: int, leaf_lo, leaf_hi, order) -> RadixTree
         return None
     out = np.zeros_like(child)
     out[new_id] = np.where(child >= 0, new_id[np.maximum(child, 0)], child)
-    node_lo, node_hi = np.zeros((m, 3)), np.zeros((m, 3))
-    box = lambda c, nb, lb: np.where((c < 0)[:, None], lb[np.maximum(-c - 1, 0)], nb[np.maximum(c, 0)])  # noqa: E731
-    for ids in reversed(levels):  # children before parents, in merge numbers
-        l, r = child[ids, 0], child[ids, 1]
-        node_lo[ids] = np.minimum(box(l, node_lo, leaf_lo), box(r, node_lo, leaf_lo))
-        node_hi[ids] = np.maximum(box(l, node_hi, leaf_hi), box(r, node_hi, leaf_hi))
-    flat = child[np.argsort(new_id)].reshape(-1)  # children of node 0, 1, ... (merge numbers)
-    clo, chi = box(flat, node_lo, leaf_lo), box(flat, node_hi, leaf_hi)
-    return RadixTree(out.astype(np.int32), clo.astype(np.float32), chi.astype(np.float32), order, 0, depth)
-
+    clo, chi = child_boxes(out, [new_id[ids] for ids in levels], leaf_lo, leaf_hi)
+    return RadixTree(out.astype(np.int32), clo, chi, order, 0, depth)

@@ -111,16 +111,22 @@ def build_radix_tree(lo: np.ndarray, hi: np.ndarray) -> RadixTree:
         e = np.concatenate([sides[0][2], sides[1][2]])
         ids = np.concatenate([sides[0][3], sides[1][3]])
         depth += 1
-    node_lo, node_hi = np.zeros((max(n - 1, 0), 3)), np.zeros((max(n - 1, 0), 3))
+    clo, chi = child_boxes(child, levels, leaf_lo, leaf_hi)
+    return RadixTree(child.astype(np.int32), clo, chi, order, 0 if n > 1 else -1, depth)
+
+
+def child_boxes(child: np.ndarray, levels: list, leaf_lo: np.ndarray, leaf_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The layout's (lo, hi) child boxes (float32) of the tree `child` (node ids as stored),
+    whose internal nodes `levels` lists by depth; leaf boxes are in tree order."""
+    m = len(child)
+    node_lo, node_hi = np.zeros((m, 3)), np.zeros((m, 3))
     box = lambda c, nb, lb: np.where((c < 0)[:, None], lb[np.maximum(-c - 1, 0)], nb[np.maximum(c, 0)])  # noqa: E731
     for ids in reversed(levels):  # children before parents
         l, r = child[ids, 0], child[ids, 1]
         node_lo[ids] = np.minimum(box(l, node_lo, leaf_lo), box(r, node_lo, leaf_lo))
         node_hi[ids] = np.maximum(box(l, node_hi, leaf_hi), box(r, node_hi, leaf_hi))
     flat = child.reshape(-1)
-    clo, chi = box(flat, node_lo, leaf_lo), box(flat, node_hi, leaf_hi)
-    return RadixTree(child.astype(np.int32), clo.astype(np.float32), chi.astype(np.float32), order,
-                     0 if n > 1 else -1, depth)
+    return box(flat, node_lo, leaf_lo).astype(np.float32), box(flat, node_hi, leaf_hi).astype(np.float32)
 
 
 @wp.func
