@@ -122,3 +122,20 @@ def test06_cli_reports_stages_losses_and_records(tmp_path, capsys):
     assert {"compile", "warmup", "path_trace", "training", "inference"} <= set(s["stages"])
     assert set(s["stage_shares"]) >= {"path_tracing", "training", "inference"} and len(s["losses"]) == 2
     assert s["nonfinite_targets"] >= 0 and s["train_records"] >= 1
+
+
+def test07_auto_runs_hair_neural_only_where_a_probe_finds_most_rays_beyond_beta(small, monkeypatch):
+    """`--method auto` on curves: a 1-spp hair-pt probe measures the share of rays beyond beta
+    and picks hair-neural only at or above AUTO_NEURAL_SHARE; the image is that method's own."""
+    from warp_hair import methods
+
+    assert methods.rays_beyond([1, 0, 2], 1) == pytest.approx(2 / 7)  # 1 + 3 rays; 1 of them beyond depth 1
+    assert methods.rays_beyond([0, 4], 1) == 0.0
+    img, st = _render(small, "auto", 2, seed=6, beta=5)
+    ref, _ = _render(small, "hair-pt", 2, seed=6, beta=5)
+    assert st["method"] == "hair-pt" and st["auto"]["rays_beyond_beta"] < methods.AUTO_NEURAL_SHARE
+    assert np.array_equal(img, ref) and "auto_probe" in st["stages"]
+    monkeypatch.setattr(methods, "AUTO_NEURAL_SHARE", 0.0)
+    img, st = _render(small, "auto", 2, seed=6, beta=1)
+    ref, _ = _render(small, "hair-neural", 2, seed=6, beta=1)
+    assert st["method"] == "hair-neural" and st["auto"]["chose"] == "hair-neural" and np.array_equal(img, ref)

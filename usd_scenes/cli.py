@@ -16,7 +16,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("scene", nargs="?", default=None, help="USD stage (.usda/.usdc/.usdz); default: the bundled default.usda")
     p.add_argument("-o", "--output", default="render.exr", help="output EXR path (a PNG preview is written next to it)")
-    p.add_argument("--method", default="auto", help="auto, pt, ltc, ltc-shadow, hair-pt, hair-neural or hair-nrc; auto picks the fastest method that computes what was asked for (analytic methods only with --max-depth 1)")
+    p.add_argument("--method", default="auto", help="auto, pt, ltc, ltc-shadow, hair-pt, hair-neural or hair-nrc; auto picks the fastest method that computes what was asked for (analytic methods only with --max-depth 1; on curves a short probe picks hair-neural or hair-pt)")
     p.add_argument("--spp", type=int, default=64, help="samples per pixel; for ltc and ltc-shadow, camera rays per pixel on a k x k grid (antialiasing)")
     p.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"), default=None, help="image size; overrides the stage's UsdRender.Settings (default 640 360 when neither is given)")
     p.add_argument("--device", default=None, help="cpu or cuda:N (default: cuda:0 when available, else cpu)")

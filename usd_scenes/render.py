@@ -67,7 +67,8 @@ def resolve_method(name: str, scene: Scene, opts: RenderOptions | None = None) -
     """The method to run. `auto` takes the fastest one that computes what was asked for:
     the analytic (direct-lighting) methods only when --max-depth is 1 and no DomeLight needs
     lighting, and among those only shadowed ones, since unshadowed LTC is exact only where
-    nothing occludes a light."""
+    nothing occludes a light. On a scene with curves a short hair-pt probe decides between
+    hair-neural and hair-pt (warp_hair.methods.auto_hair)."""
     _load_methods()
     opts = opts or RenderOptions()
     if name == "auto":
@@ -75,8 +76,11 @@ def resolve_method(name: str, scene: Scene, opts: RenderOptions | None = None) -
 
         # The analytic methods light with area lights only: a dome needs the path tracer.
         analytic = opts.max_depth == 1 and not any(li.kind == LightKind.DOME for li in scene.lights)
-        prefs = ["hair-neural", "hair-pt"] if scene.curves else (["ltc-shadow"] if analytic else [])
-        for p in prefs + ["pt"]:
+        if scene.curves:  # hair-neural or hair-pt, decided by a probe of the scene's paths
+            from warp_hair.methods import auto_hair
+
+            return Method("auto", auto_hair, "hair-neural where most rays are beyond beta, else hair-pt", curves=True)
+        for p in (["ltc-shadow"] if analytic else []) + ["pt"]:
             if METHODS[p].fn is not None:
                 return METHODS[p]
     if name not in METHODS:
@@ -115,7 +119,8 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
     img, stats = m.fn(scene, dscene, opts)
     stats["stages"] = {**stages, **stats.get("stages", {})}
     stats.setdefault("skipped", {})
-    stats.update(method=m.name, device=dscene.device, scene=scene.source, **dscene.stats)
+    stats.setdefault("method", m.name)  # auto on curves names the method it ran
+    stats.update(device=dscene.device, scene=scene.source, **dscene.stats)
     stats["seconds_total"] = time.perf_counter() - t0
     return img, stats
 

@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import importlib.util
 import time
+from dataclasses import replace
+
+import numpy as np
 
 import warp as wp
 
@@ -148,6 +151,44 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
     st.update(stages=stages, skipped={}, segments=hair.segments, strands=hair.strands, max_depth=depth,
               paths_traced=tracer.rays_launched, torch_threads=torch.get_num_threads())
     return img, st
+
+
+# auto on curves: hair-neural skips the rays beyond depth beta for all but the training pixels,
+# so it pays only where those are most of the work. Measured (RESULTS.md, "Neural hair"): with
+# 67-70 % of the rays beyond beta (dense blond hair, beta 1) it is 3-6.6x faster than hair-pt at
+# equal error; with 42-45 % (the same, beta 5) 0.6-1.6x; with < 4 % (the bundled sparse scenes)
+# 0.24-0.34x.
+AUTO_NEURAL_SHARE = 0.6
+AUTO_PROBE_PIXELS = 64  # the probe image's longer side (1 spp)
+
+
+def rays_beyond(hist, beta: int) -> float:
+    """Share of a hair-pt frame's rays cast beyond depth beta, from its path-length histogram
+    (a path of n scattering vertices casts n + 1 rays, of which max(n - beta, 0) are beyond)."""
+    n = np.arange(len(hist))
+    return float((np.asarray(hist) * np.maximum(n - beta, 0)).sum() / max((np.asarray(hist) * (n + 1)).sum(), 1))
+
+
+def auto_hair(scene, dscene, opts: RenderOptions):
+    """`--method auto` on a scene with curves: a 1-spp hair-pt probe at a small size measures the
+    share of rays beyond beta, and hair-neural runs only where that share is AUTO_NEURAL_SHARE or
+    more (and torch is there); otherwise hair-pt. stats["auto"] says what was measured."""
+    w, h = image_size(scene, opts)
+    s = AUTO_PROBE_PIXELS / max(w, h)
+    probe = replace(opts, spp=1, resolution=(max(int(w * s), 1), max(int(h * s), 1)), progress=False)
+    t0 = time.perf_counter()
+    _, pst = render_hair_pt_method(scene, dscene, probe)
+    share = rays_beyond(pst["path_length_histogram"], opts.beta)
+    neural = share >= AUTO_NEURAL_SHARE and not NO_TORCH and opts.beta < hair_depth(opts)
+    why = (f"{share:.0%} of the probe's rays are beyond beta {opts.beta}: "
+           + (f"hair-neural (>= {AUTO_NEURAL_SHARE:.0%})" if neural else f"hair-pt (hair-neural pays from {AUTO_NEURAL_SHARE:.0%})"))
+    probe_s = time.perf_counter() - t0
+    img, stats = (render_hair_neural_method if neural else render_hair_pt_method)(scene, dscene, opts)
+    stats["method"] = "hair-neural" if neural else "hair-pt"
+    stats["auto"] = {"rays_beyond_beta": share, "threshold": AUTO_NEURAL_SHARE, "probe_seconds": probe_s,
+                     "probe_resolution": list(probe.resolution), "chose": stats["method"], "why": why}
+    stats.setdefault("stages", {})["auto_probe"] = probe_s
+    return img, stats
 
 
 @register("hair-neural", "hair path tracing to depth beta plus an online-trained MLP for E at the primary hit "
