@@ -230,6 +230,7 @@ def main():
     ap.add_argument("--scenes", nargs="+", default=None, help="equal_time scenes (default shadow_box.usda, default.usda)")
     ap.add_argument("--resolution", type=int, nargs=2, default=None, help="equal_time resolution (default 512 512 on CUDA)")
     ap.add_argument("--ref-spp", type=int, default=None, help="equal_time reference spp (default 8192 on CUDA)")
+    ap.add_argument("--tag", default="", help="appended to the record's name (results/ltc_shadow_<device>[_TAG].json)")
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
     device = str(wp.get_device(args.device))
@@ -262,7 +263,7 @@ def main():
     for k, v in fr.get("stage_seconds", {}).items():
         print(f"frame stage {k:26s} {v * 1e3:9.2f} ms")
     print("counters:", fr["counters"])
-    path = save(f"ltc_shadow_{device.replace(':', '')}", {**provenance(device), "equal_time": eq, "frame": fr,
+    path = save(f"ltc_shadow_{device.replace(':', '')}{'_' + args.tag if args.tag else ''}", {**provenance(device), "equal_time": eq, "frame": fr,
                                                           "wall_seconds": time.perf_counter() - t0})
     print("wrote", path)
 
