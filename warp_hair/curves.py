@@ -244,7 +244,9 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
     return Segments(*cols)
 
 
-TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": build_radix_tree}  # radix: the LBVH, for comparison
+# (lo, hi, device) -> RadixTree. ploc builds on the device; radix (the LBVH, kept for comparison)
+# on the host.
+TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": lambda lo, hi, device=None: build_radix_tree(lo, hi)}
 
 
 class CurveBVH:
@@ -257,14 +259,14 @@ class CurveBVH:
         if split_aspect is not None:
             seg = split_long_segments(seg, split_aspect)
         r = np.maximum(seg.r0, seg.r1)[:, None]
+        self.device = wp.get_device(device)
         t0 = time.perf_counter()
-        tree = TREE_BUILDERS[builder](np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r)
+        tree = TREE_BUILDERS[builder](np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r, device=self.device)
         self.build_seconds = time.perf_counter() - t0
         self.depth = tree.depth
         seg = Segments(*(np.ascontiguousarray(getattr(seg, f.name)[tree.order]) for f in fields(Segments)))
         self.segments = seg
         self.root = tree.root
-        self.device = wp.get_device(device)
         arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
         pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
         self.child = arr(pad(tree.child), wp.vec2i)

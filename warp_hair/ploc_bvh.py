@@ -1,96 +1,229 @@
-"""A higher-quality build of radix_bvh's tree: PLOC (Meister and Bittner 2018), on the host.
+"""A higher-quality build of radix_bvh's tree: PLOC (Meister and Bittner 2018), in Warp kernels.
 
 The LBVH splits ranges of Morton order at bit boundaries, whatever the boxes' sizes. PLOC builds
 bottom-up instead: the clusters (at first the leaves, in Morton order) each find, among the
 `radius` neighbours either side, the one whose merged box has the least surface area; mutual
-nearest neighbours merge, and the loop runs on the shorter list until one cluster is left.
-Each pass is a few numpy operations over all clusters. The result has radix_bvh's layout
-(RadixTree), so the same traversal runs on it.
+nearest neighbours merge, and the loop runs on the shorter, compacted list until one cluster is
+left. Each pass is three kernels and two scans on the build's device (the CPU or the GPU that
+will trace), with one small read-back for the cluster count.
+
+Node ids count down from the last merge (the root is 0), and a node's child boxes are written
+when it is made, so no bottom-up pass follows; the host then renumbers the nodes breadth-first. The result has
+radix_bvh's layout (RadixTree), so the same traversal runs on it. Costs and boxes are float64,
+and stored boxes are rounded to float32 once. Ties go to the nearer neighbour, and to pairs
+starting at an even position, so that equal boxes pair up in one pass instead of chaining.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import warp as wp
 
-from .radix_bvh import BOX_PAD, MAX_DEPTH, RadixTree, build_radix_tree, child_boxes, morton_codes
+from .radix_bvh import BOX_PAD, MAX_DEPTH, RadixTree, build_radix_tree
 
-
-def _area(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    e = hi - lo
-    return e[:, 0] * e[:, 1] + e[:, 1] * e[:, 2] + e[:, 2] * e[:, 0]
+NO_COST = wp.constant(wp.float64(1.0e308))
 
 
-def _nearest(lo: np.ndarray, hi: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each cluster's neighbour within `radius` positions whose merged box is smallest, and
-    that box's area."""
-    n = len(lo)
-    best = np.full(n, np.inf)
-    nn = np.arange(n)
-    for k in range(1, min(radius, n - 1) + 1):
-        c = _area(np.minimum(lo[:-k], lo[k:]), np.maximum(hi[:-k], hi[k:]))  # pair (i, i + k)
-        # Ties (equal boxes) go to the nearer neighbour and to pairs starting at even i, so that
-        # they pair up in one pass instead of chaining.
-        c = c * (1.0 + 1.0e-9 * (k + (np.arange(n - k) & 1)))
-        fwd = c < best[:-k]
-        best[:-k] = np.where(fwd, c, best[:-k])
-        nn[:-k] = np.where(fwd, np.arange(k, n), nn[:-k])
-        bwd = c < best[k:]
-        best[k:] = np.where(bwd, c, best[k:])
-        nn[k:] = np.where(bwd, np.arange(n - k), nn[k:])
-    return nn, best
+@wp.func
+def spread_bits(v: wp.int64) -> wp.int64:
+    """A 21-bit integer -> every third bit of an int64 (Morton interleaving)."""
+    x = v & wp.int64(0x1FFFFF)
+    x = (x | (x << wp.int64(32))) & wp.int64(0x1F00000000FFFF)
+    x = (x | (x << wp.int64(16))) & wp.int64(0x1F0000FF0000FF)
+    x = (x | (x << wp.int64(8))) & wp.int64(0x100F00F00F00F00F)
+    x = (x | (x << wp.int64(4))) & wp.int64(0x10C30C30C30C30C3)
+    x = (x | (x << wp.int64(2))) & wp.int64(0x1249249249249249)
+    return x
 
 
-def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8) -> RadixTree:
-    """Tree over the boxes [lo, hi] (n, 3); falls back to the radix tree if it would be deeper
-    than the traversal stack allows."""
+@wp.func
+def merged_area(alo: wp.vec3d, ahi: wp.vec3d, blo: wp.vec3d, bhi: wp.vec3d) -> wp.float64:
+    """Half the surface area of the box around both boxes (the merge cost)."""
+    e = wp.max(ahi, bhi) - wp.min(alo, blo)
+    return e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
+
+
+@wp.func
+def tie_weight(k: int, first: int) -> wp.float64:
+    """Cost factor of the pair (first, first + k): a nudge that breaks ties (module doc)."""
+    return wp.float64(1.0) + wp.float64(1.0e-9) * wp.float64(k + (first & 1))
+
+
+@wp.kernel(enable_backward=False)
+def morton_kernel(lo: wp.array[wp.vec3d], hi: wp.array[wp.vec3d], c_min: wp.vec3d, c_ext: wp.vec3d,
+                  code: wp.array[wp.int64], item: wp.array[wp.int32]):
+    i = wp.tid()
+    c = wp.float64(0.5) * (lo[i] + hi[i])
+    q = wp.vec3l()
+    for a in range(3):
+        q[a] = wp.int64(wp.floor((c[a] - c_min[a]) / c_ext[a] * wp.float64(2097151.0)))
+    code[i] = (spread_bits(q[0]) << wp.int64(2)) | (spread_bits(q[1]) << wp.int64(1)) | spread_bits(q[2])
+    item[i] = i
+
+
+@wp.kernel(enable_backward=False)
+def leaf_kernel(lo: wp.array[wp.vec3d], hi: wp.array[wp.vec3d], item: wp.array[wp.int32],
+                c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], c_id: wp.array[wp.int32],
+                c_height: wp.array[wp.int32]):
+    """Clusters = the leaves in Morton order, padded (float32 slab tests must not miss a fibre)."""
+    p = wp.tid()
+    a = lo[item[p]]
+    b = hi[item[p]]
+    pad = wp.float64(0.0)
+    for k in range(3):
+        pad = wp.max(pad, b[k] - a[k] + wp.abs(a[k]) + wp.abs(b[k]))
+    pad *= wp.float64(BOX_PAD)
+    c_lo[p] = a - wp.vec3d(pad, pad, pad)
+    c_hi[p] = b + wp.vec3d(pad, pad, pad)
+    c_id[p] = -(p + 1)
+    c_height[p] = 0
+
+
+@wp.kernel(enable_backward=False)
+def nearest_kernel(c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], m: int, radius: int,
+                   nn: wp.array[wp.int32], cost: wp.array[wp.float64]):
+    """Each cluster's cheapest merge partner within `radius` positions (nearer first on ties)."""
+    i = wp.tid()
+    best = NO_COST
+    b = i
+    for k in range(1, radius + 1):
+        j = i + k
+        if j < m:
+            c = merged_area(c_lo[i], c_hi[i], c_lo[j], c_hi[j]) * tie_weight(k, i)
+            if c < best:
+                best = c
+                b = j
+        j = i - k
+        if j >= 0:
+            c = merged_area(c_lo[j], c_hi[j], c_lo[i], c_hi[i]) * tie_weight(k, j)
+            if c < best:
+                best = c
+                b = j
+    nn[i] = b
+    cost[i] = best
+
+
+@wp.kernel(enable_backward=False)
+def mark_kernel(nn: wp.array[wp.int32], merges: wp.array[wp.int32], keeps: wp.array[wp.int32]):
+    """Mutual nearest neighbours merge: the first of a pair makes the node, the second goes."""
+    i = wp.tid()
+    j = nn[i]
+    mutual = j != i and nn[j] == i
+    merges[i] = wp.where(mutual and i < j, 1, 0)
+    keeps[i] = wp.where(mutual and i > j, 0, 1)
+
+
+@wp.kernel(enable_backward=False)
+def count_kernel(merges: wp.array[wp.int32], merge_at: wp.array[wp.int32], keep_at: wp.array[wp.int32],
+                 keeps: wp.array[wp.int32], m: int, out: wp.array[wp.int32]):
+    out[0] = merge_at[m - 1] + merges[m - 1]
+    out[1] = keep_at[m - 1] + keeps[m - 1]
+
+
+@wp.kernel(enable_backward=False)
+def merge_kernel(c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], c_id: wp.array[wp.int32],
+                 c_height: wp.array[wp.int32], nn: wp.array[wp.int32], merges: wp.array[wp.int32],
+                 merge_at: wp.array[wp.int32], keeps: wp.array[wp.int32], keep_at: wp.array[wp.int32],
+                 first_node: int, lo_out: wp.array[wp.vec3d], hi_out: wp.array[wp.vec3d],
+                 id_out: wp.array[wp.int32], height_out: wp.array[wp.int32], child: wp.array[wp.vec2i],
+                 box_lo: wp.array[wp.vec3], box_hi: wp.array[wp.vec3]):
+    """Make this pass's nodes (ids counting down from first_node) and compact the clusters."""
+    i = wp.tid()
+    if keeps[i] == 0:
+        return
+    p = keep_at[i]
+    if merges[i] == 0:
+        lo_out[p] = c_lo[i]
+        hi_out[p] = c_hi[i]
+        id_out[p] = c_id[i]
+        height_out[p] = c_height[i]
+        return
+    j = nn[i]
+    node = first_node - merge_at[i]
+    child[node] = wp.vec2i(c_id[i], c_id[j])
+    box_lo[2 * node] = wp.vec3(c_lo[i])
+    box_hi[2 * node] = wp.vec3(c_hi[i])
+    box_lo[2 * node + 1] = wp.vec3(c_lo[j])
+    box_hi[2 * node + 1] = wp.vec3(c_hi[j])
+    lo_out[p] = wp.min(c_lo[i], c_lo[j])
+    hi_out[p] = wp.max(c_hi[i], c_hi[j])
+    id_out[p] = node
+    height_out[p] = wp.max(c_height[i], c_height[j]) + 1
+
+
+def _cheapest_pair(nn: wp.array, cost: wp.array, merges: wp.array, keeps: wp.array, m: int) -> None:
+    """No mutual pair left (only exact ties chaining): merge the cheapest pair (rare; host)."""
+    c, n_ = cost.numpy()[:m], nn.numpy()[:m]
+    k = int(np.argmin(c))
+    a, b = min(k, int(n_[k])), max(k, int(n_[k]))
+    fl = np.zeros(m, np.int32)
+    fl[a] = 1
+    kp = np.ones(m, np.int32)
+    kp[b] = 0
+    n_[a] = b
+    wp.copy(merges, wp.array(fl, device=merges.device), count=m)
+    wp.copy(keeps, wp.array(kp, device=keeps.device), count=m)
+    wp.copy(nn, wp.array(n_, dtype=wp.int32, device=nn.device), count=m)
+
+
+def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None) -> RadixTree:
+    """Tree over the boxes [lo, hi] (n, 3), built on `device` (default: Warp's); falls back to
+    the radix tree below 3 items or if it would be deeper than the traversal stack allows."""
     n = len(lo)
     if n < 3:
         return build_radix_tree(lo, hi)
-    lo64, hi64 = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
-    order = np.argsort(morton_codes(0.5 * (lo64 + hi64)), kind="stable")
-    pad = BOX_PAD * (hi64 - lo64 + np.abs(lo64) + np.abs(hi64)).max(1, keepdims=True)
-    leaf_lo, leaf_hi = (lo64 - pad)[order], (hi64 + pad)[order]
-    # Clusters: their boxes and ids (c < 0: leaf -c - 1 in tree order; c >= 0: merge number c).
-    c_lo, c_hi, c_id = leaf_lo.copy(), leaf_hi.copy(), -(np.arange(n) + 1)
-    child = np.zeros((n - 1, 2), np.int64)
-    made = 0
-    while len(c_id) > 1:
-        nn, cost = _nearest(c_lo, c_hi, radius)
-        i = np.nonzero((nn[nn] == np.arange(len(nn))) & (np.arange(len(nn)) < nn))[0]
-        if len(i) == 0:  # only ties left without a mutual pair: merge the cheapest pair
-            k = int(np.argmin(cost))
-            i = np.array([min(k, nn[k])])
-            nn[i[0]] = max(k, nn[k])
-        j = nn[i]
-        new = made + np.arange(len(i))
-        child[new, 0], child[new, 1] = c_id[i], c_id[j]
-        made += len(i)
-        c_lo[i], c_hi[i] = np.minimum(c_lo[i], c_lo[j]), np.maximum(c_hi[i], c_hi[j])
-        c_id = c_id.copy()
-        c_id[i] = new
-        keep = np.ones(len(c_id), bool)
-        keep[j] = False
-        c_lo, c_hi, c_id = c_lo[keep], c_hi[keep], c_id[keep]
-    tree = _relabel(child, int(c_id[0]), leaf_lo, leaf_hi, order)
-    return tree if tree is not None else build_radix_tree(lo, hi)
+    dev = wp.get_device(device)
+    lo64, hi64 = np.ascontiguousarray(lo, np.float64), np.ascontiguousarray(hi, np.float64)
+    centre = 0.5 * (lo64 + hi64)
+    c_min, c_ext = centre.min(0), np.maximum(np.ptp(centre, axis=0), 1e-30)
+    d_lo, d_hi = wp.array(lo64, dtype=wp.vec3d, device=dev), wp.array(hi64, dtype=wp.vec3d, device=dev)
+    code, item = wp.empty(2 * n, dtype=wp.int64, device=dev), wp.empty(2 * n, dtype=wp.int32, device=dev)
+    wp.launch(morton_kernel, n, [d_lo, d_hi, wp.vec3d(*c_min), wp.vec3d(*c_ext), code, item], device=dev)
+    wp.utils.radix_sort_pairs(code, item, n)  # stable: equal codes keep their input order
+    buf = [[wp.empty(n, dtype=t, device=dev) for t in (wp.vec3d, wp.vec3d, wp.int32, wp.int32)] for _ in range(2)]
+    wp.launch(leaf_kernel, n, [d_lo, d_hi, item, *buf[0]], device=dev)
+    nn, cost = wp.empty(n, dtype=wp.int32, device=dev), wp.empty(n, dtype=wp.float64, device=dev)
+    merges, keeps, merge_at, keep_at = (wp.empty(n, dtype=wp.int32, device=dev) for _ in range(4))
+    counts = wp.empty(2, dtype=wp.int32, device=dev)
+    child = wp.empty(n - 1, dtype=wp.vec2i, device=dev)
+    box_lo, box_hi = wp.empty(2 * (n - 1), dtype=wp.vec3, device=dev), wp.empty(2 * (n - 1), dtype=wp.vec3, device=dev)
+    m, made, cur = n, 0, 0
+    while m > 1:
+        src, dst = buf[cur], buf[1 - cur]
+        wp.launch(nearest_kernel, m, [src[0], src[1], m, radius, nn, cost], device=dev)
+        wp.launch(mark_kernel, m, [nn, merges, keeps], device=dev)
+        for flags, at in ((merges, merge_at), (keeps, keep_at)):
+            wp.utils.array_scan(flags[:m], at[:m], inclusive=False)
+        wp.launch(count_kernel, 1, [merges, merge_at, keep_at, keeps, m, counts], device=dev)
+        made_now, m_next = (int(x) for x in counts.numpy())
+        if made_now == 0:
+            _cheapest_pair(nn, cost, merges, keeps, m)
+            for flags, at in ((merges, merge_at), (keeps, keep_at)):
+                wp.utils.array_scan(flags[:m], at[:m], inclusive=False)
+            made_now, m_next = 1, m - 1
+        wp.launch(merge_kernel, m, [*src, nn, merges, merge_at, keeps, keep_at, n - 2 - made, *dst,
+                                    child, box_lo, box_hi], device=dev)
+        made, m, cur = made + made_now, m_next, 1 - cur
+    depth = int(buf[cur][3].numpy()[0])
+    if depth > MAX_DEPTH - 1:
+        return build_radix_tree(lo, hi)
+    return _breadth_first(child.numpy(), box_lo.numpy(), box_hi.numpy(), item.numpy()[:n].astype(np.int64), depth)
 
 
-def _relabel(child: np.ndarray, root: int, leaf_lo, leaf_hi, order) -> RadixTree | None:
-    """Merge numbers -> breadth-first node ids (root 0), child boxes, and the tree's depth
-    (None when deeper than the traversal stack)."""
-    m = len(child)
-    new_id = np.full(m, -1, np.int64)
-    levels, frontier, next_id = [], np.array([root]), 0
+def _breadth_first(child: np.ndarray, lo: np.ndarray, hi: np.ndarray, order: np.ndarray, depth: int) -> RadixTree:
+    """Renumber the nodes breadth-first (root 0, each level's nodes in their parents' order):
+    the top levels, which every ray reads, then share cache lines (camera rays ~10 % faster on
+    the CPU than in merge order)."""
+    new_id = np.empty(len(child), np.int64)
+    frontier, next_id = np.array([0]), 0
     while len(frontier):
         new_id[frontier] = next_id + np.arange(len(frontier))
         next_id += len(frontier)
-        levels.append(frontier)
         kids = child[frontier].reshape(-1)
         frontier = kids[kids >= 0]
-    depth = len(levels)
-    if depth > MAX_DEPTH - 1:
-        return None
-    out = np.zeros_like(child)
-    out[new_id] = np.where(child >= 0, new_id[np.maximum(child, 0)], child)
-    clo, chi = child_boxes(out, [new_id[ids] for ids in levels], leaf_lo, leaf_hi)
-    return RadixTree(out.astype(np.int32), clo, chi, order, 0, depth)
+    old = np.empty_like(new_id)
+    old[new_id] = np.arange(len(child))
+    out = child[old]
+    out = np.where(out >= 0, new_id[np.maximum(out, 0)], out).astype(np.int32)
+    boxes = lambda b: b.reshape(-1, 2, 3)[old].reshape(-1, 3)  # noqa: E731  (both child boxes move with their node)
+    return RadixTree(out, boxes(lo), boxes(hi), order, 0, depth)
