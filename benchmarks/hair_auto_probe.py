@@ -2,8 +2,8 @@
 
     python -m benchmarks.hair_auto_probe --device cpu
 
-The probe is warp_hair.methods.auto_hair's own (a 1-spp hair-pt frame, AUTO_PROBE_PIXELS on
-its longer side); hair-neural runs where the share is AUTO_NEURAL_SHARE or more. The
+The probe is warp_hair.methods.auto_hair's own (probe_options: a 1-spp hair-pt frame,
+AUTO_PROBE_PIXELS on its longer side); hair-neural runs where the share is AUTO_NEURAL_SHARE or more. The
 threshold comes from the hair_neural benchmark's equal-error speed-ups (RESULTS.md).
 """
 
@@ -16,7 +16,7 @@ import warp as wp
 
 import usd_scenes
 from usd_scenes.device import upload
-from usd_scenes.render import RenderOptions, image_size
+from usd_scenes.render import RenderOptions
 from warp_hair import methods
 
 from .common import provenance, save
@@ -36,9 +36,7 @@ def main(argv=None):
     for name in args.scenes:
         scene = usd_scenes.load(f"{data}{name}.usda")
         dscene = upload(scene, device)
-        w, h = image_size(scene, RenderOptions())
-        s = methods.AUTO_PROBE_PIXELS / max(w, h)
-        opts = RenderOptions(spp=1, device=device, resolution=(max(int(w * s), 1), max(int(h * s), 1)))
+        opts = methods.probe_options(scene, RenderOptions(device=device))
         methods.render_hair_pt_method(scene, dscene, opts)  # builds the fibre tree, compiles
         t0 = time.perf_counter()
         _, st = methods.render_hair_pt_method(scene, dscene, opts)

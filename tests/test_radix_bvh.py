@@ -61,7 +61,6 @@ def test02_empty_and_single_item(builder):
     assert two.root == 0 and sorted(walk(two)[0]) == [0, 1]
 
 
-
 def _boxes(kind, n, rng):
     if kind == "random":
         lo = rng.uniform(-5, 5, (n, 3))

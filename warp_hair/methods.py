@@ -154,10 +154,10 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
 
 
 # auto on curves: hair-neural skips the rays beyond depth beta for all but the training pixels,
-# so it pays only where those are most of the work. Measured (RESULTS.md, "Neural hair"): with
-# 67-70 % of the rays beyond beta (dense blond hair, beta 1) it is 3-6.6x faster than hair-pt at
-# equal error; with 42-45 % (the same, beta 5) 0.6-1.6x; with < 4 % (the bundled sparse scenes)
-# 0.24-0.34x.
+# so it pays only where those are most of the work. Measured (RESULTS.md, "Neural hair"; shares
+# from benchmarks.hair_auto_probe): with 75-77 % of the rays beyond beta (dense blond hair, beta 1)
+# it is 3-6.6x faster than hair-pt at equal error; with 46-49 % (the same, beta 5) 0.6-1.6x; with
+# < 6 % (the bundled sparse scenes) 0.24-0.34x.
 AUTO_NEURAL_SHARE = 0.6
 AUTO_PROBE_PIXELS = 64  # the probe image's longer side (1 spp)
 
@@ -165,29 +165,36 @@ AUTO_PROBE_PIXELS = 64  # the probe image's longer side (1 spp)
 def rays_beyond(hist, beta: int) -> float:
     """Share of a hair-pt frame's rays cast beyond depth beta, from its path-length histogram
     (a path of n scattering vertices casts n + 1 rays, of which max(n - beta, 0) are beyond)."""
-    n = np.arange(len(hist))
-    return float((np.asarray(hist) * np.maximum(n - beta, 0)).sum() / max((np.asarray(hist) * (n + 1)).sum(), 1))
+    hist, n = np.asarray(hist), np.arange(len(hist))
+    return float((hist * np.maximum(n - beta, 0)).sum() / max((hist * (n + 1)).sum(), 1))
+
+
+def probe_options(scene, opts: RenderOptions) -> RenderOptions:
+    """auto_hair's probe: opts at 1 spp, AUTO_PROBE_PIXELS on the image's longer side."""
+    w, h = image_size(scene, opts)
+    s = AUTO_PROBE_PIXELS / max(w, h)
+    return replace(opts, spp=1, resolution=(max(int(w * s), 1), max(int(h * s), 1)), progress=False)
 
 
 def auto_hair(scene, dscene, opts: RenderOptions):
     """`--method auto` on a scene with curves: a 1-spp hair-pt probe at a small size measures the
     share of rays beyond beta, and hair-neural runs only where that share is AUTO_NEURAL_SHARE or
-    more (and torch is there); otherwise hair-pt. stats["auto"] says what was measured."""
-    w, h = image_size(scene, opts)
-    s = AUTO_PROBE_PIXELS / max(w, h)
-    probe = replace(opts, spp=1, resolution=(max(int(w * s), 1), max(int(h * s), 1)), progress=False)
-    t0 = time.perf_counter()
+    more (and torch is there); otherwise hair-pt. stats["auto"] says what was measured. The
+    probe builds the fibre tree and compiles, so those stages carry its times."""
+    probe = probe_options(scene, opts)
     _, pst = render_hair_pt_method(scene, dscene, probe)
     share = rays_beyond(pst["path_length_histogram"], opts.beta)
     neural = share >= AUTO_NEURAL_SHARE and not NO_TORCH and opts.beta < hair_depth(opts)
     why = (f"{share:.0%} of the probe's rays are beyond beta {opts.beta}: "
            + (f"hair-neural (>= {AUTO_NEURAL_SHARE:.0%})" if neural else f"hair-pt (hair-neural pays from {AUTO_NEURAL_SHARE:.0%})"))
-    probe_s = time.perf_counter() - t0
     img, stats = (render_hair_neural_method if neural else render_hair_pt_method)(scene, dscene, opts)
+    stages = stats.setdefault("stages", {})
+    for k in ("curve_bvh", "compile"):
+        stages[k] = stages.get(k, 0.0) + pst["stages"][k]
+    stages["auto_probe"] = pst["stages"]["path_trace"]
     stats["method"] = "hair-neural" if neural else "hair-pt"
-    stats["auto"] = {"rays_beyond_beta": share, "threshold": AUTO_NEURAL_SHARE, "probe_seconds": probe_s,
+    stats["auto"] = {"rays_beyond_beta": share, "threshold": AUTO_NEURAL_SHARE, "probe_seconds": stages["auto_probe"],
                      "probe_resolution": list(probe.resolution), "chose": stats["method"], "why": why}
-    stats.setdefault("stages", {})["auto_probe"] = probe_s
     return img, stats
 
 

@@ -187,19 +187,21 @@ def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None
     counts = wp.empty(2, dtype=wp.int32, device=dev)
     child = wp.empty(n - 1, dtype=wp.vec2i, device=dev)
     box_lo, box_hi = wp.empty(2 * (n - 1), dtype=wp.vec3, device=dev), wp.empty(2 * (n - 1), dtype=wp.vec3, device=dev)
+    def positions(m):  # where each merging cluster's node and each kept cluster go
+        for flags, at in ((merges, merge_at), (keeps, keep_at)):
+            wp.utils.array_scan(flags[:m], at[:m], inclusive=False)
+
     m, made, cur = n, 0, 0
     while m > 1:
         src, dst = buf[cur], buf[1 - cur]
         wp.launch(nearest_kernel, m, [src[0], src[1], m, radius, nn, cost], device=dev)
         wp.launch(mark_kernel, m, [nn, merges, keeps], device=dev)
-        for flags, at in ((merges, merge_at), (keeps, keep_at)):
-            wp.utils.array_scan(flags[:m], at[:m], inclusive=False)
+        positions(m)
         wp.launch(count_kernel, 1, [merges, merge_at, keep_at, keeps, m, counts], device=dev)
         made_now, m_next = (int(x) for x in counts.numpy())
         if made_now == 0:
             _cheapest_pair(nn, cost, merges, keeps, m)
-            for flags, at in ((merges, merge_at), (keeps, keep_at)):
-                wp.utils.array_scan(flags[:m], at[:m], inclusive=False)
+            positions(m)
             made_now, m_next = 1, m - 1
         wp.launch(merge_kernel, m, [*src, nn, merges, merge_at, keeps, keep_at, n - 2 - made, *dst,
                                     child, box_lo, box_hi], device=dev)
