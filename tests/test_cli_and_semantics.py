@@ -57,6 +57,22 @@ def test_json_reports_method_and_stages(tmp_path, capsys):
     assert not (tmp_path / "x.png").exists()
 
 
+@pytest.mark.parametrize("argv,k,refine,neighbours,msaa", [
+    ([], 1, 16, True, True),  # the default: one ray, neighbour edges multisampled 16 x 16
+    (["--spp", "4"], 2, 4, False, False),  # --spp given: a 2 x 2 grid, edges refined x4
+    (["--edge-refine", "8"], 1, 8, True, True),  # a flag given wins over the default's
+])
+def test_analytic_methods_default_to_one_ray_with_multisampled_edges(tmp_path, capsys, argv, k, refine, neighbours, msaa):
+    from warp_ltc.camera_launch import refined_rays
+
+    box = RECT.replace("lambert_rect", "shadow_box")  # box edges: pixels to refine
+    assert main([box, "-o", str(tmp_path / "a.exr"), "--method", "ltc-shadow", "--resolution", "48", "32", "--json",
+                 "--no-preview", *argv]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert (info["edge_refine"], info["edge_neighbours"], info["edge_msaa"] > 0) == (refine, neighbours, msaa)
+    assert info["edge_pixels"] > 0 and info["camera_rays"] == refined_rays(48, 32, k, refine, info["edge_pixels"], neighbours)
+
+
 @pytest.mark.parametrize("argv,needle", [
     (["/nonexistent/scene.usda"], "/nonexistent/scene.usda"),
     ([RECT, "--method", "future"], "not available yet"),

@@ -17,7 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", nargs="?", default=None, help="USD stage (.usda/.usdc/.usdz); default: the bundled default.usda")
     p.add_argument("-o", "--output", default="render.exr", help="output EXR path (a PNG preview is written next to it)")
     p.add_argument("--method", default="auto", help="auto, pt, ltc, ltc-shadow, hair-pt, hair-neural or hair-nrc; auto picks the fastest method that computes what was asked for (analytic methods only with --max-depth 1; on curves a short probe picks hair-neural or hair-pt)")
-    p.add_argument("--spp", type=int, default=64, help="samples per pixel; for ltc and ltc-shadow, camera rays per pixel on a k x k grid (antialiasing)")
+    p.add_argument("--spp", type=int, default=None, help="samples per pixel; for ltc and ltc-shadow, camera rays per pixel on a k x k grid (antialiasing). Default: 64 for the path tracers; for ltc and ltc-shadow one ray per pixel with edge pixels found against the neighbours and multisampled at 16 x 16, their fastest setting at equal error (--spp 1 --edge-neighbours --edge-refine 16 --edge-msaa)")
     p.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"), default=None, help="image size; overrides the stage's UsdRender.Settings (default 640 360 when neither is given)")
     p.add_argument("--device", default=None, help="cpu or cuda:N (default: cuda:0 when available, else cpu)")
     p.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same image on the same device")
@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tracer", choices=("megakernel", "wavefront", "wavefront-fused"), default="megakernel", help="hair-pt: one kernel per path vertex, or one kernel per stage over queues of live paths and of shadow rays (wavefront-fused: shadow rays traced with the bookkeeping); the same image")
     p.add_argument("--visibility", default="analytic", help="ltc-shadow: 'analytic' (exact visible polygons) or 'rays:N' (LTC x the shadow ratio from N rays)")
     p.add_argument("--max-loop-edges", type=int, default=0, help="ltc-shadow: occluder silhouettes longer than this take the shadow-ray fallback (0: none; exact at any length)")
-    p.add_argument("--edge-refine", type=int, default=4, help="ltc, ltc-shadow: pixels whose camera rays straddle a geometric edge are shaded again with (N k)^2 rays (1: off)")
+    p.add_argument("--edge-refine", type=int, default=None, help="ltc, ltc-shadow: pixels whose camera rays straddle a geometric edge are shaded again with (N k)^2 rays (1: off; default 4 with --spp given, 16 with the default sampling)")
     p.add_argument("--edge-neighbours", action="store_true", help="ltc, ltc-shadow at --spp 1: find edges by comparing each pixel's ray with its 4 neighbours' and shade those pixels with N^2 rays")
     p.add_argument("--edge-msaa", action="store_true", help="ltc, ltc-shadow: shade each surface an edge pixel's fine rays see once, at their centroid, weighted by its coverage (multisampling: faster, smooth shading assumed within a pixel)")
     p.add_argument("--exposure", type=float, default=0.0, help="PNG preview exposure in stops (the EXR is never scaled)")
@@ -35,6 +35,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.add_argument("--json", action="store_true", help="print a machine-readable summary (method, times, stages run and skipped)")
     return p
+
+
+PATH_SPP = 64  # --spp when not given, for the path tracers
+# ...and for ltc, ltc-shadow: one camera ray, edges against the neighbours, multisampled 16 x 16
+# (at 256 x 144 on the CPU: 18x lower MSE than the PT at equal time on default.usda, where a
+# 4 x 4 grid gives 1.7x; benchmarks/RESULTS.md, "Analytic soft shadows").
+ANALYTIC_SAMPLING = {"edge_neighbours": True, "edge_refine": 16, "edge_msaa": True}
+
+
+def _default_sampling(method: str, opts) -> None:
+    """Fill in what --spp (not given) means for the method that will run."""
+    if method in ("ltc", "ltc-shadow"):
+        opts.spp = 1
+        for k, v in ANALYTIC_SAMPLING.items():
+            if not opts.extra.get(k):  # a flag the user set explicitly wins
+                opts.extra[k] = v
 
 
 def _fail(msg: str) -> int:
@@ -50,15 +66,15 @@ def main(argv: list[str] | None = None) -> int:
     from . import default_scene_path, load
     from .errors import SceneError
     from .film import write_exr, write_png
-    from .render import MethodUnavailable, RenderOptions, render_with_stats
+    from .render import MethodUnavailable, RenderOptions, render_with_stats, resolve_method
 
-    if args.spp < 1 or args.max_depth < 1:
+    if (args.spp is not None and args.spp < 1) or args.max_depth < 1:
         return _fail(f"--spp and --max-depth must be >= 1 (got {args.spp}, {args.max_depth})")
     if args.samples_per_iteration < 1:
         return _fail(f"--samples-per-iteration must be >= 1 (got {args.samples_per_iteration})")
     path = args.scene or default_scene_path()
     opts = RenderOptions(
-        spp=args.spp, seed=args.seed, max_depth=args.max_depth, device=args.device,
+        spp=args.spp or PATH_SPP, seed=args.seed, max_depth=args.max_depth, device=args.device,
         resolution=tuple(args.resolution) if args.resolution else None, beta=args.beta,
         progress=not (args.no_progress or args.json), extra={"visibility": args.visibility, "max_loop_edges": args.max_loop_edges, "edge_refine": args.edge_refine,
                "edge_neighbours": args.edge_neighbours, "edge_msaa": args.edge_msaa,
@@ -66,6 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     try:
         scene = load(path)
+        if args.spp is None:
+            _default_sampling(resolve_method(args.method, scene, opts).name, opts)
         img, stats = render_with_stats(scene, args.method, opts)
         out = Path(args.output)
         write_exr(out, img)
