@@ -73,6 +73,16 @@ def test_analytic_methods_default_to_one_ray_with_multisampled_edges(tmp_path, c
     assert info["edge_pixels"] > 0 and info["camera_rays"] == refined_rays(48, 32, k, refine, info["edge_pixels"], neighbours)
 
 
+def test_python_api_takes_the_same_method_defaults():
+    box = RECT.replace("lambert_rect", "shadow_box")
+    opts = RenderOptions(device="cpu", resolution=(24, 16))
+    _, st = render_with_stats(box, "ltc-shadow", opts)
+    assert (st["edge_neighbours"], st["edge_refine"], st["edge_msaa"] > 0) == (True, 16, True)
+    assert opts.spp is None and opts.extra == {}  # the caller's options are not changed
+    _, st = render_with_stats(RECT, "pt", RenderOptions(device="cpu", resolution=(8, 8), max_depth=1))
+    assert st["spp"] == 16
+
+
 @pytest.mark.parametrize("argv,needle", [
     (["/nonexistent/scene.usda"], "/nonexistent/scene.usda"),
     ([RECT, "--method", "future"], "not available yet"),

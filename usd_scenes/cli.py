@@ -37,20 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-PATH_SPP = 64  # --spp when not given, for the path tracers
-# ...and for ltc, ltc-shadow: one camera ray, edges against the neighbours, multisampled 16 x 16
-# (at 256 x 144 on the CPU: 18x lower MSE than the PT at equal time on default.usda, where a
-# 4 x 4 grid gives 1.7x; benchmarks/RESULTS.md, "Analytic soft shadows").
-ANALYTIC_SAMPLING = {"edge_neighbours": True, "edge_refine": 16, "edge_msaa": True}
-
-
-def _default_sampling(method: str, opts) -> None:
-    """Fill in what --spp (not given) means for the method that will run."""
-    if method in ("ltc", "ltc-shadow"):
-        opts.spp = 1
-        for k, v in ANALYTIC_SAMPLING.items():
-            if not opts.extra.get(k):  # a flag the user set explicitly wins
-                opts.extra[k] = v
+PATH_SPP = 64  # --spp of the path tracers when it is not given (render.default_sampling)
 
 
 def _fail(msg: str) -> int:
@@ -66,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     from . import default_scene_path, load
     from .errors import SceneError
     from .film import write_exr, write_png
-    from .render import MethodUnavailable, RenderOptions, render_with_stats, resolve_method
+    from .render import MethodUnavailable, RenderOptions, default_sampling, render_with_stats, resolve_method
 
     if (args.spp is not None and args.spp < 1) or args.max_depth < 1:
         return _fail(f"--spp and --max-depth must be >= 1 (got {args.spp}, {args.max_depth})")
@@ -74,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         return _fail(f"--samples-per-iteration must be >= 1 (got {args.samples_per_iteration})")
     path = args.scene or default_scene_path()
     opts = RenderOptions(
-        spp=args.spp or PATH_SPP, seed=args.seed, max_depth=args.max_depth, device=args.device,
+        spp=args.spp, seed=args.seed, max_depth=args.max_depth, device=args.device,
         resolution=tuple(args.resolution) if args.resolution else None, beta=args.beta,
         progress=not (args.no_progress or args.json), extra={"visibility": args.visibility, "max_loop_edges": args.max_loop_edges, "edge_refine": args.edge_refine,
                "edge_neighbours": args.edge_neighbours, "edge_msaa": args.edge_msaa,
@@ -82,8 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     try:
         scene = load(path)
-        if args.spp is None:
-            _default_sampling(resolve_method(args.method, scene, opts).name, opts)
+        opts = default_sampling(resolve_method(args.method, scene, opts).name, opts, PATH_SPP)
         img, stats = render_with_stats(scene, args.method, opts)
         out = Path(args.output)
         write_exr(out, img)

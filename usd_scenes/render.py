@@ -8,7 +8,7 @@ in that dict are what `--json` and the benchmarks report.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -20,7 +20,7 @@ DEFAULT_RESOLUTION = (640, 360)
 
 @dataclass
 class RenderOptions:
-    spp: int = 16
+    spp: int | None = None  # None: the method's default (default_sampling)
     seed: int = 0
     max_depth: int = 8
     device: str | None = None
@@ -61,6 +61,25 @@ def register(name: str, summary: str, missing: str = "", curves: bool | None = N
 def _load_methods():
     from warp_ltc import methods as _ltc_methods  # noqa: F401  (registers pt, ltc...)
     from warp_hair import methods as _hair_methods  # noqa: F401  (registers hair-pt...)
+
+
+PATH_SPP = 16  # spp of the path tracers when none is given (the CLI asks for 64)
+# ltc, ltc-shadow when no spp is given: one camera ray, edges found against the neighbours'
+# rays and multisampled 16 x 16, their fastest setting at equal error (CPU, 256 x 144: 18x lower
+# MSE than the PT at equal time on default.usda, where a 4 x 4 grid gives 1.7x;
+# benchmarks/RESULTS.md, "Analytic soft shadows").
+ANALYTIC_SAMPLING = {"edge_neighbours": True, "edge_refine": 16, "edge_msaa": True}
+
+
+def default_sampling(method: str, opts: RenderOptions, path_spp: int = PATH_SPP) -> RenderOptions:
+    """opts with spp filled in for `method` where it is None (a copy; extra flags already set
+    win over ANALYTIC_SAMPLING's)."""
+    if opts.spp is not None:
+        return opts
+    if method in ("ltc", "ltc-shadow"):
+        fast = {k: v for k, v in ANALYTIC_SAMPLING.items() if not opts.extra.get(k)}
+        return replace(opts, spp=1, extra={**opts.extra, **fast})
+    return replace(opts, spp=path_spp)
 
 
 def resolve_method(name: str, scene: Scene, opts: RenderOptions | None = None) -> Method:
@@ -108,6 +127,7 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
         scene = load(scene)
         stages["load"] = time.perf_counter() - t0
     m = resolve_method(method, scene, opts)
+    opts = default_sampling(m.name, opts)
     _warn_unrendered(scene, m)
     t1 = time.perf_counter()
     if dscene is None:
@@ -120,6 +140,7 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
     stats["stages"] = {**stages, **stats.get("stages", {})}
     stats.setdefault("skipped", {})
     stats.setdefault("method", m.name)  # auto on curves names the method it ran
+    stats.setdefault("spp", opts.spp)  # as default_sampling filled it in
     stats.update(device=dscene.device, scene=scene.source, **dscene.stats)
     stats["seconds_total"] = time.perf_counter() - t0
     return img, stats
@@ -135,8 +156,10 @@ def _warn_unrendered(scene: Scene, method: Method) -> None:
         warnings.warn(f"{scene.source}: method {method.name!r} does not render the {len(scene.curves)} curve prim(s); use hair-pt", stacklevel=3)
 
 
-def render(scene: Scene | str, method: str = "auto", spp: int = 16, device: str | None = None, **kwargs) -> np.ndarray:
-    """(H, W, 3) float32 linear RGB; kwargs are RenderOptions fields."""
+def render(scene: Scene | str, method: str = "auto", spp: int | None = None, device: str | None = None,
+           **kwargs) -> np.ndarray:
+    """(H, W, 3) float32 linear RGB; kwargs are RenderOptions fields. spp None: the method's
+    default (default_sampling)."""
     img, _ = render_with_stats(scene, method, RenderOptions(spp=spp, device=device, **kwargs))
     return img
 
