@@ -13,6 +13,7 @@ from usd_scenes.film import read_exr
 from usd_scenes.render import RenderOptions, render_with_stats
 
 RECT = usd_scenes.default_scene_path().replace("default.usda", "lambert_rect.usda")
+BOX = RECT.replace("lambert_rect", "shadow_box")  # box edges: pixels for the analytic methods to refine
 
 
 def render_variant(tmp_path, name, **inputs):
@@ -65,8 +66,7 @@ def test_json_reports_method_and_stages(tmp_path, capsys):
 def test_analytic_methods_default_to_one_ray_with_multisampled_edges(tmp_path, capsys, argv, k, refine, neighbours, msaa):
     from warp_ltc.camera_launch import refined_rays
 
-    box = RECT.replace("lambert_rect", "shadow_box")  # box edges: pixels to refine
-    assert main([box, "-o", str(tmp_path / "a.exr"), "--method", "ltc-shadow", "--resolution", "48", "32", "--json",
+    assert main([BOX, "-o", str(tmp_path / "a.exr"), "--method", "ltc-shadow", "--resolution", "48", "32", "--json",
                  "--no-preview", *argv]) == 0
     info = json.loads(capsys.readouterr().out)
     assert (info["edge_refine"], info["edge_neighbours"], info["edge_msaa"] > 0) == (refine, neighbours, msaa)
@@ -74,9 +74,8 @@ def test_analytic_methods_default_to_one_ray_with_multisampled_edges(tmp_path, c
 
 
 def test_python_api_takes_the_same_method_defaults():
-    box = RECT.replace("lambert_rect", "shadow_box")
     opts = RenderOptions(device="cpu", resolution=(24, 16))
-    _, st = render_with_stats(box, "ltc-shadow", opts)
+    _, st = render_with_stats(BOX, "ltc-shadow", opts)
     assert (st["edge_neighbours"], st["edge_refine"], st["edge_msaa"] > 0) == (True, 16, True)
     assert opts.spp is None and opts.extra == {}  # the caller's options are not changed
     _, st = render_with_stats(RECT, "pt", RenderOptions(device="cpu", resolution=(8, 8), max_depth=1))

@@ -37,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-PATH_SPP = 64  # --spp of the path tracers when it is not given (render.default_sampling)
+CLI_PATH_SPP = 64  # --spp of the path tracers when it is not given (render.default_sampling)
 
 
 def _fail(msg: str) -> int:
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     from . import default_scene_path, load
     from .errors import SceneError
     from .film import write_exr, write_png
-    from .render import MethodUnavailable, RenderOptions, default_sampling, render_with_stats, resolve_method
+    from .render import MethodUnavailable, RenderOptions, render_with_stats
 
     if (args.spp is not None and args.spp < 1) or args.max_depth < 1:
         return _fail(f"--spp and --max-depth must be >= 1 (got {args.spp}, {args.max_depth})")
@@ -69,8 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     try:
         scene = load(path)
-        opts = default_sampling(resolve_method(args.method, scene, opts).name, opts, PATH_SPP)
-        img, stats = render_with_stats(scene, args.method, opts)
+        img, stats = render_with_stats(scene, args.method, opts, path_spp=CLI_PATH_SPP)
         out = Path(args.output)
         write_exr(out, img)
         if not args.no_preview:

@@ -110,10 +110,12 @@ def resolve_method(name: str, scene: Scene, opts: RenderOptions | None = None) -
     return m
 
 
-def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOptions | None = None, dscene=None):
+def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOptions | None = None, dscene=None,
+                      path_spp: int = PATH_SPP):
     """Render and return (image, stats). `scene` may be a path to a USD stage. `dscene`: the
     DeviceScene of an earlier upload(scene, device) to reuse (its BVHs, the hair BVH included,
-    are built once), for benchmarks that render one scene many times."""
+    are built once), for benchmarks that render one scene many times. `path_spp`: the path
+    tracers' spp where opts.spp is None (default_sampling)."""
     import warp as wp
 
     from .device import upload
@@ -127,7 +129,7 @@ def render_with_stats(scene: Scene | str, method: str = "auto", opts: RenderOpti
         scene = load(scene)
         stages["load"] = time.perf_counter() - t0
     m = resolve_method(method, scene, opts)
-    opts = default_sampling(m.name, opts)
+    opts = default_sampling(m.name, opts, path_spp)
     _warn_unrendered(scene, m)
     t1 = time.perf_counter()
     if dscene is None:
