@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import itertools
+import math
+import warnings
+
+import numpy as np
 
 import pytest
 
@@ -55,3 +59,42 @@ def add_preview_material(stage, path: str, shader_id: str = "UsdPreviewSurface",
             sh.CreateInput(name, Sdf.ValueTypeNames.Float).Set(float(value))
     mat.CreateSurfaceOutput().ConnectToSource(sh.ConnectableAPI(), "surface")
     return mat
+
+
+def load_quiet(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import usd_scenes
+
+        return usd_scenes.load(path)
+
+
+def rot_x(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def assert_located(err, file: str, prim: str, attribute: str) -> None:
+    assert err.file.endswith(file.split("/")[-1]) and err.prim == prim
+    assert err.attribute == attribute
+    text = str(err)
+    assert file.split("/")[-1] in text and prim in text and attribute in text
+
+
+def add_polygons(stage):
+    """A pentagon, a quad and a triangle sharing no vertices."""
+    from pxr import UsdGeom
+
+    m = UsdGeom.Mesh.Define(stage, "/M")
+    pent = [(math.cos(a), 0, -math.sin(a)) for a in np.linspace(0, 2 * math.pi, 6)[:5]]
+    quad = [(3, 0, 0), (4, 0, 0), (4, 0, -1), (3, 0, -1)]
+    tri = [(6, 0, 0), (7, 0, 0), (6, 0, -1)]
+    m.CreatePointsAttr(pent + quad + tri)
+    m.CreateFaceVertexCountsAttr([5, 4, 3])
+    m.CreateFaceVertexIndicesAttr(list(range(12)))
+    return m
