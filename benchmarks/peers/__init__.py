@@ -30,18 +30,22 @@ def find_libllvm() -> str | None:
 
 
 def import_mitsuba(variant: str | None = None):
-    """mitsuba with `variant` set (llvm_ad_rgb, else scalar_rgb), or ImportError saying why."""
+    """mitsuba with a JIT variant set, or ImportError saying why.
+
+    `variant`, else $WARP_PBR_MITSUBA_VARIANT, else llvm_ad_rgb. Scalar variants are refused:
+    the converter hands whole numpy arrays to mi.Float, which only the JIT variants accept.
+    """
     lib = find_libllvm()
     if lib:
         os.environ.setdefault("DRJIT_LIBLLVM_PATH", lib)
     import mitsuba as mi  # ImportError when the `peers` extra is not installed
 
-    wanted = [variant] if variant else [os.environ.get("WARP_PBR_MITSUBA_VARIANT", "llvm_ad_rgb"), "scalar_rgb"]
-    errors = []
-    for v in wanted:
-        try:
-            mi.set_variant(v)
-            return mi
-        except Exception as e:  # a variant fails when its JIT backend (libLLVM, CUDA) is missing
-            errors.append(f"{v}: {e}")
-    raise ImportError("mitsuba imported but no usable variant: " + "; ".join(errors))
+    v = variant or os.environ.get("WARP_PBR_MITSUBA_VARIANT", "llvm_ad_rgb")
+    if not v.startswith(("llvm_", "cuda_")):
+        raise ImportError(f"mitsuba variant {v!r}: the peer needs a JIT variant (llvm_ad_rgb or cuda_ad_rgb)")
+    try:
+        mi.set_variant(v)
+    except Exception as e:  # a variant fails when its JIT backend (libLLVM, CUDA) is missing
+        hint = "" if lib or v.startswith("cuda_") else " (no libLLVM >= 16 found: install libllvm19 or set DRJIT_LIBLLVM_PATH)"
+        raise ImportError(f"mitsuba variant {v!r} unusable: {e}{hint}") from e
+    return mi

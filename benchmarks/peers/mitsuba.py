@@ -243,6 +243,24 @@ def mitsuba_mesh(mi, name: str, corners, normals, uvs, bsdf_obj, emitter=None):
     return mesh
 
 
+def write_curve_file(path: str, strands) -> None:
+    """`strands`: (points, 4) arrays or one (curves, points, 4) array, in Mitsuba's curve text format: 'x y z r' rows, curves separated by a blank line.
+
+    Strands of one row count are formatted in one printf per chunk: a million bspline segments
+    take seconds this way, against minutes for a Python loop over the values."""
+    with open(path, "w") as f:
+        k = 0
+        while k < len(strands):
+            n = len(strands[k])
+            e = k
+            while e < len(strands) and e - k < 20000 and len(strands[e]) == n:
+                e += 1
+            block = np.asarray(strands[k:e], np.float64).reshape(-1)
+            curve = "%.9g %.9g %.9g %.9g\n" * n
+            f.write(("\n" if k else "") + "\n".join([curve] * (e - k)) % tuple(block.tolist()))
+            k = e
+
+
 def curve_files(scene: Scene, folder: str) -> list[tuple[str, str, int]]:
     """(shape type, file, material) per Curves prim; files hold 'x y z r' rows, blank-line separated."""
     from warp_hair.tessellate import TO_BEZIER, _pinned_extend, _segment_windows
@@ -271,12 +289,10 @@ def curve_files(scene: Scene, folder: str) -> list[tuple[str, str, int]]:
             m = to_bspline @ TO_BEZIER[c.basis]
             ctrl = np.einsum("ij,sjk->sik", m, pts[win])
             rad = np.maximum(np.einsum("ij,sj->si", m, r[win]), 1e-6)
-            strands = [np.column_stack([ctrl[s], rad[s]]) for s in range(len(win))]
+            strands = np.concatenate([ctrl, rad[..., None]], -1)  # (segments, 4, 4)
             kind = "bsplinecurve"
         path = os.path.join(folder, f"curves{i}.txt")
-        with open(path, "w") as f:
-            f.write("\n\n".join("\n".join(" ".join(f"{v:.9g}" for v in row) for row in s) for s in strands))
-            f.write("\n")
+        write_curve_file(path, strands)
         out.append((kind, path, c.material))
     return out
 
