@@ -190,6 +190,8 @@ def main():
     ap.add_argument("--peer-spp", type=int, nargs="*", default=[],
                     help="also render Mitsuba 3's path tracer (mitsuba-path, same depth) at these spp, and "
                          "hair-neural's equal-error speed-up over it (needs the peers extra)")
+    ap.add_argument("--sigma-output", choices=("softplus", "linear"), default="softplus",
+                    help="the network's last activation (warp_hair/mlp.py)")
     ap.add_argument("--side-stream", choices=("on", "off"), default="on",
                     help="off: training paths on the main CUDA stream, after the short paths (for comparison)")
     args = ap.parse_args()
@@ -204,7 +206,8 @@ def main():
         if peer_methods.mi is None:
             raise SystemExit("benchmarks.hair_neural: --peer-spp needs Mitsuba 3 (pip install -e '.[peers]')")
     res = args.resolution
-    extra = {"batch": args.batch, "train_fraction": args.train_fraction, "side_stream": args.side_stream == "on"}
+    extra = {"batch": args.batch, "train_fraction": args.train_fraction, "side_stream": args.side_stream == "on",
+             "sigma_output": args.sigma_output}
     if args.warmup_records is not None:
         extra["warmup_records"] = args.warmup_records
     rec = {**provenance(device), "resolution": list(res), "ref_spp": args.ref_spp, "extra": extra, "melanin": args.melanin,
@@ -266,7 +269,8 @@ def main():
             print(f"  {k}: {b['stage_shares']}", flush=True)
     only = f"_{args.scenes[0]}" if len(args.scenes) == 1 else ""  # one scene per call on the GPU: one record each
     print("wrote", save(f"hair_neural_{device.replace(':', '')}{only}{'_melanin' if args.melanin else ''}"
-                          f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}", rec))
+                          f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}"
+                          f"{'_linear' if args.sigma_output == 'linear' else ''}", rec))
 
 
 if __name__ == "__main__":

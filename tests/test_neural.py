@@ -267,3 +267,32 @@ def test_11_driver_adds_sigma_once_and_only_on_hair(k):
     # And sigma has learned E: within 0.03 of L' + E_MEAN on hair (measured max 0.017).
     assert float(np.abs(img[hair] - (LP_TRUNC + np.array(E_MEAN))).max()) < 0.03
     assert [c[0] for c in fake.calls] == [x for m in ms for x in (m, None)] and stats["nonfinite_targets"] == 0
+
+
+def sparse_records(n: int, seed: int, p_hit: float = 0.02, scale: float = 0.01) -> tuple[torch.Tensor, ...]:
+    """E as beta >= 5 on dense hair sees it: small on average, 0 in most records, heavy-tailed in
+    the rest (lognormal, mean 1); returns the records and their mean field."""
+    p, w, t, e = synthetic_records(n, seed)
+    g = torch.Generator().manual_seed(10_000 + seed)
+    hit = (torch.rand(n, 1, generator=g) < p_hit).to(e.dtype)
+    tail = torch.exp(torch.randn(n, 1, generator=g) * 1.5 - 1.125)
+    return p, w, t, scale * e * hit * tail / p_hit, scale * e
+
+
+def test_12_linear_output_keeps_sparse_e_that_softplus_loses():
+    """The softplus output collapses on such targets (measured: mean prediction 1e-18 of the
+    mean field after 100 steps, seeds 0 and 1); output="linear" must keep it (measured 0.89 /
+    0.61) and never infer a negative value."""
+    tr = OnlineTrainer(BOUNDS, seed=0, batch=2048, output="linear")
+    hp, hw, ht, _, field = sparse_records(4096, seed=999)
+    for k in range(100):
+        p, w, t, e, _ = sparse_records(2048, seed=k)
+        tr.step(features(p, w, t), as_warp(e)[0])
+    out = wp.empty(4096, dtype=wp.vec3)
+    tr.infer(features(hp, hw, ht), out)
+    sigma = wp.to_torch(out)
+    assert float(sigma.min()) >= 0.0
+    ratio = float(sigma.mean() / field.mean())
+    assert 0.5 < ratio < 1.5, ratio
+    with pytest.raises(ValueError, match="sigma output 'exp'"):
+        OnlineTrainer(BOUNDS, output="exp")

@@ -5,6 +5,13 @@ prediction non-negative (E is radiance) without exp's failure modes at lr 1e-2: 
 after one large step and its gradient grows with the output; softplus is linear for large
 values and smooth near zero.
 
+`output="linear"` drops the softplus while training and clamps at 0 only at inference. Where
+E is sparse (beta >= 5 on dense hair: most records 0, a few large) the softplus can saturate:
+its pre-activation is pushed far below 0, where its gradient vanishes and Adam's second moment
+still remembers the rare large targets, so the prediction stays ~0 and E is lost (hair_dense,
+beta 13, CPU: sigma 1e-9, image 2.9 % dark; linear: 0.07 %). At beta 1 the linear output was
+noisier there (relMSE 1.37e-2 against 1.12e-2, 3 seeds, 32 x 32), so softplus stays the default.
+
 Loss, our reading of "relative L2 on luminance" (as in Neural Radiance Caching): the squared
 error of all three channels, normalised by the squared luminance of the prediction, which is
 detached so the normaliser is a per-record weight and not something the network can grow to
@@ -25,6 +32,7 @@ from .hashgrid import GridLayout
 LUMA = (0.2126, 0.7152, 0.0722)
 REL_EPS = 0.01
 HIDDEN = 64
+OUTPUTS = ("softplus", "linear")
 
 
 def luminance(rgb: torch.Tensor) -> torch.Tensor:
@@ -40,8 +48,12 @@ def relative_l2(pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor |
 
 
 class RadianceMLP(torch.nn.Module):
-    def __init__(self, layout: GridLayout = GridLayout(), backend: str = "torch", seed: int = 0):
+    def __init__(self, layout: GridLayout = GridLayout(), backend: str = "torch", seed: int = 0,
+                 output: str = "softplus"):
         super().__init__()
+        if output not in OUTPUTS:
+            raise ValueError(f"sigma output {output!r}: expected one of {', '.join(OUTPUTS)}")
+        self.output = output
         # All parameters come from one CPU generator seeded here, so the same seed gives the same
         # initial weights on every device (the module is moved to its device afterwards).
         gen = torch.Generator().manual_seed(seed)
@@ -58,4 +70,7 @@ class RadianceMLP(torch.nn.Module):
         self.mlp = torch.nn.Sequential(*layers[:-1])
 
     def forward(self, pos01: torch.Tensor, dirs01: torch.Tensor) -> torch.Tensor:
-        return torch.nn.functional.softplus(self.mlp(self.encoding(pos01, dirs01)))
+        x = self.mlp(self.encoding(pos01, dirs01))
+        if self.output == "softplus":
+            return torch.nn.functional.softplus(x)
+        return x if torch.is_grad_enabled() else x.clamp_min(0.0)  # linear: clamped when inferring

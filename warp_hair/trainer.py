@@ -53,16 +53,17 @@ def vec3_view(a: wp.array) -> torch.Tensor:
 class OnlineTrainer:
     def __init__(self, scene_bounds: tuple, device: str = "cpu", seed: int = 0, lr: float = 1e-2,
                  decay: float = 0.999, batch: int = 16384, lr_min: float = 1e-4,
-                 layout: GridLayout = GridLayout(), backend: str | None = None):
+                 layout: GridLayout = GridLayout(), backend: str | None = None, output: str = "softplus"):
         """scene_bounds: (lo, hi) world-space corners used to map positions to [0, 1]^3.
         The learning rate after k steps is max(lr * decay^k, lr_min): a fast start, then a
-        floor so the network keeps following the (changing) online targets."""
+        floor so the network keeps following the (changing) online targets. output: the
+        network's last activation (mlp.RadianceMLP)."""
         self.device = torch.device(wp.device_to_torch(device))
         lo, hi = (torch.as_tensor(np.asarray(b, dtype=np.float32).reshape(3)) for b in scene_bounds)
         self.lo = lo.to(self.device)
         self.inv_extent = (1.0 / (hi - lo).clamp_min(1e-12)).to(self.device)
         self.backend = backend or default_backend(self.device)
-        self.model = RadianceMLP(layout, self.backend, seed).to(self.device)
+        self.model = RadianceMLP(layout, self.backend, seed, output).to(self.device)
         self.batch = int(batch)
         self.seed = int(seed)
         self.steps = 0
