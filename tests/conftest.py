@@ -86,6 +86,18 @@ def assert_located(err, file: str, prim: str, attribute: str) -> None:
     assert file.split("/")[-1] in text and prim in text and attribute in text
 
 
+def assert_load_fails(stage, path: str, prim: str, attribute: str):
+    """Save `stage`, load `path`: it must raise a SceneError located at (file, prim, attribute)."""
+    import usd_scenes
+    from usd_scenes.errors import SceneError
+
+    stage.Save()
+    with pytest.raises(SceneError) as e:
+        usd_scenes.load(path)
+    assert_located(e.value, path, prim, attribute)
+    return e.value
+
+
 def add_polygons(stage):
     """A pentagon, a quad and a triangle sharing no vertices."""
     from pxr import UsdGeom

@@ -11,13 +11,12 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import add_preview_material, add_quad, assert_located, rot_y
+from conftest import add_preview_material, add_quad, assert_load_fails, rot_y
 
 pxr = pytest.importorskip("pxr")
 from pxr import Gf, UsdGeom, UsdRender, UsdShade  # noqa: E402
 
 import usd_scenes  # noqa: E402
-from usd_scenes.errors import SceneError  # noqa: E402
 from usd_scenes.scene import LightKind  # noqa: E402
 
 
@@ -75,10 +74,7 @@ def test_47_cubic_varying_widths_resampled(usd_stage):
 def test_48_curve_counts_must_match_points(usd_stage):
     stage, path = usd_stage()
     _curves(stage, [3, 2]).CreateCurveVertexCountsAttr([3, 3])
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/Hair", "curveVertexCounts")
+    assert_load_fails(stage, path, "/Hair", "curveVertexCounts")
 
 
 def test_49_curves_bound_material(usd_stage):
@@ -253,10 +249,7 @@ def test_60_bundled_dome_texture_sun_towards_plus_x():
 def test_61_broken_reference_is_an_error(usd_stage):
     stage, path = usd_stage()
     stage.DefinePrim("/A").GetReferences().AddReference("./does_not_exist.usda")
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/A", "references/sublayers")
+    assert_load_fails(stage, path, "/A", "references/sublayers")
 
 
 def test_62_usdc_round_trip(usd_stage, tmp_path):

@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import add_preview_material, add_polygons, add_quad, assert_located, rot_y
+from conftest import add_preview_material, add_polygons, add_quad, assert_load_fails, assert_located, rot_y
 
 pxr = pytest.importorskip("pxr")
 from pxr import Gf, Sdf, UsdGeom, UsdLux, Vt  # noqa: E402
@@ -42,30 +42,21 @@ def test_02_broken_layer(tmp_path):
 def test_03_index_out_of_range(usd_stage):
     stage, path = usd_stage()
     add_quad(stage, "/Q").CreateFaceVertexIndicesAttr([0, 1, 2, 7])
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/Q", "faceVertexIndices")
-    assert "7" in str(e.value)
+    err = assert_load_fails(stage, path, "/Q", "faceVertexIndices")
+    assert "7" in str(err)
 
 
 def test_04_face_counts_do_not_sum(usd_stage):
     stage, path = usd_stage()
     add_quad(stage, "/Q").CreateFaceVertexCountsAttr([3, 3])
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/Q", "faceVertexCounts")
+    assert_load_fails(stage, path, "/Q", "faceVertexCounts")
 
 
 @pytest.mark.parametrize("bad", [float("nan"), float("inf")])
 def test_05_non_finite_points(usd_stage, bad):
     stage, path = usd_stage()
     add_quad(stage, "/Q").CreatePointsAttr([(0, 0, 0), (1, 0, 0), (1, bad, 1), (0, 0, 1)])
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/Q", "points")
+    assert_load_fails(stage, path, "/Q", "points")
 
 
 @pytest.mark.parametrize("schema, attr", [
@@ -76,39 +67,27 @@ def test_06_negative_light_size(usd_stage, schema, attr):
     stage, path = usd_stage()
     light = schema.Define(stage, "/L")
     light.GetPrim().CreateAttribute(attr, Sdf.ValueTypeNames.Float).Set(-1.0)
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/L", attr)
+    assert_load_fails(stage, path, "/L", attr)
 
 
 def test_07_unknown_shader(usd_stage):
     stage, path = usd_stage()
     mat = add_preview_material(stage, "/M", shader_id="MyFancySurface")
     add_quad(stage, "/Q", material=mat)
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/M/Surface", "info:id")
-    assert "MyFancySurface" in str(e.value)
+    err = assert_load_fails(stage, path, "/M/Surface", "info:id")
+    assert "MyFancySurface" in str(err)
 
 
 def test_08_missing_dome_texture(usd_stage):
     stage, path = usd_stage()
     UsdLux.DomeLight.Define(stage, "/Dome").CreateTextureFileAttr("missing_env.exr")
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/Dome", "inputs:texture:file")
+    assert_load_fails(stage, path, "/Dome", "inputs:texture:file")
 
 
 def test_09_negative_roughness(usd_stage):
     stage, path = usd_stage()
     add_quad(stage, "/Q", material=add_preview_material(stage, "/M", roughness=-0.5))
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/M/Surface", "inputs:roughness")
+    assert_load_fails(stage, path, "/M/Surface", "inputs:roughness")
 
 
 # ---------------------------------------------------------------- unsupported prims
@@ -319,7 +298,4 @@ def test_24_primvar_too_short_is_an_error(usd_stage):
     q = add_quad(stage, "/Q")
     UsdGeom.PrimvarsAPI(q).CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray,
                                          "faceVarying").Set([(0, 1, 0)] * 3)
-    stage.Save()
-    with pytest.raises(SceneError) as e:
-        usd_scenes.load(path)
-    assert_located(e.value, path, "/Q", "primvars:normals")
+    assert_load_fails(stage, path, "/Q", "primvars:normals")
