@@ -218,6 +218,10 @@ def main():
         rec["torch"] = torch.__version__
     except ImportError:
         raise SystemExit("hair_neural benchmark: needs torch")
+    only = f"_{args.scenes[0]}" if len(args.scenes) == 1 else ""  # one scene per call on the GPU: one record each
+    record_name = (f"hair_neural_{device.replace(':', '')}{only}{'_melanin' if args.melanin else ''}"
+                   f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}"
+                   f"{'_linear' if args.sigma_output == 'linear' else ''}")
     data = usd_scenes.default_scene_path().rsplit("/", 1)[0]
     for name in args.scenes:
         path = f"{data}/{name}.usda"
@@ -243,7 +247,6 @@ def main():
                 rows += [{**run(scene, "hair-neural", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
             for beta in args.nrc_betas:
                 rows += [{**run(scene, "hair-nrc", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
-        rows += [run(scene, "mitsuba-path", s, 100, device, res, {}, args.reps, ref, ds) for s in args.peer_spp]
         pt = [r for r in rows if r["method"] == "hair-pt"]
         floor_1024 = min(r["relmse"] * r["spp"] for r in pt) / 1024.0  # hair-pt noise at 1024 spp (slope -1)
         sp, psp = speedups(rows), peer_speedups(rows)
@@ -255,10 +258,15 @@ def main():
                                                               extra={**extra, "samples_per_iteration": kb, "profile": True}), ds)
             breakdown[f"{m}@{beta} spi {kb}"] = {"stage_shares": st.get("stage_shares"), "stage_seconds": st.get("stage_seconds"),
                                         "warmup_seconds": st["stages"]["warmup"]}
-        png = plot(name, rows, device)
-        rec["scenes"][name] = {"plot": str(png) if png else None, "reference": info, "rows": rows, "speedups": sp, "best_speedup_beta_le_5": best,
+        rec["scenes"][name] = {"plot": None, "reference": info, "rows": rows, "speedups": sp, "best_speedup_beta_le_5": best,
                                "peer_speedups": psp,
                                "hair_pt_relmse_at_1024spp": floor_1024, "breakdown": breakdown}
+        if args.peer_spp:  # saved first: Dr.Jit has aborted the whole process on dense hair (CUDA)
+            save(record_name, rec)
+            rows += [run(scene, "mitsuba-path", s, 100, device, res, {}, args.reps, ref, ds) for s in args.peer_spp]
+            psp = rec["scenes"][name]["peer_speedups"] = peer_speedups(rows)
+        png = plot(name, rows, device)
+        rec["scenes"][name]["plot"] = str(png) if png else None
         if best:
             print(f"  best equal-error speed-up at beta <= 5: {best['speedup']:.2f}x (beta {best['beta']}, "
                   f"{best['spp']} spp, {best['spi']} per iteration); hair-pt relMSE at 1024 spp ~ {floor_1024:.2e}", flush=True)
@@ -267,10 +275,7 @@ def main():
                   f"({q['bound']}; peer {q['peer_seconds_equal_error'] * 1e3:.0f} ms to relMSE {q['relmse']:.2e})", flush=True)
         for k, b in breakdown.items():
             print(f"  {k}: {b['stage_shares']}", flush=True)
-    only = f"_{args.scenes[0]}" if len(args.scenes) == 1 else ""  # one scene per call on the GPU: one record each
-    print("wrote", save(f"hair_neural_{device.replace(':', '')}{only}{'_melanin' if args.melanin else ''}"
-                          f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}"
-                          f"{'_linear' if args.sigma_output == 'linear' else ''}", rec))
+    print("wrote", save(record_name, rec))
 
 
 if __name__ == "__main__":
