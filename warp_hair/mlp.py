@@ -7,8 +7,8 @@ values and smooth near zero.
 
 `output="linear"` drops the softplus while training and clamps at 0 only at inference. Where
 E is sparse (beta >= 5 on dense hair: most records 0, a few large) the softplus can saturate:
-its pre-activation is pushed far below 0, where its gradient vanishes and Adam's second moment
-still remembers the rare large targets, so the prediction stays ~0 and E is lost (hair_dense,
+its pre-activation is pushed far below 0, where its gradient vanishes, and does not come back,
+so the prediction stays ~0 and E is lost (hair_dense,
 beta 13, CPU: sigma 1e-9, image 2.9 % dark; linear: 0.07 %). At beta 1 the linear output was
 noisier there (relMSE 1.37e-2 against 1.12e-2, 3 seeds, 32 x 32), so softplus stays the default.
 
