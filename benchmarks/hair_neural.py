@@ -190,8 +190,8 @@ def main():
     ap.add_argument("--peer-spp", type=int, nargs="*", default=[],
                     help="also render Mitsuba 3's path tracer (mitsuba-path, same depth) at these spp, and "
                          "hair-neural's equal-error speed-up over it (needs the peers extra)")
-    ap.add_argument("--sigma-output", choices=("softplus", "linear"), default="softplus",
-                    help="the network's last activation (warp_hair/mlp.py)")
+    ap.add_argument("--sigma-output", choices=("softplus", "linear"), default=None,
+                    help="the network's last activation (default: by beta, warp_hair.methods.default_sigma_output)")
     ap.add_argument("--side-stream", choices=("on", "off"), default="on",
                     help="off: training paths on the main CUDA stream, after the short paths (for comparison)")
     args = ap.parse_args()
@@ -221,7 +221,7 @@ def main():
     only = f"_{args.scenes[0]}" if len(args.scenes) == 1 else ""  # one scene per call on the GPU: one record each
     record_name = (f"hair_neural_{device.replace(':', '')}{only}{'_melanin' if args.melanin else ''}"
                    f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}"
-                   f"{'_linear' if args.sigma_output == 'linear' else ''}")
+                   f"{'_' + args.sigma_output if args.sigma_output else ''}")
     data = usd_scenes.default_scene_path().rsplit("/", 1)[0]
     for name in args.scenes:
         path = f"{data}/{name}.usda"

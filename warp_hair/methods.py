@@ -14,8 +14,8 @@ default 4 batches; 0 skips the warm-up), "warmup_steps" (default 16), "lr", "bac
 ("warp" or "torch" hash grid), "profile" (default True: per-stage times, one sync per stage),
 "train_vertices" (hair-nrc, default 4), "samples_per_iteration" (samples per pixel traced
 between two training steps, default 1; see online.py), "side_stream" (default True: on CUDA the
-training paths run on a second stream, online.SideStream), "sigma_output" ("softplus", the
-default, or "linear": warp_hair.mlp, for beta >= 5 on dense hair). With beta >= the path depth E is identically 0, so
+training paths run on a second stream, online.SideStream), "sigma_output" ("softplus" or
+"linear", warp_hair.mlp; default_sigma_output picks by beta). With beta >= the path depth E is identically 0, so
 both run hair-pt itself (same seed, same image) and say so in stats["reduces_to"].
 """
 
@@ -85,6 +85,13 @@ def render_hair_pt_method(scene, dscene, opts: RenderOptions):
 NO_TORCH = "" if importlib.util.find_spec("torch") else "not available: it needs torch (pip install torch)"
 
 
+def default_sigma_output(beta: int) -> str:
+    """softplus at beta 1, where E is most of L and softplus measured best; linear beyond, where
+    E is sparse and softplus collapsed (dense hair, beta 5 and 13: -3.4 % and -2.9 % image bias,
+    against +0.3 % and +0.07 % for linear; beta 2-4 not measured)."""
+    return "softplus" if beta <= 1 else "linear"
+
+
 def _learned(scene, dscene, opts: RenderOptions, mode: int):
     """hair-neural (mode 0) and hair-nrc (mode 1): shared setup, warm-up, then their loop."""
     import torch
@@ -113,8 +120,7 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
     tracer = nt.HairTracer(dscene, hair, scene.camera, w, h, opts.spp, depth,
                            int(ex.get("rr_start", pathtrace.RR_START)), mode)
     kw = {k: ex[k] for k in ("lr", "backend") if k in ex}
-    if "sigma_output" in ex:
-        kw["output"] = str(ex["sigma_output"])
+    kw["output"] = str(ex.get("sigma_output") or default_sigma_output(opts.beta))
     trainer = OnlineTrainer(nt.curve_bounds(hair, scene if mode == 1 else None), dscene.device, seed=opts.seed,
                             batch=int(ex.get("batch", 16384)), **kw)
     t0 = time.perf_counter()

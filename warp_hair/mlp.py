@@ -10,7 +10,8 @@ E is sparse (beta >= 5 on dense hair: most records 0, a few large) the softplus 
 its pre-activation is pushed far below 0, where its gradient vanishes, and does not come back,
 so the prediction stays ~0 and E is lost (hair_dense,
 beta 13, CPU: sigma 1e-9, image 2.9 % dark; linear: 0.07 %). At beta 1 the linear output was
-noisier there (relMSE 1.37e-2 against 1.12e-2, 3 seeds, 32 x 32), so softplus stays the default.
+noisier there (relMSE 1.37e-2 against 1.12e-2, 3 seeds, 32 x 32), so softplus stays at beta 1
+(warp_hair.methods.default_sigma_output).
 
 Loss, our reading of "relative L2 on luminance" (as in Neural Radiance Caching): the squared
 error of all three channels, normalised by the squared luminance of the prediction, which is

@@ -104,7 +104,7 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, sp
         "iterations": len(losses), "samples_per_iteration": spi,
         "train_vertices": k, "losses": torch.stack(losses).cpu().tolist() if losses else [],
         "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),
-        "encoding_backend": trainer.backend, "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
+        "encoding_backend": trainer.backend, "sigma_output": trainer.model.output, "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
     }
     if profile:
         stats["stage_seconds"] = clock.stages

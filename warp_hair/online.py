@@ -211,7 +211,7 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
         "losses": torch.stack(losses).cpu().tolist() if losses else [],
         "warmup_losses": warm_losses.cpu().tolist() if warm_losses is not None else [],
         "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),
-        "encoding_backend": trainer.backend,
+        "encoding_backend": trainer.backend, "sigma_output": trainer.model.output,
         "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
     }
     if profile:
