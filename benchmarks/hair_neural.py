@@ -87,14 +87,14 @@ def run(scene, method: str, spp: int, beta: int, device: str, res, extra: dict, 
             return st["stages"]["render"]
         return st["stages"]["warmup"] + st["stages"]["frames"]
 
-    if method.startswith("mitsuba"):
-        once()  # Dr.Jit compiles its kernels for this budget on the first render: not timed
+    if method.startswith("mitsuba") and not extra.get("isolate"):
+        once()  # Dr.Jit compiles its kernels for this budget on the first render: not timed (isolated: done there)
     med, times = median_time(once, reps)
     img, st = out["img"], out["st"]
     row = {"method": method, "beta": beta, "spp": spp, "seconds": med, "times": times,
            "relmse": rel_mse(img, ref), "mse": mse(img, ref), "bias": bias(img, ref)}
     if method.startswith("mitsuba"):
-        row.update(variant=st.get("variant"))
+        row.update(variant=st.get("variant"), own_process=bool(st.get("isolated")))
     elif method != "hair-pt":
         row.update(warmup_seconds=st["stages"]["warmup"], nonfinite_targets=st["nonfinite_targets"],
                    train_records=st["train_records"], final_loss=st["losses"][-1] if st["losses"] else None)
@@ -192,6 +192,8 @@ def main():
                          "hair-neural's equal-error speed-up over it (needs the peers extra)")
     ap.add_argument("--sigma-output", choices=("softplus", "linear"), default=None,
                     help="the network's last activation (default: by beta, warp_hair.methods.default_sigma_output)")
+    ap.add_argument("--peer-process", choices=("own", "shared"), default="own",
+                    help="Mitsuba in a process of its own per render (default; Dr.Jit aborted beside ours on dense hair) or in this one")
     ap.add_argument("--side-stream", choices=("on", "off"), default="on",
                     help="off: training paths on the main CUDA stream, after the short paths (for comparison)")
     args = ap.parse_args()
@@ -263,7 +265,8 @@ def main():
                                "hair_pt_relmse_at_1024spp": floor_1024, "breakdown": breakdown}
         if args.peer_spp:  # saved first: Dr.Jit has aborted the whole process on dense hair (CUDA)
             save(record_name, rec)
-            rows += [run(scene, "mitsuba-path", s, 100, device, res, {}, args.reps, ref, ds) for s in args.peer_spp]
+            peer = {"isolate": args.peer_process == "own"}
+            rows += [run(scene, "mitsuba-path", s, 100, device, res, peer, args.reps, ref, ds) for s in args.peer_spp]
             psp = rec["scenes"][name]["peer_speedups"] = peer_speedups(rows)
         png = plot(name, rows, device)
         rec["scenes"][name]["plot"] = str(png) if png else None

@@ -25,6 +25,7 @@ except ImportError as e:  # mitsuba installed but no JIT backend (e.g. no libLLV
     pytest.skip(str(e), allow_module_level=True)
 
 import usd_scenes  # noqa: E402
+from benchmarks.peers import methods as peer_methods  # noqa: E402  (registers the mitsuba-* methods)
 from benchmarks.peers import mitsuba as pm  # noqa: E402
 from usd_scenes.render import RenderOptions, render_with_stats  # noqa: E402
 
@@ -162,3 +163,15 @@ def test_06_hair_furnace_agrees_with_hair_pt():
     assert abs(img.mean() - 1.0) < 0.01
     assert abs(theirs_img.mean() - 1.0) < 0.01
     assert abs(theirs_img.mean() - img.mean()) < 0.01
+
+
+def test_07_isolated_render_is_the_in_process_render():
+    """extra["isolate"] renders in a child process (benchmarks/peers/isolated.py): same scene,
+    spp and seed, so the same image; the stats say it was isolated."""
+    assert peer_methods.mi is not None
+    scene = usd_scenes.load(str(DATA / "hair_small.usda"))
+    a, _ = render_with_stats(scene, "mitsuba-path", RenderOptions(spp=4, seed=3, device="cpu", resolution=(RES, RES)))
+    b, st = render_with_stats(scene, "mitsuba-path", RenderOptions(spp=4, seed=3, device="cpu", resolution=(RES, RES),
+                                                                   extra={"isolate": True}))
+    assert st["isolated"] and st["stages"]["render"] > 0
+    np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-5, atol=1e-6)

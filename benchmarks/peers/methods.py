@@ -46,6 +46,12 @@ def _render(scene, opts: RenderOptions, max_depth: int):
     from . import mitsuba as pm
 
     w, h = image_size(scene, opts)
+    if opts.extra.get("isolate"):  # a process of its own (isolated.py)
+        from .isolated import render_isolated
+
+        img, t = render_isolated(scene, w, h, opts.spp, opts.seed, max_depth)
+        return img, {"stages": {"convert": t["convert"], "render": t["render"]}, "skipped": {}, "variant": t["variant"],
+                     "seconds": t["render"], "isolated": True}
     s, why, convert_s = _mitsuba_scene(scene, w, h)
     if s is None:
         return np.full((h, w, 3), np.nan, np.float32), {"stages": {}, "skipped": {"mitsuba": why}}
