@@ -175,3 +175,14 @@ def test_07_isolated_render_is_the_in_process_render():
                                                                    extra={"isolate": True}))
     assert st["isolated"] and st["stages"]["render"] > 0
     np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-5, atol=1e-6)
+
+
+def test_08_isolated_render_skips_an_unmappable_scene():
+    """A scene the converter cannot map is skipped with its reason (NaN image), in the child
+    process as in this one, not raised."""
+    scene = copy.deepcopy(usd_scenes.load(str(DATA / "hair_small.usda")))
+    scene.curves[0].basis = "hermite"
+    for extra in ({}, {"isolate": True}):
+        with pytest.warns(UserWarning, match="hermite"):
+            img, st = render_with_stats(scene, "mitsuba-path", RenderOptions(spp=1, device="cpu", resolution=(RES, RES), extra=extra))
+        assert np.isnan(np.asarray(img)).all() and "hermite" in st["skipped"]["mitsuba"]

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -23,9 +24,10 @@ ROOT = Path(__file__).resolve().parents[2]  # the checkout, so `-m benchmarks.pe
 WARMUP_SPP = 16
 
 
-def render_isolated(scene, w: int, h: int, spp: int, seed: int, max_depth: int) -> tuple[np.ndarray, dict]:
-    """(image, {"render", "convert" seconds, "variant"}) from a child process; RuntimeError with
-    the child's last output when it fails."""
+def render_isolated(scene, w: int, h: int, spp: int, seed: int, max_depth: int) -> tuple[np.ndarray | None, dict]:
+    """(image, {"render", "convert" seconds, "variant"}) from a child process, or (None,
+    {"skipped": why}) for a scene the converter cannot map (warned, as in-process); RuntimeError
+    with the child's last output when it fails."""
     with tempfile.TemporaryDirectory() as d:
         with open(os.path.join(d, "job.pkl"), "wb") as f:
             pickle.dump({"scene": scene, "w": w, "h": h, "spp": spp, "seed": seed, "max_depth": max_depth}, f)
@@ -34,6 +36,9 @@ def render_isolated(scene, w: int, h: int, spp: int, seed: int, max_depth: int) 
             raise RuntimeError(f"{scene.source}: Mitsuba peer process failed (exit {r.returncode}): "
                                f"{(r.stdout + r.stderr)[-1500:]}")
         out = np.load(os.path.join(d, "out.npz"))
+        if "skipped" in out:
+            warnings.warn(f"{scene.source}: Mitsuba peer skipped: {out['skipped']}", stacklevel=4)
+            return None, {"skipped": str(out["skipped"])}
         return out["img"], {"render": float(out["render"]), "convert": float(out["convert"]), "variant": str(out["variant"])}
 
 
@@ -45,7 +50,11 @@ def main(folder: str) -> None:
     with open(os.path.join(folder, "job.pkl"), "rb") as f:
         job = pickle.load(f)
     t0 = time.perf_counter()
-    s = mi.load_dict(pm.convert(job["scene"], job["w"], job["h"]))
+    try:
+        s = mi.load_dict(pm.convert(job["scene"], job["w"], job["h"]))
+    except pm.Unmappable as e:
+        np.savez(os.path.join(folder, "out.npz"), skipped=str(e))
+        return
     convert = time.perf_counter() - t0
     integrator = mi.load_dict(pm.integrator(job["max_depth"]))
     pm.render(s, min(WARMUP_SPP, job["spp"]), job["seed"] + 1, integrator)  # not timed

@@ -42,24 +42,30 @@ def _mitsuba_scene(scene, w: int, h: int):
     return _cache[key]
 
 
-def _render(scene, opts: RenderOptions, max_depth: int):
+def _render_here(scene, w: int, h: int, spp: int, seed: int, max_depth: int):
+    """(image or None, timings / the skip reason) in this process, the scene converted once."""
     from . import mitsuba as pm
 
-    w, h = image_size(scene, opts)
-    if opts.extra.get("isolate"):  # a process of its own (isolated.py)
-        from .isolated import render_isolated
-
-        img, t = render_isolated(scene, w, h, opts.spp, opts.seed, max_depth)
-        return img, {"stages": {"convert": t["convert"], "render": t["render"]}, "skipped": {}, "variant": t["variant"],
-                     "seconds": t["render"], "isolated": True}
     s, why, convert_s = _mitsuba_scene(scene, w, h)
     if s is None:
-        return np.full((h, w, 3), np.nan, np.float32), {"stages": {}, "skipped": {"mitsuba": why}}
+        return None, {"skipped": why}
     t0 = time.perf_counter()
-    img = pm.render(s, opts.spp, opts.seed, mi.load_dict(pm.integrator(max_depth)))
-    t = time.perf_counter() - t0
-    return img, {"stages": {"convert": convert_s, "render": t}, "skipped": {}, "variant": mi.variant(),
-                 "seconds": t}
+    img = pm.render(s, spp, seed, mi.load_dict(pm.integrator(max_depth)))
+    return img, {"convert": convert_s, "render": time.perf_counter() - t0, "variant": mi.variant()}
+
+
+def _render(scene, opts: RenderOptions, max_depth: int):
+    w, h = image_size(scene, opts)
+    isolate = bool(opts.extra.get("isolate"))
+    if isolate:  # a process of its own (isolated.py)
+        from .isolated import render_isolated as how
+    else:
+        how = _render_here
+    img, t = how(scene, w, h, opts.spp, opts.seed, max_depth)
+    if img is None:
+        return np.full((h, w, 3), np.nan, np.float32), {"stages": {}, "skipped": {"mitsuba": t["skipped"]}}
+    return img, {"stages": {"convert": t["convert"], "render": t["render"]}, "skipped": {}, "variant": t["variant"],
+                 "seconds": t["render"], "isolated": isolate}
 
 
 if mi is not None:
