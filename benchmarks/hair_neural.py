@@ -251,7 +251,7 @@ def main():
                 rows += [{**run(scene, "hair-nrc", s, beta, device, res, ek, args.reps, ref, ds), "spi": k} for s in args.neural_spp]
         pt = [r for r in rows if r["method"] == "hair-pt"]
         floor_1024 = min(r["relmse"] * r["spp"] for r in pt) / 1024.0  # hair-pt noise at 1024 spp (slope -1)
-        sp, psp = speedups(rows), peer_speedups(rows)
+        sp, psp = speedups(rows), []  # the peer's rows come after the record is first saved
         best = max((s for s in sp if s["method"] == "hair-neural" and s["beta"] <= 5), key=lambda s: s["speedup"], default=None)
         breakdown = {}
         kb = args.samples_per_iteration[-1]
