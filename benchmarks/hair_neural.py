@@ -196,6 +196,9 @@ def main():
                     help="Mitsuba in a process of its own per render (default; Dr.Jit aborted beside ours on dense hair) or in this one")
     ap.add_argument("--side-stream", choices=("on", "off"), default="on",
                     help="off: training paths on the main CUDA stream, after the short paths (for comparison)")
+    ap.add_argument("--train-ahead", type=int, default=None,
+                    help="iterations by which the training paths lead their step (default warp_hair.online.TRAIN_AHEAD; "
+                         "0 is the side stream beside the short paths only)")
     args = ap.parse_args()
     styles = {"hair_small": "straight", "hair_curly": "curly"}
     if args.strands is not None and not set(args.scenes) <= set(styles):
@@ -210,6 +213,8 @@ def main():
     res = args.resolution
     extra = {"batch": args.batch, "train_fraction": args.train_fraction, "side_stream": args.side_stream == "on",
              "sigma_output": args.sigma_output}
+    if args.train_ahead is not None:
+        extra["train_ahead"] = args.train_ahead
     if args.warmup_records is not None:
         extra["warmup_records"] = args.warmup_records
     rec = {**provenance(device), "resolution": list(res), "ref_spp": args.ref_spp, "extra": extra, "melanin": args.melanin,
@@ -223,7 +228,8 @@ def main():
     only = f"_{args.scenes[0]}" if len(args.scenes) == 1 else ""  # one scene per call on the GPU: one record each
     record_name = (f"hair_neural_{device.replace(':', '')}{only}{'_melanin' if args.melanin else ''}"
                    f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}"
-                   f"{'_' + args.sigma_output if args.sigma_output else ''}")
+                   f"{'_' + args.sigma_output if args.sigma_output else ''}"
+                   f"{f'_ahead{args.train_ahead}' if args.train_ahead is not None else ''}")
     data = usd_scenes.default_scene_path().rsplit("/", 1)[0]
     for name in args.scenes:
         path = f"{data}/{name}.usda"

@@ -74,7 +74,7 @@ def driver_run(dev, torch, width: int, height: int, spp: int) -> dict:
     e_field = (0.3 + 0.2 * torch.sin(6.0 * uv[:, :1])) * torch.tensor([1.0, 0.7, 0.4], device=dev)
     v3 = lambda x: wp.from_torch(x.contiguous(), dtype=wp.vec3)  # noqa: E731
 
-    def trace(beta, pixels, seed, sample):
+    def trace(beta, pixels, seed, sample, count=1, slot=0):  # online.TraceFn (count 1 only)
         if pixels is None:
             return TraceBatch(v3(torch.full((n, 3), 0.2, device=dev)), HitFeatures(v3(pos), v3(wo), v3(wo)), wp.from_torch(hair))
         idx = wp.to_torch(pixels).long()

@@ -148,3 +148,18 @@ def test08_sigma_output_follows_beta_and_is_reported(small):
     _, st5 = _render(small, "hair-neural", 1, seed=1, beta=5)
     _, stx = _render(small, "hair-neural", 1, seed=1, beta=5, sigma_output="softplus")
     assert (st1["sigma_output"], st5["sigma_output"], stx["sigma_output"]) == ("softplus", "linear", "softplus")
+
+
+@pytest.mark.parametrize("method", ["hair-neural", "hair-nrc"])
+def test09_training_paths_ahead_change_nothing(small, method):
+    """online.TrainAhead issues the training paths train_ahead iterations before their step,
+    into rotating buffer slots: the records, the steps and so the image must be bit for bit
+    those of ahead 0. spp 7 at 3 per iteration: iterations of 3, 3 and 1 samples, so slots are
+    reused and the last one is resized."""
+    kw = {"samples_per_iteration": 3, "beta": 1}
+    a, sa = _render(small, method, 7, seed=2, train_ahead=0, **kw)
+    b, sb = _render(small, method, 7, seed=2, train_ahead=2, **kw)
+    assert (sa["train_ahead"], sb["train_ahead"]) == (0, 2)
+    assert np.array_equal(a, b) and sa["losses"] == sb["losses"] and len(sa["losses"]) == 3
+    with pytest.raises(ValueError, match="train_ahead"):
+        _render(small, method, 1, train_ahead=-1)

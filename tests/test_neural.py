@@ -217,7 +217,7 @@ class FakeTracer:
         self.width, self.height = width, height
         self.calls: list[tuple[int | None, int]] = []
 
-    def __call__(self, beta, pixels, seed, sample, count=1) -> TraceBatch:
+    def __call__(self, beta, pixels, seed, sample, count=1, slot=0) -> TraceBatch:
         n = self.width * self.height * count if pixels is None else pixels.shape[0]
         arr = [wp.empty(n, dtype=wp.vec3) for _ in range(5)]
         hair = wp.empty(n, dtype=wp.int32)
@@ -228,9 +228,10 @@ class FakeTracer:
         return TraceBatch(arr[0], HitFeatures(arr[2], arr[3], arr[4]), hair, arr[1] if pixels is not None else None)
 
 
-@pytest.mark.parametrize("k", [1, 3])
-def test_11_driver_adds_sigma_once_and_only_on_hair(k):
-    """k samples per iteration (3: iterations of 3 and 1 samples): still L' + sigma per sample."""
+@pytest.mark.parametrize("k,ahead", [(1, 0), (1, 2), (3, 2)])
+def test_11_driver_adds_sigma_once_and_only_on_hair(k, ahead):
+    """k samples per iteration (3: iterations of 3 and 1 samples): still L' + sigma per sample,
+    with the training paths issued `ahead` iterations before their step."""
     w, h, spp = 32, 32, 4
     fake = FakeTracer(w, h)
     tr = OnlineTrainer(BOUNDS, seed=0, batch=2048)
@@ -254,7 +255,7 @@ def test_11_driver_adds_sigma_once_and_only_on_hair(k):
         expect[:] += counts[i] * (LP_TRUNC + sig.numpy())
 
     img, stats = render_hair_neural(fake, tr, w, h, spp=spp, beta=5, seed=7, on_iteration=after_iteration,
-                                    samples_per_iteration=k)
+                                    samples_per_iteration=k, train_ahead=ahead)
     hair = probe.hair.numpy().reshape(h, w) != 0
     ms = [training_count(w * h, tr.batch, 0.016 * c) for c in counts]  # k times the records for k samples
     assert stats["iterations"] == len(counts) and stats["train_records_total"] == sum(ms)
@@ -266,7 +267,8 @@ def test_11_driver_adds_sigma_once_and_only_on_hair(k):
     assert float(np.abs(img - (expect / spp).reshape(h, w, 3)).max()) < 1e-6
     # And sigma has learned E: within 0.03 of L' + E_MEAN on hair (measured max 0.017).
     assert float(np.abs(img[hair] - (LP_TRUNC + np.array(E_MEAN))).max()) < 0.03
-    assert [c[0] for c in fake.calls] == [x for m in ms for x in (m, None)] and stats["nonfinite_targets"] == 0
+    order = ms[:ahead] + [x for i in range(len(ms)) for x in ms[i + ahead:i + ahead + 1] + [None]]
+    assert [c[0] for c in fake.calls] == order and stats["nonfinite_targets"] == 0
 
 
 def sparse_records(n: int, seed: int, p_hit: float = 0.02, scale: float = 0.01) -> tuple[torch.Tensor, ...]:

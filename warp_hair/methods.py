@@ -13,8 +13,9 @@ hair-neural and hair-nrc (torch, imported only when they run) take opts.beta and
 default 4 batches; 0 skips the warm-up), "warmup_steps" (default 16), "lr", "backend"
 ("warp" or "torch" hash grid), "profile" (default True: per-stage times, one sync per stage),
 "train_vertices" (hair-nrc, default 4), "samples_per_iteration" (samples per pixel traced
-between two training steps, default 1; see online.py), "side_stream" (default True: on CUDA the
-training paths run on a second stream, online.SideStream), "sigma_output" ("softplus" or
+between two training steps, default 1; see online.py), "train_ahead" (iterations by which the
+training paths lead their step, default online.TRAIN_AHEAD), "side_stream" (default True: on CUDA
+they run on streams of their own, online.TrainAhead), "sigma_output" ("softplus" or
 "linear", warp_hair.mlp; default_sigma_output picks by beta). With beta >= the path depth E is identically 0, so
 both run hair-pt itself (same seed, same image) and say so in stats["reduces_to"].
 """
@@ -137,17 +138,20 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
     prof = bool(ex.get("profile", True))
     spi = int(ex.get("samples_per_iteration", 1))
     side = bool(ex.get("side_stream", True))
+    from .online import TRAIN_AHEAD
+
+    ahead = int(ex.get("train_ahead", TRAIN_AHEAD))
     if mode == 0:
         from .online import render_hair_neural
 
         img, st = render_hair_neural(tracer, trainer, w, h, opts.spp, opts.beta, seed=opts.seed,
-                                     train_fraction=frac, profile=prof, samples_per_iteration=spi, side_stream=side)
+                                     train_fraction=frac, profile=prof, samples_per_iteration=spi, side_stream=side, train_ahead=ahead)
     else:
         from .nrc import TRAIN_VERTICES, render_hair_nrc
 
         img, st = render_hair_nrc(tracer, trainer, opts.spp, opts.beta, seed=opts.seed, train_fraction=frac,
                                   train_vertices=int(ex.get("train_vertices", TRAIN_VERTICES)), profile=prof,
-                                  samples_per_iteration=spi, side_stream=side)
+                                  samples_per_iteration=spi, side_stream=side, train_ahead=ahead)
     st["warmup_losses"] = warm_losses
     st["warmup_records"] = n_warm
     stages["frames"] = st["seconds"]

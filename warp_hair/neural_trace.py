@@ -138,8 +138,7 @@ class HairTracer:
         self.cam = camera_data(camera, width, height)
         self.width, self.height, self.spp = int(width), int(height), int(spp)
         self.max_depth, self.rr_start, self.mode = int(max_depth), int(rr_start), int(mode)
-        self.all: Records | None = None
-        self.train: Records | None = None
+        self.records: dict[object, Records] = {}  # "all", or the slot of a pixel-list call
         self._no_pixels = wp.zeros(1, dtype=wp.int32, device=self.device)
         self.rays_launched = 0  # paths traced (all pixels + training), for the stats
 
@@ -148,14 +147,15 @@ class HairTracer:
         p.max_depth, p.beta, p.rr_start, p.record = int(max_depth), int(beta), self.rr_start, int(record)
         return p
 
-    def launch(self, prm: PathParams, pixels: wp.array | None, seed: int, sample: int, copies: int = 1) -> Records:
-        """copies: samples per pixel (all pixels) or bounce splits per path (pixels given)."""
+    def launch(self, prm: PathParams, pixels: wp.array | None, seed: int, sample: int, copies: int = 1,
+               slot: int = 0) -> Records:
+        """copies: samples per pixel (all pixels) or bounce splits per path (pixels given); slot:
+        which buffer set a pixel-list call writes (online.TrainAhead keeps several in flight)."""
         n = (self.width * self.height if pixels is None else pixels.shape[0]) * copies
-        slot = "all" if pixels is None else "train"
-        out = getattr(self, slot)
+        key = "all" if pixels is None else int(slot)
+        out = self.records.get(key)
         if out is None or out.mask.shape[0] != n:  # buffers reused while the size holds
-            out = Records(n, self.device)
-            setattr(self, slot, out)
+            out = self.records[key] = Records(n, self.device)
         wp.launch(trace_records_kernel, dim=n, device=self.device, inputs=[
             self.dscene.data, self.hair.data, self.cam, prm, self.width, self.height, self.spp, int(sample), int(seed),
             self._no_pixels if pixels is None else pixels, 0 if pixels is None else 1, self.mode,
@@ -163,11 +163,11 @@ class HairTracer:
         self.rays_launched += n
         return out
 
-    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int, count: int = 1):
+    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int, count: int = 1, slot: int = 0):
         from .online import TraceBatch
 
         depth = min(int(beta), self.max_depth) if pixels is None else self.max_depth
-        r = self.launch(self.params(depth, beta, 0), pixels, seed, sample, count if pixels is None else 1)
+        r = self.launch(self.params(depth, beta, 0), pixels, seed, sample, count if pixels is None else 1, slot)
         return TraceBatch(r.radiance, r.features(), r.mask, None if pixels is None else r.residual)
 
 

@@ -32,7 +32,8 @@ import warp as wp
 
 from .neural_trace import HairTracer
 from .online import (
-    TRAIN_FRACTION, TRAIN_SEED_SALT, SideStream, StageClock, iteration_samples, training_count, training_pixels_kernel,
+    TRAIN_AHEAD, TRAIN_FRACTION, TRAIN_SEED_SALT, StageClock, TrainAhead, iteration_samples, training_count,
+    training_pixels_kernel,
 )
 from .trainer import OnlineTrainer, vec3_view
 
@@ -42,45 +43,49 @@ TRAIN_VERTICES = 4
 def render_hair_nrc(tracer: HairTracer, trainer: OnlineTrainer, spp: int, beta: int, seed: int = 0,
                     train_fraction: float = TRAIN_FRACTION, train_vertices: int = TRAIN_VERTICES,
                     profile: bool = False, samples_per_iteration: int = 1,
-                    side_stream: bool = True) -> tuple[np.ndarray, dict]:
+                    side_stream: bool = True, train_ahead: int = TRAIN_AHEAD) -> tuple[np.ndarray, dict]:
     """tracer must be built with mode=1 (MODE_NRC). Returns the (H, W, 3) mean and stats with
-    the keys of render_hair_neural ("_sigma" is thr * cache)."""
+    the keys of render_hair_neural ("_sigma" is thr * cache); side_stream and train_ahead as there."""
     wdev = wp.get_device(tracer.device)
     # Warp's launches on torch's stream: ordered with the torch ops, no syncs (as render_hair_neural).
     with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
         return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile,
-                     samples_per_iteration, side_stream)
+                     samples_per_iteration, side_stream, train_ahead)
 
 
-def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, spi, side_stream):
+def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, spi, side_stream, ahead):
     its = iteration_samples(spp, spi)
     spi = max((c for _, c in its), default=1)
     n = tracer.width * tracer.height
     m_of = lambda c: training_count(n, max(1, trainer.batch // k), train_fraction * c)  # noqa: E731
-    pixels = wp.empty(m_of(spi), dtype=wp.int32, device=wdev)
     cache = wp.zeros(n * spi, dtype=wp.vec3, device=wdev)
     acc = torch.zeros(n, 3, dtype=torch.float64, device=trainer.device)
     acc_lp, acc_sig = torch.zeros_like(acc), torch.zeros_like(acc)
     rejected = torch.zeros((), dtype=torch.int64, device=trainer.device)
     clock = StageClock(wdev, profile)
     lap = clock.lap
-    side = SideStream(wdev, side_stream and not profile)  # training paths beside the short ones, as hair-neural's
 
     cut = tracer.params(min(beta, tracer.max_depth), beta, beta)  # record the vertex the short path ends on
     full = tracer.params(tracer.max_depth, 0, -1)  # record = beta = j for copy j (trace_records_kernel)
     train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
+    pixels = [wp.empty(m_of(spi), dtype=wp.int32, device=wdev) for _ in range(ahead + 1)]
+
+    def issue(j: int, slot: int):  # training paths ahead of their step, as hair-neural's (TrainAhead)
+        s0, c = its[j]
+        pick = pixels[slot][: m_of(c)]
+        wp.launch(training_pixels_kernel, dim=pick.shape[0], device=wdev, inputs=[n, train_seed, j], outputs=[pick])
+        return tracer.launch(full, pick, train_seed, s0, copies=k, slot=slot)
+
     losses = []
     t0 = time.perf_counter()
+    ahead_q = TrainAhead(wdev, ahead, side_stream and not profile, len(its), issue)
+    lap("train_trace")
     for i, (s0, c) in enumerate(its):
-        m = m_of(c)
-        pick = pixels[:m]
-        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pick])
-        with side.run():
-            tr = tracer.launch(full, pick, train_seed, s0, copies=k)
+        ahead_q.start(i)
         lap("train_trace")
         tb = tracer.launch(cut, None, seed, s0, copies=c)
         lap("trace")
-        side.join()
+        tr = ahead_q.take(i)
         losses.append(trainer.step(tr.features(), tr.residual, tr.mask))
         lap("train")
         cache_c = cache[: n * c]
@@ -104,7 +109,8 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, sp
         "iterations": len(losses), "samples_per_iteration": spi,
         "train_vertices": k, "losses": torch.stack(losses).cpu().tolist() if losses else [],
         "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),
-        "encoding_backend": trainer.backend, "sigma_output": trainer.model.output, "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
+        "encoding_backend": trainer.backend, "sigma_output": trainer.model.output, "train_ahead": ahead,
+        "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
     }
     if profile:
         stats["stage_seconds"] = clock.stages

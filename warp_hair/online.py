@@ -4,8 +4,9 @@ Per iteration (k = samples_per_iteration samples per pixel, default 1):
   1. trace_fn(beta, None, seed, s0, k): beta-truncated paths, k per pixel -> L', hit features.
   2. pick the training pixels anew (stratified jitter: distinct pixels, even coverage), k times
      as many as for one sample (at most one batch), so training data per sample is unchanged.
-  3. trace_fn(beta, pixels, train_seed, s0): full paths for those pixels -> E = L - L' of the
-     same path (and their own hit features). On CUDA it runs beside step 1 (SideStream).
+  3. trace_fn(beta, pixels, train_seed, s0, slot=...): full paths for those pixels -> E = L - L'
+     of the same path (and their own hit features). Steps 2-3 are issued `train_ahead`
+     iterations early (TrainAhead; on CUDA on their own streams, beside steps 1, 4 and 5).
   4. one training step on (features, E) of the training records whose primary hit is hair.
   5. sigma = network(features) for every primary hair hit of step 1; pixel += L' + sigma.
 k > 1 pays the per-iteration costs (a training step, the launches) once per k samples: on a
@@ -21,16 +22,17 @@ price is tracing the training pixels' first beta bounces twice (1.6 % more short
 Step 3 uses a different seed so its paths are independent of step 1's.
 
 trace_fn contract (what hair-pt provides; see TraceBatch):
-  trace_fn(beta: int, pixels: wp.array[wp.int32] | None, seed: int, sample: int, count: int = 1)
-      -> TraceBatch
+  trace_fn(beta: int, pixels: wp.array[wp.int32] | None, seed: int, sample: int, count: int = 1,
+           slot: int = 0) -> TraceBatch
   - pixels None: `count` samples of every pixel, paths cut after depth beta; record j * n + p
     is pixel p = y * width + x (row 0 on top) at sample `sample + j`. Must fill radiance
     (L', depth <= beta), features, hair. residual may be None.
   - pixels given (m distinct indices): full paths for those pixels only at `sample`, m records
     in order, with radiance = L' and residual = E (depth > beta) split from the same path.
   - RNG: rand_init(seed, pixel * spp + sample) as in DESIGN, so (seed, sample) fixes a batch.
-  - Arrays live on the trainer's device and stay valid until the next call (they may be
-    reused buffers). Non-hair records may hold anything finite in features.
+  - Arrays live on the trainer's device and stay valid until the next call of the same kind
+    (all pixels, or pixels given with the same `slot`): they may be reused buffers, one set
+    per slot. Non-hair records may hold anything finite in features.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ from .trainer import HitFeatures, OnlineTrainer, vec3_view
 
 TRAIN_FRACTION = 0.016
 TRAIN_SEED_SALT = 0x2545F491  # keeps step 3's random stream apart from step 1's
+TRAIN_AHEAD = 2  # iterations by which the training paths lead their step (TrainAhead)
 
 
 @dataclass
@@ -59,7 +62,8 @@ class TraceBatch:
 
 
 class TraceFn(Protocol):
-    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int, count: int = 1) -> TraceBatch: ...
+    def __call__(self, beta: int, pixels: wp.array | None, seed: int, sample: int, count: int = 1,
+                 slot: int = 0) -> TraceBatch: ...
 
 
 @wp.kernel
@@ -73,29 +77,52 @@ def training_pixels_kernel(n: int, seed: int, sample: int, out: wp.array[wp.int3
     out[i] = wp.min(p, n - 1)
 
 
-class SideStream:
-    """On CUDA (and when not profiling), a second stream for step 3's training paths: a few
-    thousand long paths, too few threads to fill the GPU and latency-bound, so they run beside
-    step 1's launch instead of after it. Work launched in `run()` waits for everything queued
-    so far on the current stream; `join()` makes the current stream wait for it. Elsewhere
-    both are no-ops, so the records (and the image) are the same either way."""
+class TrainAhead:
+    """Step 3's training paths, issued `ahead` iterations before the step that uses them, each
+    into its own buffer slot (ahead + 1 slots: pixel list and records). They do not depend on
+    the network, so issuing them early changes no record and no pixel, only when the device
+    does the work. Why: they are a few thousand long paths, too few threads to fill a GPU and
+    latency-bound (about half of a dense-hair iteration when run alone), so on CUDA each slot
+    has its own stream and the paths run beside the next iterations' short paths, training
+    steps and inference. ahead = 0 overlaps them with step 1 of their own iteration only.
+    Without streams (CPU, profiling, streams=False) the launches stay on the current stream,
+    in the same order.
 
-    def __init__(self, device, enabled: bool):
-        self.device = device
-        self.side = wp.Stream(device) if enabled and device.is_cuda else None
+    issue(j, slot) launches iteration j's training paths into `slot` and returns what take(j)
+    hands back."""
 
-    @contextlib.contextmanager
-    def run(self):
-        if self.side is None:
-            yield
+    def __init__(self, device, ahead: int, streams: bool, iterations: int, issue: Callable[[int, int], object]):
+        if ahead < 0:
+            raise ValueError(f"train_ahead must be >= 0, got {ahead}")
+        self.device, self.ahead, self.slots = device, int(ahead), int(ahead) + 1
+        self.iterations, self.issue = int(iterations), issue
+        self.streams = [wp.Stream(device) for _ in range(self.slots)] if streams and device.is_cuda else None
+        self.pending: dict[int, object] = {}
+        for j in range(min(self.ahead, self.iterations)):
+            self._issue(j)
+
+    def _issue(self, j: int) -> None:
+        slot = j % self.slots
+        if self.streams is None:
+            self.pending[j] = self.issue(j, slot)
             return
-        self.side.wait_stream(wp.get_stream(self.device))
-        with wp.ScopedStream(self.side):
-            yield
+        s = self.streams[slot]
+        # Everything queued so far includes step j - slots, the last reader of this slot.
+        s.wait_stream(wp.get_stream(self.device))
+        with wp.ScopedStream(s):
+            self.pending[j] = self.issue(j, slot)
 
-    def join(self) -> None:
-        if self.side is not None:
-            wp.get_stream(self.device).wait_stream(self.side)
+    def start(self, i: int) -> None:
+        """At the top of iteration i: issue iteration i + ahead's paths."""
+        if i + self.ahead < self.iterations:
+            self._issue(i + self.ahead)
+
+    def take(self, i: int):
+        """Before step i: iteration i's result; the current stream waits for its paths."""
+        out = self.pending.pop(i)
+        if self.streams is not None:
+            wp.get_stream(self.device).wait_stream(self.streams[i % self.slots])
+        return out
 
 
 class StageClock:
@@ -133,30 +160,31 @@ def render_hair_neural(
     seed: int = 0, train_fraction: float = TRAIN_FRACTION,
     warmup: tuple[HitFeatures, wp.array] | None = None, warmup_steps: int | None = None,
     profile: bool = False, on_iteration: Callable[[int, TraceBatch, wp.array], None] | None = None,
-    samples_per_iteration: int = 1, side_stream: bool = True,
+    samples_per_iteration: int = 1, side_stream: bool = True, train_ahead: int = TRAIN_AHEAD,
 ) -> tuple[np.ndarray, dict]:
     """Render `spp` samples per pixel in ceil(spp / samples_per_iteration) iterations; returns
     the (H, W, 3) mean and stats ("seconds", "losses", "iterations",
     "nonfinite_targets", "train_records", "rejected_samples", "_sigma", "_L_prime", and with
-    profile=True "stage_seconds" per stage, which synchronises after each stage). side_stream=False
-    keeps the training paths on the main stream (SideStream), for comparison."""
+    profile=True "stage_seconds" per stage, which synchronises after each stage). train_ahead:
+    iterations by which the training paths lead their step; side_stream=False keeps them on the
+    main stream (TrainAhead). Neither changes the image."""
     wdev = wp.device_from_torch(trainer.device)
     # One stream for both: Warp's launches (trace_fn, the pixel picker) go on torch's current
     # stream, so torch reads what Warp wrote in order, with no synchronisation in the loop.
     with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
         img, stats = _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction,
-                           warmup, warmup_steps, profile, on_iteration, samples_per_iteration, side_stream)
+                           warmup, warmup_steps, profile, on_iteration, samples_per_iteration, side_stream,
+                           train_ahead)
     return img, stats
 
 
 def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction, warmup, warmup_steps,
-          profile, on_iteration, k, side_stream):
+          profile, on_iteration, k, side_stream, ahead):
     its = iteration_samples(spp, k)
     k = max((c for _, c in its), default=1)
     dev = trainer.device
     n = width * height
     m_of = lambda c: training_count(n, trainer.batch, train_fraction * c)  # noqa: E731
-    pixels = wp.empty(m_of(k), dtype=wp.int32, device=wdev)
     sigma = wp.zeros(n * k, dtype=wp.vec3, device=wdev)
     acc = torch.zeros(n, 3, dtype=torch.float64, device=dev)
     acc_lp = torch.zeros_like(acc)
@@ -164,25 +192,30 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
     rejected = torch.zeros((), dtype=torch.int64, device=dev)
     clock = StageClock(wdev, profile)
     lap = clock.lap
-    side = SideStream(wdev, side_stream and not profile)  # profiling keeps the stages apart, in order
+    train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
+    pixels = [wp.empty(m_of(k), dtype=wp.int32, device=wdev) for _ in range(ahead + 1)]
+
+    def issue(j: int, slot: int):
+        s0, c = its[j]
+        pick = pixels[slot][: m_of(c)]
+        wp.launch(training_pixels_kernel, dim=pick.shape[0], device=wdev, inputs=[n, train_seed, j], outputs=[pick])
+        return trace_fn(beta, pick, train_seed, s0, slot=slot), pick
 
     t0 = time.perf_counter()
     warm_losses = trainer.warmup(warmup, warmup_steps) if warmup is not None else None
     lap("train")
+    # Profiling keeps the stages apart, in order: no side streams then.
+    ahead_q = TrainAhead(wdev, ahead, side_stream and not profile, len(its), issue)
+    lap("train_trace")
     losses = []
-    train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
     m_total = 0
     for i, (s0, c) in enumerate(its):
-        m = m_of(c)
-        m_total += m
-        pick = pixels[:m]
-        wp.launch(training_pixels_kernel, dim=m, device=wdev, inputs=[n, train_seed, i], outputs=[pick])
-        with side.run():
-            tr = trace_fn(beta, pick, train_seed, s0)
+        ahead_q.start(i)
         lap("train_trace")
         tb = trace_fn(beta, None, seed, s0, c)
         lap("trace")
-        side.join()
+        tr, pick = ahead_q.take(i)
+        m_total += pick.shape[0]
         if tr.residual is None:
             raise ValueError("trace_fn(beta, pixels, ...) must return residual E for the training pixels")
         losses.append(trainer.step(tr.features, tr.residual, tr.hair))
@@ -211,7 +244,7 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
         "losses": torch.stack(losses).cpu().tolist() if losses else [],
         "warmup_losses": warm_losses.cpu().tolist() if warm_losses is not None else [],
         "nonfinite_targets": trainer.nonfinite, "rejected_samples": int(rejected.item()),
-        "encoding_backend": trainer.backend, "sigma_output": trainer.model.output,
+        "encoding_backend": trainer.backend, "sigma_output": trainer.model.output, "train_ahead": ahead,
         "_sigma": mean(acc_sig), "_L_prime": mean(acc_lp),
     }
     if profile:
