@@ -23,7 +23,6 @@ pixel, k times the training pixels, one step.
 
 from __future__ import annotations
 
-import contextlib
 import time
 
 import numpy as np
@@ -32,8 +31,8 @@ import warp as wp
 
 from .neural_trace import HairTracer
 from .online import (
-    TRAIN_AHEAD, TRAIN_FRACTION, TRAIN_SEED_SALT, StageClock, TrainAhead, iteration_samples, training_count,
-    training_pixels_kernel,
+    TRAIN_AHEAD, TRAIN_FRACTION, TRAIN_SEED_SALT, StageClock, TrainAhead, iteration_samples, loop_stream,
+    training_count, training_pixels_kernel,
 )
 from .trainer import OnlineTrainer, vec3_view
 
@@ -47,8 +46,8 @@ def render_hair_nrc(tracer: HairTracer, trainer: OnlineTrainer, spp: int, beta: 
     """tracer must be built with mode=1 (MODE_NRC). Returns the (H, W, 3) mean and stats with
     the keys of render_hair_neural ("_sigma" is thr * cache); side_stream and train_ahead as there."""
     wdev = wp.get_device(tracer.device)
-    # Warp's launches on torch's stream: ordered with the torch ops, no syncs (as render_hair_neural).
-    with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
+    # Warp's launches and torch's ops on one stream of the loop's own, no syncs (as render_hair_neural).
+    with loop_stream(wdev):
         return _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, train_vertices, profile,
                      samples_per_iteration, side_stream, train_ahead)
 

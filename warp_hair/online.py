@@ -96,7 +96,7 @@ class TrainAhead:
             raise ValueError(f"train_ahead must be >= 0, got {ahead}")
         self.device, self.ahead, self.slots = device, int(ahead), int(ahead) + 1
         self.iterations, self.issue = int(iterations), issue
-        self.streams = [wp.Stream(device) for _ in range(self.slots)] if streams and device.is_cuda else None
+        self.streams = [loop_side_stream(device) for _ in range(self.slots)] if streams and device.is_cuda else None
         self.pending: dict[int, object] = {}
         for j in range(min(self.ahead, self.iterations)):
             self._issue(j)
@@ -123,6 +123,30 @@ class TrainAhead:
         if self.streams is not None:
             wp.get_stream(self.device).wait_stream(self.streams[i % self.slots])
         return out
+
+
+def loop_side_stream(device) -> wp.Stream:
+    """A non-blocking CUDA stream (torch's pool streams are): wp.Stream makes blocking ones,
+    which the legacy default stream serialises with, so nothing beside it would overlap."""
+    return wp.stream_from_torch(torch.cuda.Stream(wp.device_to_torch(device)))
+
+
+@contextlib.contextmanager
+def loop_stream(device):
+    """On CUDA, the loop's own non-blocking stream for torch's and Warp's work, in order on it
+    with no synchronisation in the loop. Not torch's default stream: that is the legacy NULL
+    stream, which waits for every blocking stream and is waited for by them, so the training
+    paths' streams (TrainAhead) could not run beside it (measured: their overlap gave 9-13 %
+    where the stages' sum predicted about 2x). Entry synchronises the device once, so the
+    set-up on other streams (warm-up records, uploads) is done; the loop synchronises at its end."""
+    wdev = wp.get_device(device)
+    if not wdev.is_cuda:
+        yield
+        return
+    wp.synchronize_device(wdev)
+    s = torch.cuda.Stream(wp.device_to_torch(wdev))
+    with torch.cuda.stream(s), wp.ScopedStream(wp.stream_from_torch(s)):
+        yield
 
 
 class StageClock:
@@ -169,9 +193,9 @@ def render_hair_neural(
     iterations by which the training paths lead their step; side_stream=False keeps them on the
     main stream (TrainAhead). Neither changes the image."""
     wdev = wp.device_from_torch(trainer.device)
-    # One stream for both: Warp's launches (trace_fn, the pixel picker) go on torch's current
-    # stream, so torch reads what Warp wrote in order, with no synchronisation in the loop.
-    with wp.ScopedStream(wp.stream_from_torch(trainer.device)) if wdev.is_cuda else contextlib.nullcontext():
+    # One stream for both (loop_stream): Warp's launches (trace_fn, the pixel picker) and torch's
+    # ops, so torch reads what Warp wrote in order, with no synchronisation in the loop.
+    with loop_stream(wdev):
         img, stats = _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fraction,
                            warmup, warmup_steps, profile, on_iteration, samples_per_iteration, side_stream,
                            train_ahead)

@@ -4,7 +4,7 @@ Every array crosses with wp.to_torch (a view of the same memory, CPU or CUDA), s
 inference is a handful of device launches and never a host copy. The loss of a step comes back
 as a 0-d device tensor: float(loss) is the caller's choice of when to synchronise.
 On CUDA, launch the Warp kernels that fill the inputs on torch's current stream
-(`with wp.ScopedStream(wp.stream_from_torch(device))`, as render_hair_neural does), or
+(`with wp.ScopedStream(wp.stream_from_torch(device))`; render_hair_neural uses online.loop_stream), or
 synchronise first: Warp's own stream is not ordered with torch's.
 
 Determinism: the same seed gives bit-identical weights on CPU (tested). On CUDA the Warp
