@@ -11,7 +11,8 @@ hair-neural and hair-nrc (torch, imported only when they run) take opts.beta and
 `opts.extra` keys: "batch" (training records per step, default 16384), "train_fraction"
 (default 0.016), "warmup_records" (paths aimed at points on the curves before the first frame,
 default 4 batches; 0 skips the warm-up), "warmup_steps" (default 16), "lr", "backend"
-("warp" or "torch" hash grid), "profile" (default True: per-stage times, one sync per stage),
+("warp" or "torch" hash grid), "profile" (per-stage times, one sync per stage; default on the
+CPU, which runs in order anyway, and off on CUDA, where the syncs stop the overlap),
 "train_vertices" (hair-nrc, default 4), "samples_per_iteration" (samples per pixel traced
 between two training steps, default 1; see online.py), "train_ahead" (iterations by which the
 training paths lead their step, default online.TRAIN_AHEAD), "side_stream" (default True: on CUDA
@@ -135,7 +136,7 @@ def _learned(scene, dscene, opts: RenderOptions, mode: int):
     wp.synchronize_device(dscene.device)
     stages["warmup"] = time.perf_counter() - t0
     frac = float(ex.get("train_fraction", 0.016))
-    prof = bool(ex.get("profile", True))
+    prof = bool(ex.get("profile", not wp.get_device(dscene.device).is_cuda))
     spi = int(ex.get("samples_per_iteration", 1))
     side = bool(ex.get("side_stream", True))
     from .online import TRAIN_AHEAD
