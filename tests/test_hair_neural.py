@@ -142,12 +142,15 @@ def test07_auto_runs_hair_neural_only_where_a_probe_finds_most_rays_beyond_beta(
 
 
 def test08_sigma_output_follows_beta_and_is_reported(small):
-    """softplus at beta 1, linear beyond (warp_hair.methods.default_sigma_output); an explicit
+    """softplus up to beta 2, linear beyond (warp_hair.methods.default_sigma_output); an explicit
     choice wins; the stats name the one used."""
     _, st1 = _render(small, "hair-neural", 1, seed=1, beta=1)
     _, st5 = _render(small, "hair-neural", 1, seed=1, beta=5)
     _, stx = _render(small, "hair-neural", 1, seed=1, beta=5, sigma_output="softplus")
     assert (st1["sigma_output"], st5["sigma_output"], stx["sigma_output"]) == ("softplus", "linear", "softplus")
+    from warp_hair.methods import default_sigma_output
+
+    assert [default_sigma_output(b) for b in (1, 2, 3, 13)] == ["softplus", "softplus", "linear", "linear"]
 
 
 @pytest.mark.parametrize("method", ["hair-neural", "hair-nrc"])

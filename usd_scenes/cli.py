@@ -24,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-depth", type=int, default=8, help="path depth; 1 = direct lighting only")
     p.add_argument("--beta", type=int, default=5, help="hair-neural: path depth traced before the network takes over")
     p.add_argument("--samples-per-iteration", type=int, default=1, help="hair-neural, hair-nrc: samples per pixel traced between two training steps")
-    p.add_argument("--sigma-output", choices=("softplus", "linear"), default=None, help="hair-neural, hair-nrc: the network's last activation. Default: softplus at beta 1, linear (clamped at 0 when inferring) beyond, where E is sparse and softplus can die (warp_hair/mlp.py)")
+    p.add_argument("--sigma-output", choices=("softplus", "linear"), default=None, help="hair-neural, hair-nrc: the network's last activation. Default: softplus up to beta 2, linear (clamped at 0 when inferring) beyond, where E is sparse and softplus can die (warp_hair/mlp.py)")
     p.add_argument("--profile", action="store_true", help="hair-neural, hair-nrc: per-stage times (path tracing, training, inference) with one sync per stage; always on on the CPU, off by default on CUDA, where the syncs stop the training paths from running beside the rest")
     p.add_argument("--tracer", choices=("megakernel", "wavefront", "wavefront-fused"), default="megakernel", help="hair-pt: one kernel per path vertex, or one kernel per stage over queues of live paths and of shadow rays (wavefront-fused: shadow rays traced with the bookkeeping); the same image")
     p.add_argument("--visibility", default="analytic", help="ltc-shadow: 'analytic' (exact visible polygons) or 'rays:N' (LTC x the shadow ratio from N rays)")

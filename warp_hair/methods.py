@@ -88,10 +88,11 @@ NO_TORCH = "" if importlib.util.find_spec("torch") else "not available: it needs
 
 
 def default_sigma_output(beta: int) -> str:
-    """softplus at beta 1, where E is most of L and softplus measured best; linear beyond, where
-    E is sparse and softplus collapsed (dense hair, beta 5 and 13: -3.4 % and -2.9 % image bias,
-    against +0.3 % and +0.07 % for linear; beta 2-4 not measured)."""
-    return "softplus" if beta <= 1 else "linear"
+    """softplus up to beta 2, where E is most of L and softplus measured best; linear beyond,
+    where E is sparse and softplus collapsed (dense hair on the CPU, beta 5 and 13: -3.4 % and
+    -2.9 % image bias, against +0.3 % and +0.07 % for linear). Beta 2-4, one seed (RESULTS.md):
+    softplus better at 2 (relMSE 1.64e-2 against 1.73e-2), linear at 3 and 4."""
+    return "softplus" if beta <= 2 else "linear"
 
 
 def _learned(scene, dscene, opts: RenderOptions, mode: int):
