@@ -298,3 +298,29 @@ def test_12_linear_output_keeps_sparse_e_that_softplus_loses():
     assert 0.5 < ratio < 1.5, ratio
     with pytest.raises(ValueError, match="sigma output 'exp'"):
         OnlineTrainer(BOUNDS, output="exp")
+
+
+def _stream_flags(stream: wp.Stream) -> int:
+    import ctypes
+
+    flags = ctypes.c_uint(0)
+    libcuda = ctypes.CDLL("libcuda.so.1")
+    assert libcuda.cuStreamGetFlags(ctypes.c_void_p(stream.cuda_stream), ctypes.byref(flags)) == 0
+    return flags.value
+
+
+@pytest.mark.cuda
+@pytest.mark.skipif(not CUDA, reason="needs a CUDA device")
+def test_13_loop_streams_are_non_blocking_cuda():
+    """The online loop's overlap rests on this (warp_hair.online.loop_stream): its main stream and
+    the training paths' streams must be non-blocking (CU_STREAM_NON_BLOCKING = 1), or the legacy
+    default stream serialises them; and the loop must not run on the legacy stream (handle 0)."""
+    from warp_hair.online import loop_side_stream, loop_stream
+
+    dev = wp.get_device("cuda:0")
+    assert _stream_flags(loop_side_stream(dev)) & 1
+    with loop_stream(dev):
+        main = wp.get_stream(dev)
+        assert main.cuda_stream != 0 and _stream_flags(main) & 1
+        assert wp.stream_from_torch(torch.cuda.current_stream()).cuda_stream == main.cuda_stream
+
