@@ -116,7 +116,7 @@ def test06_cli_reports_stages_losses_and_records(tmp_path, capsys):
 
     out = tmp_path / "hair.exr"
     rc = main([f"{DATA}/hair_small.usda", "-o", str(out), "--method", "hair-neural", "--beta", "1",
-               "--resolution", "16", "12", "--spp", "2", "--device", "cpu", "--json", "--no-preview"])
+               "--resolution", "16", "12", "--spp", "2", "--device", "cpu", "--json", "--no-preview", "--profile"])
     s = json.loads(capsys.readouterr().out)
     assert rc == 0 and out.exists() and s["method"] == "hair-neural" and s["beta"] == 1
     assert {"compile", "warmup", "path_trace", "training", "inference"} <= set(s["stages"])
@@ -148,6 +148,7 @@ def test08_sigma_output_follows_beta_and_is_reported(small):
     _, st5 = _render(small, "hair-neural", 1, seed=1, beta=5)
     _, stx = _render(small, "hair-neural", 1, seed=1, beta=5, sigma_output="softplus")
     assert (st1["sigma_output"], st5["sigma_output"], stx["sigma_output"]) == ("softplus", "linear", "softplus")
+    assert "stage_shares" in st1  # profiling is on by default on the CPU (off on CUDA)
     from warp_hair.methods import default_sigma_output
 
     assert [default_sigma_output(b) for b in (1, 2, 3, 13)] == ["softplus", "softplus", "linear", "linear"]
