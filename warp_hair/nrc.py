@@ -32,7 +32,7 @@ import warp as wp
 from .neural_trace import HairTracer
 from .online import (
     TRAIN_AHEAD, TRAIN_FRACTION, TRAIN_SEED_SALT, StageClock, TrainAhead, iteration_samples, loop_stream,
-    training_count, training_pixels_kernel,
+    training_count,
 )
 from .trainer import OnlineTrainer, vec3_view
 
@@ -67,24 +67,18 @@ def _loop(tracer, trainer, wdev, spp, beta, seed, train_fraction, k, profile, sp
     cut = tracer.params(min(beta, tracer.max_depth), beta, beta)  # record the vertex the short path ends on
     full = tracer.params(tracer.max_depth, 0, -1)  # record = beta = j for copy j (trace_records_kernel)
     train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
-    pixels = [wp.empty(m_of(spi), dtype=wp.int32, device=wdev) for _ in range(ahead + 1)]
-
-    def issue(j: int, slot: int):  # training paths ahead of their step, as hair-neural's (TrainAhead)
-        s0, c = its[j]
-        pick = pixels[slot][: m_of(c)]
-        wp.launch(training_pixels_kernel, dim=pick.shape[0], device=wdev, inputs=[n, train_seed, j], outputs=[pick])
-        return tracer.launch(full, pick, train_seed, s0, copies=k, slot=slot)
-
     losses = []
     t0 = time.perf_counter()
-    ahead_q = TrainAhead(wdev, ahead, side_stream and not profile, len(its), issue)
+    # Training paths ahead of their step, as hair-neural's.
+    ahead_q = TrainAhead(wdev, ahead, side_stream and not profile, its, n, m_of, train_seed,
+                         lambda pick, s0, slot: tracer.launch(full, pick, train_seed, s0, copies=k, slot=slot))
     lap("train_trace")
     for i, (s0, c) in enumerate(its):
         ahead_q.start(i)
         lap("train_trace")
         tb = tracer.launch(cut, None, seed, s0, copies=c)
         lap("trace")
-        tr = ahead_q.take(i)
+        tr, _ = ahead_q.take(i)
         losses.append(trainer.step(tr.features(), tr.residual, tr.mask))
         lap("train")
         cache_c = cache[: n * c]

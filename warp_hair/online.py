@@ -88,37 +88,48 @@ class TrainAhead:
     Without streams (CPU, profiling, streams=False) the launches stay on the current stream,
     in the same order.
 
-    issue(j, slot) launches iteration j's training paths into `slot` and returns what take(j)
-    hands back."""
+    Iteration j (of `its`, iteration_samples' list) picks m_of(samples) of the n pixels
+    (training_pixels_kernel, seeded by `seed` and j) and calls trace(pixels, first_sample, slot);
+    take(j) hands back (its result, the pixels)."""
 
-    def __init__(self, device, ahead: int, streams: bool, iterations: int, issue: Callable[[int, int], object]):
+    def __init__(self, device, ahead: int, streams: bool, its: list[tuple[int, int]], n: int,
+                 m_of: Callable[[int], int], seed: int, trace: Callable[[wp.array, int, int], object]):
         if ahead < 0:
             raise ValueError(f"train_ahead must be >= 0, got {ahead}")
         self.device, self.ahead, self.slots = device, int(ahead), int(ahead) + 1
-        self.iterations, self.issue = int(iterations), issue
+        self.its, self.n, self.m_of, self.seed, self.trace = its, int(n), m_of, int(seed), trace
+        most = max((m_of(c) for _, c in its), default=1)
+        self.pixels = [wp.empty(most, dtype=wp.int32, device=device) for _ in range(self.slots)]
         self.streams = [loop_side_stream(device) for _ in range(self.slots)] if streams and device.is_cuda else None
-        self.pending: dict[int, object] = {}
-        for j in range(min(self.ahead, self.iterations)):
+        self.pending: dict[int, tuple[object, wp.array]] = {}
+        for j in range(min(self.ahead, len(its))):
             self._issue(j)
+
+    def _launch(self, j: int, slot: int) -> tuple[object, wp.array]:
+        s0, c = self.its[j]
+        pick = self.pixels[slot][: self.m_of(c)]
+        wp.launch(training_pixels_kernel, dim=pick.shape[0], device=self.device, inputs=[self.n, self.seed, j],
+                  outputs=[pick])
+        return self.trace(pick, s0, slot), pick
 
     def _issue(self, j: int) -> None:
         slot = j % self.slots
         if self.streams is None:
-            self.pending[j] = self.issue(j, slot)
+            self.pending[j] = self._launch(j, slot)
             return
         s = self.streams[slot]
         # Everything queued so far includes step j - slots, the last reader of this slot.
         s.wait_stream(wp.get_stream(self.device))
         with wp.ScopedStream(s):
-            self.pending[j] = self.issue(j, slot)
+            self.pending[j] = self._launch(j, slot)
 
     def start(self, i: int) -> None:
         """At the top of iteration i: issue iteration i + ahead's paths."""
-        if i + self.ahead < self.iterations:
+        if i + self.ahead < len(self.its):
             self._issue(i + self.ahead)
 
-    def take(self, i: int):
-        """Before step i: iteration i's result; the current stream waits for its paths."""
+    def take(self, i: int) -> tuple[object, wp.array]:
+        """Before step i: iteration i's (result, pixels); the current stream waits for its paths."""
         out = self.pending.pop(i)
         if self.streams is not None:
             wp.get_stream(self.device).wait_stream(self.streams[i % self.slots])
@@ -217,19 +228,13 @@ def _loop(trace_fn, trainer, wdev, width, height, spp, beta, seed, train_fractio
     clock = StageClock(wdev, profile)
     lap = clock.lap
     train_seed = (seed ^ TRAIN_SEED_SALT) & 0x7FFFFFFF
-    pixels = [wp.empty(m_of(k), dtype=wp.int32, device=wdev) for _ in range(ahead + 1)]
-
-    def issue(j: int, slot: int):
-        s0, c = its[j]
-        pick = pixels[slot][: m_of(c)]
-        wp.launch(training_pixels_kernel, dim=pick.shape[0], device=wdev, inputs=[n, train_seed, j], outputs=[pick])
-        return trace_fn(beta, pick, train_seed, s0, slot=slot), pick
 
     t0 = time.perf_counter()
     warm_losses = trainer.warmup(warmup, warmup_steps) if warmup is not None else None
     lap("train")
     # Profiling keeps the stages apart, in order: no side streams then.
-    ahead_q = TrainAhead(wdev, ahead, side_stream and not profile, len(its), issue)
+    ahead_q = TrainAhead(wdev, ahead, side_stream and not profile, its, n, m_of, train_seed,
+                         lambda pick, s0, slot: trace_fn(beta, pick, train_seed, s0, slot=slot))
     lap("train_trace")
     losses = []
     m_total = 0
