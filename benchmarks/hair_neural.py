@@ -199,6 +199,7 @@ def main():
     ap.add_argument("--train-ahead", type=int, default=None,
                     help="iterations by which the training paths lead their step (default warp_hair.online.TRAIN_AHEAD; "
                          "0 is the side stream beside the short paths only)")
+    ap.add_argument("--tag", default="", help="appended to the record's name (several runs of one scene in one call)")
     args = ap.parse_args()
     styles = {"hair_small": "straight", "hair_curly": "curly"}
     if args.strands is not None and not set(args.scenes) <= set(styles):
@@ -229,7 +230,8 @@ def main():
     record_name = (f"hair_neural_{device.replace(':', '')}{only}{'_melanin' if args.melanin else ''}"
                    f"{'_strands' if args.strands else ''}{'_noside' if args.side_stream == 'off' else ''}"
                    f"{'_' + args.sigma_output if args.sigma_output else ''}"
-                   f"{f'_ahead{args.train_ahead}' if args.train_ahead is not None else ''}")
+                   f"{f'_ahead{args.train_ahead}' if args.train_ahead is not None else ''}"
+                   f"{'_' + args.tag if args.tag else ''}")
     data = usd_scenes.default_scene_path().rsplit("/", 1)[0]
     for name in args.scenes:
         path = f"{data}/{name}.usda"
