@@ -3,7 +3,7 @@ camera and hair material of usd_scenes/data/hair_small.usda with N strands in pl
 
   primary    camera-ray curve intersection rays/s per segment-split aspect (BVH quality)
   frame      one W x H image at S spp, default depth (100): time, rays/s, path lengths, per
-             --tracers (megakernel, wavefront, wavefront-fused: one after another in this run, images
+             --tracers (megakernel, wavefront, wavefront-fused, wavefront-sorted: one after another in this run, images
              compared; each wavefront tracer once more with its kernels timed)
   depth      frame time against max_depth (the marginal cost of deeper bounces)
   e_share    E's share of L (luminance) at beta = 1, 5, 13, from the same paths as L

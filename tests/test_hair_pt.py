@@ -102,7 +102,7 @@ def test06b_path_regeneration_changes_no_sample(small):
 
 
 @pytest.mark.parametrize("name", ["small", "furnace"])
-@pytest.mark.parametrize("tracer", ["wavefront", "wavefront-fused"])
+@pytest.mark.parametrize("tracer", ["wavefront", "wavefront-fused", "wavefront-sorted"])
 def test06c_wavefront_tracer_gives_the_megakernels_image(name, tracer, request):
     """One kernel per stage (warp_hair.wavefront) runs the same paths with the same seeds:
     image, L', E, variance, histogram and ray count are equal."""
@@ -114,6 +114,45 @@ def test06c_wavefront_tracer_gives_the_megakernels_image(name, tracer, request):
         assert np.array_equal(sa[k], sb[k]), k
     assert sa["path_length_histogram"] == sb["path_length_histogram"] and sa["rays"] == sb["rays"]
     assert sb["waves"] >= 5 * 2  # at least two vertices for each of 5 samples in a row
+
+
+def _morton_key(o, d, lo, inv):
+    q = np.clip(((o - lo) * inv * 511.0).astype(np.float32), 0, 511).astype(np.int64)
+    m = np.zeros(len(o), np.int64)
+    for b in range(9):
+        for a in range(3):
+            m |= ((q[:, a] >> b) & 1) << (3 * b + a)
+    octant = (d[:, 0] < 0) | ((d[:, 1] < 0) << 1) | ((d[:, 2] < 0) << 2)
+    return (octant.astype(np.int64) << 27) | m
+
+
+def test06e_ray_order_sorts_the_queue_by_octant_and_morton_code():
+    """wavefront-sorted's keys against a bit-by-bit numpy Morton code, and the queue after the
+    sort holds the same slots in key order."""
+    import warp as wp
+
+    from warp_hair.path_vertex import PathState
+    from warp_hair.wavefront import wf_sort_keys
+
+    rng = np.random.default_rng(3)
+    n = 257
+    o = rng.uniform(-1.2, 2.2, (n, 3)).astype(np.float32)  # some outside the box: clamped
+    d = rng.normal(size=(n, 3)).astype(np.float32)
+    lo, ext = np.array([-1.0, 0.0, 0.5], np.float32), np.array([2.0, 1.5, 1.0], np.float32)
+    states = [PathState() for _ in range(n)]
+    for st, oi, di in zip(states, o, d):
+        st.o, st.d = wp.vec3(*oi.tolist()), wp.vec3(*di.tolist())
+    sa = wp.array(states, dtype=PathState, device="cpu")
+    perm = rng.permutation(n).astype(np.int32)
+    q = wp.array(np.concatenate([perm, np.zeros(n, np.int32)]), dtype=wp.int32, device="cpu")
+    keys = wp.empty(2 * n, dtype=wp.int32, device="cpu")
+    wp.launch(wf_sort_keys, dim=n, device="cpu", inputs=[q, sa, wp.vec3(*lo.tolist()), wp.vec3(*(1.0 / ext).tolist()), keys])
+    want = _morton_key(o, d, lo, (1.0 / ext).astype(np.float32))
+    assert np.array_equal(keys.numpy()[:n], want[perm])
+    wp.utils.radix_sort_pairs(keys, q, n)
+    k, s = keys.numpy()[:n], q.numpy()[:n]
+    assert np.all(np.diff(k) >= 0) and np.array_equal(np.sort(s), np.arange(n)) and np.array_equal(k, want[s])
+    assert len(np.unique(k >> 27)) == 8  # every octant occurs
 
 
 def test06d_unknown_tracer_is_an_error(small):

@@ -104,7 +104,7 @@ def hair_pt_kernel() -> wp.Kernel:
 HAIR_MIN_DEPTH = 100
 RR_START = 8
 SAMPLES_PER_LAUNCH = 16  # paths per pixel per launch: what path regeneration balances across lanes
-TRACERS = ("megakernel", "wavefront", "wavefront-fused")  # the same images; warp_hair.wavefront says how they differ
+TRACERS = ("megakernel", "wavefront", "wavefront-fused", "wavefront-sorted")  # the same images; warp_hair.wavefront says how they differ
 
 
 def render_hair_pt(
@@ -119,7 +119,7 @@ def render_hair_pt(
     tracer: "megakernel" (samples_per_launch paths per pixel per launch), "wavefront" (one
     kernel per stage, warp_hair.wavefront; samples_per_launch unused; profile: its per-kernel
     times in stats["stage_seconds"]) or "wavefront-fused" (shadow rays traced in the
-    bookkeeping kernel)."""
+    bookkeeping kernel) or "wavefront-sorted" (each wave's rays reordered before traversal)."""
     if tracer not in TRACERS:
         raise ValueError(f"hair-pt: tracer {tracer!r} is not one of {TRACERS}")
     from warp_ltc.reference import progress_bar  # tqdm only when shown
@@ -145,7 +145,8 @@ def render_hair_pt(
         from .wavefront import trace_wavefront
 
         waves = trace_wavefront(dscene, hair, cam, prm, width, height, spp, seed, film,
-                                stage_seconds=stage_seconds, shadow_queue=tracer == "wavefront")
+                                stage_seconds=stage_seconds, shadow_queue=tracer != "wavefront-fused",
+                                sort_rays=tracer == "wavefront-sorted")
         bar.update(spp)
     else:
         kernel = hair_pt_kernel()

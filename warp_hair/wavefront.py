@@ -7,7 +7,10 @@ the queue of live paths: closest-hit traversal (`wf_intersect`); scattering (`wf
 emission, the next-event sample, the BSDF sample), which queues the shadow rays it casts; their
 any-hit traversal (`wf_shadow`); and the per-pixel bookkeeping (`wf_resolve`), which starts a
 finished path's next sample and compacts the queue for the next wave. Without the shadow
-queue ("wavefront-fused"), wf_resolve traces each path's shadow ray itself.
+queue ("wavefront-fused"), wf_resolve traces each path's shadow ray itself. "wavefront-sorted"
+orders each wave's queue by its rays (direction octant, then the Morton code of the origin in
+the fibres' bounds) before the closest-hit kernel, so that a warp's rays visit the same tree
+nodes (ray reordering, as in Garanzha and Loop 2010 / Meister et al. 2020).
 
 Each path slot owns one pixel and runs its samples in order, with the megakernel's seeds, so
 every tracer gives the same images, E and ray counts (tests/test_hair_pt.py::test06c); they
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import warp as wp
 
 from usd_scenes.device import SceneData
@@ -75,6 +79,43 @@ def wf_shadow(scene: SceneData, hair: HairData, shadow_queue: wp.array[wp.int32]
         shadows[s] = ShadowRay()
 
 
+@wp.func
+def spread_bits(v: wp.uint32) -> wp.uint32:
+    """9 bits of v to every third bit (a 27-bit Morton code from three of them)."""
+    v = v & wp.uint32(0x1FF)
+    v = (v | (v << wp.uint32(16))) & wp.uint32(0x030000FF)
+    v = (v | (v << wp.uint32(8))) & wp.uint32(0x0300F00F)
+    v = (v | (v << wp.uint32(4))) & wp.uint32(0x030C30C3)
+    v = (v | (v << wp.uint32(2))) & wp.uint32(0x09249249)
+    return v
+
+
+@wp.func
+def ray_order_key(o: wp.vec3, d: wp.vec3, lo: wp.vec3, inv_extent: wp.vec3) -> wp.int32:
+    """Direction octant in the top 3 bits, then the origin's 27-bit Morton code (clamped to the box)."""
+    octant = wp.int32(0)
+    if d[0] < 0.0:
+        octant = octant | 1
+    if d[1] < 0.0:
+        octant = octant | 2
+    if d[2] < 0.0:
+        octant = octant | 4
+    q = wp.cw_mul(o - lo, inv_extent) * 511.0
+    x = wp.uint32(wp.clamp(q[0], 0.0, 511.0))
+    y = wp.uint32(wp.clamp(q[1], 0.0, 511.0))
+    z = wp.uint32(wp.clamp(q[2], 0.0, 511.0))
+    m = spread_bits(x) | (spread_bits(y) << wp.uint32(1)) | (spread_bits(z) << wp.uint32(2))
+    return (octant << 27) | wp.int32(m)
+
+
+@wp.kernel
+def wf_sort_keys(queue: wp.array[wp.int32], states: wp.array[PathState], lo: wp.vec3, inv_extent: wp.vec3,
+                 keys: wp.array[wp.int32]):
+    i = wp.tid()
+    st = states[queue[i]]
+    keys[i] = ray_order_key(st.o, st.d, lo, inv_extent)
+
+
 @wp.kernel
 def wf_resolve(
     scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int, spp_total: int, seed: int,
@@ -105,45 +146,61 @@ def wf_resolve(
 
 
 class StageTimer:
-    """Per-kernel time of the waves, summed into `out` (None: off)."""
+    """Per-kernel time of the waves, summed into `out` (None: off); mark -1 starts the sort."""
 
     STAGES = ("intersect", "scatter", "shadow", "resolve")
 
-    def __init__(self, device, out: dict | None):
-        self.out, self.cuda = out, wp.get_device(device).is_cuda
+    def __init__(self, device, out: dict | None, sort: bool = False):
+        self.out, self.cuda, self.sort = out, wp.get_device(device).is_cuda, sort
         if out is not None:
-            out.update({k: 0.0 for k in self.STAGES})
-            self.marks = [wp.Event(device, enable_timing=True) if self.cuda else 0.0 for _ in range(len(self.STAGES) + 1)]
+            out.update({k: 0.0 for k in (("sort",) if sort else ()) + self.STAGES})
+            self.marks = [wp.Event(device, enable_timing=True) if self.cuda else 0.0 for _ in range(len(self.STAGES) + 2)]
 
     def mark(self, i: int) -> None:
         if self.out is not None:
             if self.cuda:
-                wp.record_event(self.marks[i])
+                wp.record_event(self.marks[i + 1])
             else:
-                self.marks[i] = time.perf_counter()
+                self.marks[i + 1] = time.perf_counter()
+
+    def mark_sort(self) -> None:
+        self.mark(-1)
 
     def add(self) -> None:  # after the wave's host sync
         if self.out is not None:
-            for k, name in enumerate(self.STAGES):
+            names = (("sort",) if self.sort else ()) + self.STAGES
+            for k, name in enumerate(names, start=0 if self.sort else 1):
                 a, b = self.marks[k], self.marks[k + 1]
                 self.out[name] += wp.get_event_elapsed_time(a, b) / 1e3 if self.cuda else b - a
 
 
+def fibre_box(hair) -> tuple[wp.vec3, wp.vec3]:
+    """The fibres' bounding box as (lower corner, 1 / extent) for ray_order_key."""
+    seg = hair.bvh.segments
+    if hair.segments == 0:
+        return wp.vec3(0.0), wp.vec3(1.0)
+    lo = np.minimum(seg.p0.min(axis=0), seg.p1.min(axis=0))
+    ext = np.maximum(np.maximum(seg.p0.max(axis=0), seg.p1.max(axis=0)) - lo, 1e-6)
+    return wp.vec3(*lo.tolist()), wp.vec3(*(1.0 / ext).tolist())
+
+
 def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, height: int, spp: int, seed: int,
                     film: HairFilm, on_wave=None,
-                    stage_seconds: dict | None = None, shadow_queue: bool = True) -> int:
+                    stage_seconds: dict | None = None, shadow_queue: bool = True, sort_rays: bool = False) -> int:
     """All `spp` samples of every pixel into the megakernel's film; returns the number
     of waves. on_wave(live paths) is called after each wave (progress); stage_seconds, when
     given, receives each kernel's summed time (CUDA events; host clock on the CPU).
     shadow_queue: trace the shadow rays in a kernel of their own over a queue of the paths that
-    cast one (else in wf_resolve, beside paths that cast none)."""
+    cast one (else in wf_resolve, beside paths that cast none). sort_rays: reorder each wave's
+    queue by ray_order_key first (the order changes no result: each slot owns its pixel)."""
     device = dscene.device
     slots = tiled_launch_dim(width, height)
     states = wp.empty(slots, dtype=PathState, device=device)
     hits = wp.empty(slots, dtype=PathHit, device=device)
     shadows = wp.empty(slots, dtype=ShadowRay, device=device)
     sample = wp.zeros(slots, dtype=wp.int32, device=device)
-    queues = [wp.empty(slots, dtype=wp.int32, device=device) for _ in range(3)]  # 2: shadow rays
+    # 2: shadow rays; the radix sort needs twice the length it sorts
+    queues = [wp.empty(slots * (2 if sort_rays and i < 2 else 1), dtype=wp.int32, device=device) for i in range(3)]
     counts = [wp.zeros(1, dtype=wp.int32, device=device) for _ in range(3)]
     wp.launch(wf_start, dim=slots, device=device, inputs=[cam, width, height, spp, seed, states, queues[0], counts[0]])
     sq, sc, qs = queues[2], counts[2], int(shadow_queue)
@@ -161,12 +218,20 @@ def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, 
                 dscene.data, hair.data, cam, prm, width, height, spp, seed, q, states, shadows, qs, sample, nq, nc, film,
             ]),
         ]))
-    timer = StageTimer(device, stage_seconds)
+    timer = StageTimer(device, stage_seconds, sort_rays)
+    if sort_rays:
+        keys = wp.empty(2 * slots, dtype=wp.int32, device=device)
+        lo, inv_extent = fibre_box(hair)
     live, waves = int(counts[0].numpy()[0]), 0
     while live > 0:
         nc, launches = waves_of[waves % 2]
         nc.zero_()
         sc.zero_()
+        if sort_rays:
+            timer.mark_sort()
+            q = queues[waves % 2]
+            wp.launch(wf_sort_keys, dim=live, device=device, inputs=[q, states, lo, inv_extent, keys])
+            wp.utils.radix_sort_pairs(keys, q, live)
         timer.mark(0)
         for i, cmd in enumerate(launches):
             if cmd is not None:
