@@ -30,9 +30,9 @@ ONE_BLOB_BINS = 4
 def default_backend(device: torch.device) -> str:
     """The faster backend per benchmarks/neural_encoding.py. CPU, 2026-12-13, AMD EPYC, one
     torch thread, 16384 records: forward 117 ms (torch) vs 23 ms (warp), forward + backward
-    443 vs 58 ms, full trainer step 588 vs 100 ms. CUDA is not measured yet (no GPU machine
-    came); "warp" there too is a presumption (one launch per pass instead of ~100 small torch
-    kernels), to be confirmed with `--device cuda:0`."""
+    443 vs 58 ms, full trainer step 588 vs 100 ms. NVIDIA H100, 2026-12-21 (84c25be, torch 2.11,
+    benchmarks/RESULTS.md): 16384 records, forward + backward 7.17 vs 1.17 ms, trainer step
+    9.33 vs 3.69 ms; 262144 records, 20.1 vs 1.59 ms and 23.4 vs 4.95 ms."""
     return "warp"
 
 
