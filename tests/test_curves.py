@@ -7,7 +7,7 @@ import warp as wp
 
 from usd_scenes.scene import Curves
 from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_frame
-from warp_hair.curves import CurveBVH, CurveGeometry, Segments, curves_closest_hit, curves_to_segments, ray_segment
+from warp_hair.curves import CurveBVH, CurveGeometry, Segments, curves_closest_hit, curves_to_segments, ray_segment, segment_entry
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.tessellate import tessellate_curves
 
@@ -187,7 +187,7 @@ def brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.
     i = wp.tid()
     best = float(1.0e30)
     for s in range(n):
-        r = ray_segment(o[i], d[i], g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+        r = segment_entry(g, s, o[i], d[i])
         if r[0] >= 0.0 and r[0] < best:
             best = r[0]
     out[i] = best
@@ -253,7 +253,7 @@ def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.a
     nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.strand, 2.0 * hit.radius)
     best = float(1.0e30)
     for s in range(n):
-        r = ray_segment(hit.axis, wi, g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+        r = segment_entry(g, s, hit.axis, wi)
         if r[0] >= 0.0 and r[0] < best and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
             best = r[0]
     out[i] = wp.vec4(nxt.t, float(nxt.seg), best, 1.0)

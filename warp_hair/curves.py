@@ -1,5 +1,6 @@
-"""USD BasisCurves -> linear segments -> our BVH (radix_bvh's layout, built by ploc_bvh), and
-ray-fibre hits that return h.
+"""USD BasisCurves -> linear segments -> our BVH (radix_bvh's layout, built by ploc_bvh, packed
+on the device as one CurveNode per internal node and two vec4 per segment), and ray-fibre hits
+that return h.
 
 Each segment is a capsule: a cylinder around p0-p1 whose radius is r0..r1 interpolated at the
 ray's closest approach, closed by spheres of radius r0 and r1 at the ends. A hit
@@ -24,15 +25,22 @@ from .tessellate import tessellate_curves
 
 
 @wp.struct
+class CurveNode:
+    """An internal node of the fibres' tree, packed: both child boxes and the child ids in one
+    record, so that a traversal step reads one contiguous 56 bytes instead of three arrays."""
+    lo_l: wp.vec3
+    hi_l: wp.vec3
+    lo_r: wp.vec3
+    hi_r: wp.vec3
+    child: wp.vec2i
+
+
+@wp.struct
 class CurveGeometry:
-    root: int  # the tree (warp_hair.radix_bvh layout) over the segments, in its leaf order
-    child: wp.array[wp.vec2i]
-    lo: wp.array[wp.vec3]
-    hi: wp.array[wp.vec3]
-    p0: wp.array[wp.vec3]
-    p1: wp.array[wp.vec3]
-    r0: wp.array[float]
-    r1: wp.array[float]
+    root: int  # the tree (warp_hair.radix_bvh layout, packed as CurveNode) over the segments, in its leaf order
+    nodes: wp.array[CurveNode]
+    a: wp.array[wp.vec4]  # segment start (xyz) and its radius (w), in leaf order
+    b: wp.array[wp.vec4]  # segment end and its radius
     prim: wp.array[int]  # index of the Curves prim (material lookup)
     strand: wp.array[int]  # global strand index
 
@@ -105,6 +113,14 @@ def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1:
 
 
 @wp.func
+def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
+    """ray_segment against segment s of the geometry (two 16-byte loads)."""
+    a = g.a[s]
+    b = g.b[s]
+    return ray_segment(o, d, wp.vec3(a[0], a[1], a[2]), wp.vec3(b[0], b[1], b[2]), a[3], b[3])
+
+
+@wp.func
 def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
                        ignore_strand: int, ignore_t: float) -> CurveHit:
     """Closest fibre hit with t in [t_min, t_max) along the unit direction d (seg = -1: none).
@@ -123,16 +139,17 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     while node != EMPTY:
         if node < 0:
             s = -node - 1
-            r = ray_segment(o, d, g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+            r = segment_entry(g, s, o, d)
             if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
                 hit.t = r[0]
                 hit.seg = s
                 best = r
             node = EMPTY
         else:
-            c = g.child[node]
-            tl = ray_box_entry(g.lo[2 * node], g.hi[2 * node], o, inv_d, t_min, hit.t)
-            tr = ray_box_entry(g.lo[2 * node + 1], g.hi[2 * node + 1], o, inv_d, t_min, hit.t)
+            nd = g.nodes[node]
+            c = nd.child
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
             node = EMPTY
             if tl < 3.0e38 and tr < 3.0e38:
                 near_left = tl <= tr
@@ -151,11 +168,14 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     if hit.seg < 0:
         hit.t = t_max
     else:
-        a = g.p1[hit.seg] - g.p0[hit.seg]
+        sa = g.a[hit.seg]
+        sb = g.b[hit.seg]
+        p0 = wp.vec3(sa[0], sa[1], sa[2])
+        a = wp.vec3(sb[0], sb[1], sb[2]) - p0
         hit.h = best[1]
         hit.radius = best[3]
         hit.tangent = wp.normalize(a)
-        hit.axis = g.p0[hit.seg] + best[2] * a
+        hit.axis = p0 + best[2] * a
         hit.prim = g.prim[hit.seg]
         hit.strand = g.strand[hit.seg]
     return hit
@@ -172,14 +192,15 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
     while node != EMPTY:
         if node < 0:
             s = -node - 1
-            r = ray_segment(o, d, g.p0[s], g.p1[s], g.r0[s], g.r1[s])
+            r = segment_entry(g, s, o, d)
             if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
                 return True
             node = EMPTY
         else:
-            c = g.child[node]
-            hit_l = ray_box_entry(g.lo[2 * node], g.hi[2 * node], o, inv_d, t_min, t_max) < 3.0e38
-            hit_r = ray_box_entry(g.lo[2 * node + 1], g.hi[2 * node + 1], o, inv_d, t_min, t_max) < 3.0e38
+            nd = g.nodes[node]
+            c = nd.child
+            hit_l = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max) < 3.0e38
+            hit_r = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max) < 3.0e38
             node = EMPTY
             if hit_l and hit_r:
                 stack[sp] = c[1]
@@ -193,6 +214,18 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
             sp -= 1
             node = stack[sp]
     return False
+
+
+@wp.kernel
+def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], nodes: wp.array[CurveNode]):
+    k = wp.tid()
+    nd = CurveNode()
+    nd.lo_l = lo[2 * k]
+    nd.hi_l = hi[2 * k]
+    nd.lo_r = lo[2 * k + 1]
+    nd.hi_r = hi[2 * k + 1]
+    nd.child = child[k]
+    nodes[k] = nd
 
 
 @wp.kernel
@@ -269,10 +302,11 @@ class CurveBVH:
         self.root = tree.root
         arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
         pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
-        self.child = arr(pad(tree.child), wp.vec2i)
-        self.lo, self.hi = arr(pad(tree.lo), wp.vec3), arr(pad(tree.hi), wp.vec3)
-        self.p0, self.p1 = arr(pad(seg.p0), wp.vec3), arr(pad(seg.p1), wp.vec3)
-        self.r0, self.r1 = arr(pad(seg.r0), float), arr(pad(seg.r1), float)
+        self.nodes = wp.empty(max(len(tree.child), 1), dtype=CurveNode, device=self.device)
+        wp.launch(pack_nodes, len(tree.child), [arr(pad(tree.child), wp.vec2i), arr(pad(tree.lo), wp.vec3),
+                                                arr(pad(tree.hi), wp.vec3), self.nodes], device=self.device)
+        self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
+        self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
 
     @classmethod
@@ -282,8 +316,7 @@ class CurveBVH:
     @property
     def geometry(self) -> CurveGeometry:
         g = CurveGeometry()
-        g.root, g.child, g.lo, g.hi = self.root, self.child, self.lo, self.hi
-        g.p0, g.p1, g.r0, g.r1, g.prim, g.strand = self.p0, self.p1, self.r0, self.r1, self.prim, self.strand
+        g.root, g.nodes, g.a, g.b, g.prim, g.strand = self.root, self.nodes, self.a, self.b, self.prim, self.strand
         return g
 
     def intersect(self, origins, dirs):
