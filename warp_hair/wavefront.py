@@ -31,6 +31,7 @@ from .path_vertex import (
     PathHit, PathParams, PathState, ShadowRay, add_at_depth, path_intersect, path_scatter, shadow_blocked, shadow_resolve,
 )
 from .pathtrace import HairFilm, camera_sample, film_add
+from .ploc_bvh import spread_bits
 
 wp.set_module_options({"enable_backward": False})
 
@@ -80,17 +81,6 @@ def wf_shadow(scene: SceneData, hair: HairData, shadow_queue: wp.array[wp.int32]
 
 
 @wp.func
-def spread_bits(v: wp.uint32) -> wp.uint32:
-    """9 bits of v to every third bit (a 27-bit Morton code from three of them)."""
-    v = v & wp.uint32(0x1FF)
-    v = (v | (v << wp.uint32(16))) & wp.uint32(0x030000FF)
-    v = (v | (v << wp.uint32(8))) & wp.uint32(0x0300F00F)
-    v = (v | (v << wp.uint32(4))) & wp.uint32(0x030C30C3)
-    v = (v | (v << wp.uint32(2))) & wp.uint32(0x09249249)
-    return v
-
-
-@wp.func
 def ray_order_key(o: wp.vec3, d: wp.vec3, lo: wp.vec3, inv_extent: wp.vec3) -> wp.int32:
     """Direction octant in the top 3 bits, then the origin's 27-bit Morton code (clamped to the box)."""
     octant = wp.int32(0)
@@ -100,12 +90,11 @@ def ray_order_key(o: wp.vec3, d: wp.vec3, lo: wp.vec3, inv_extent: wp.vec3) -> w
         octant = octant | 2
     if d[2] < 0.0:
         octant = octant | 4
-    q = wp.cw_mul(o - lo, inv_extent) * 511.0
-    x = wp.uint32(wp.clamp(q[0], 0.0, 511.0))
-    y = wp.uint32(wp.clamp(q[1], 0.0, 511.0))
-    z = wp.uint32(wp.clamp(q[2], 0.0, 511.0))
-    m = spread_bits(x) | (spread_bits(y) << wp.uint32(1)) | (spread_bits(z) << wp.uint32(2))
-    return (octant << 27) | wp.int32(m)
+    q = wp.cw_mul(o - lo, inv_extent) * 511.0  # 9 bits per axis
+    x = spread_bits(wp.int64(wp.clamp(q[0], 0.0, 511.0)))
+    y = spread_bits(wp.int64(wp.clamp(q[1], 0.0, 511.0)))
+    z = spread_bits(wp.int64(wp.clamp(q[2], 0.0, 511.0)))
+    return (octant << 27) | wp.int32(x | (y << wp.int64(1)) | (z << wp.int64(2)))
 
 
 @wp.kernel
