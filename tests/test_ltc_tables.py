@@ -291,3 +291,19 @@ def test_13_alpha_power_axis_maps_nodes_onto_themselves():
         assert np.allclose(got, expect, rtol=1e-5) == exact, (power, got)
     with pytest.raises(ValueError, match="alpha_power"):
         tables.aniso_table(m, ones, ones, "cpu", alpha_power=0.0)
+
+
+def test_14_fresh_sample_fit_generalises_better_than_a_fixed_set():
+    """fit_cells(fresh=True) draws new lobe samples every step, so it cannot overfit one sample
+    set: on samples neither fit saw, its SW distance beats the fixed-set fit's at a small sample
+    count (three interior cells at high roughness, where the fixed set overfits most)."""
+    from warp_ltc.fit.anisotropic import fit_cells, sw_distance
+
+    idx = tuple(np.array([[6, 4, 3, 2], [6, 6, 5, 5], [5, 3, 2, 7]]).T)
+    wo, ax, ay = (a[idx] for a in grid.aniso_grid())
+    held_out = {}
+    for fresh in (False, True):
+        m, _ = fit_cells(wo, ax, ay, samples=64, iters=150, seed=3, progress=False, fresh=fresh)
+        held_out[fresh] = sw_distance(m, wo, ax, ay, samples=4096, seed=99)
+    assert np.all(np.isfinite(held_out[True]))
+    assert np.median(held_out[True] / held_out[False]) < 0.8, held_out
