@@ -42,6 +42,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fresh-samples", action="store_true",
                     help="aniso stage 1: new lobe and cosine samples every iteration (default: one fixed set, as v1.4)")
     ap.add_argument("--directions", type=int, default=8, help="aniso stage 1: SW projection directions per iteration")
+    ap.add_argument("--polish-iters", type=int, default=300,
+                    help="aniso stage 1: triangular-discrimination polish steps (0: none; it hurts fresh-sample fits)")
     args = ap.parse_args(argv)
     if args.alpha_power is not None:
         if not 0.0 < args.alpha_power <= 1.0:
@@ -66,7 +68,8 @@ def main(argv: list[str] | None = None) -> None:
                 key = "stage1_minv" if "stage1_minv" in f.files else "minv"
                 stage1 = (f[key].astype(np.float64), f["objective"].astype(np.float64))
         tab = fit_table(samples=args.samples or 576, iters=args.iters or 400, seed=args.seed,
-                        device=args.device, stage1=stage1, fresh=args.fresh_samples, n_dirs=args.directions)
+                        device=args.device, stage1=stage1, fresh=args.fresh_samples, n_dirs=args.directions,
+                        polish_iters=args.polish_iters)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
             "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),

@@ -236,7 +236,7 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
         minv[fit] = align(torch.from_numpy(m)).numpy()
         loss[fit] = t
         minv = impose_symmetries(minv)
-        settings.update(triangular_median=float(np.median(t)), polished_fraction=float(polished.mean()),
+        settings.update(triangular_median=float(np.median(t)), polished_fraction=float(polished.mean()) if polish_iters else 0.0,
                         polish_sw_tolerance=POLISH_SW_TOLERANCE, polish_guard_ratio=POLISH_GUARD_RATIO)
     else:
         minv, loss = stage1
