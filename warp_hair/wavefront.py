@@ -135,39 +135,37 @@ def wf_resolve(
 
 
 class StageTimer:
-    """Per-kernel time of the waves, summed into `out` (None: off); mark -1 starts the sort."""
+    """Per-kernel time of the waves, summed into `out` (None: off): mark(k) before stage k of
+    `names` (the sort first, when the queue is sorted) and mark(len(names)) after the last."""
 
     STAGES = ("intersect", "scatter", "shadow", "resolve")
 
     def __init__(self, device, out: dict | None, sort: bool = False):
-        self.out, self.cuda, self.sort = out, wp.get_device(device).is_cuda, sort
+        self.out, self.cuda = out, wp.get_device(device).is_cuda
+        self.names = (("sort",) if sort else ()) + self.STAGES
         if out is not None:
-            out.update({k: 0.0 for k in (("sort",) if sort else ()) + self.STAGES})
-            self.marks = [wp.Event(device, enable_timing=True) if self.cuda else 0.0 for _ in range(len(self.STAGES) + 2)]
+            out.update({k: 0.0 for k in self.names})
+            self.marks = [wp.Event(device, enable_timing=True) if self.cuda else 0.0 for _ in range(len(self.names) + 1)]
 
     def mark(self, i: int) -> None:
         if self.out is not None:
             if self.cuda:
-                wp.record_event(self.marks[i + 1])
+                wp.record_event(self.marks[i])
             else:
-                self.marks[i + 1] = time.perf_counter()
-
-    def mark_sort(self) -> None:
-        self.mark(-1)
+                self.marks[i] = time.perf_counter()
 
     def add(self) -> None:  # after the wave's host sync
         if self.out is not None:
-            names = (("sort",) if self.sort else ()) + self.STAGES
-            for k, name in enumerate(names, start=0 if self.sort else 1):
+            for k, name in enumerate(self.names):
                 a, b = self.marks[k], self.marks[k + 1]
                 self.out[name] += wp.get_event_elapsed_time(a, b) / 1e3 if self.cuda else b - a
 
 
 def fibre_box(hair) -> tuple[wp.vec3, wp.vec3]:
     """The fibres' bounding box as (lower corner, 1 / extent) for ray_order_key."""
-    seg = hair.bvh.segments
     if hair.segments == 0:
         return wp.vec3(0.0), wp.vec3(1.0)
+    seg = hair.bvh.segments
     lo = np.minimum(seg.p0.min(axis=0), seg.p1.min(axis=0))
     ext = np.maximum(np.maximum(seg.p0.max(axis=0), seg.p1.max(axis=0)) - lo, 1e-6)
     return wp.vec3(*lo.tolist()), wp.vec3(*(1.0 / ext).tolist())
@@ -216,17 +214,18 @@ def trace_wavefront(dscene, hair, cam: CameraData, prm: PathParams, width: int, 
         nc, launches = waves_of[waves % 2]
         nc.zero_()
         sc.zero_()
+        first = int(sort_rays)  # the stage index of wf_intersect
         if sort_rays:
-            timer.mark_sort()
+            timer.mark(0)
             q = queues[waves % 2]
             wp.launch(wf_sort_keys, dim=live, device=device, inputs=[q, states, lo, inv_extent, keys])
             wp.utils.radix_sort_pairs(keys, q, live)
-        timer.mark(0)
+        timer.mark(first)
         for i, cmd in enumerate(launches):
             if cmd is not None:
                 cmd.set_dim(live)
                 cmd.launch()
-            timer.mark(i + 1)
+            timer.mark(first + i + 1)
         live = int(nc.numpy()[0])  # the host waits for each wave: the next launch size
         timer.add()
         waves += 1
