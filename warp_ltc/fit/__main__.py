@@ -44,7 +44,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--directions", type=int, default=8, help="aniso stage 1: SW projection directions per iteration")
     ap.add_argument("--polish-iters", type=int, default=300,
                     help="aniso stage 1: triangular-discrimination polish steps (0: none; it hurts fresh-sample fits)")
+    ap.add_argument("--stage1-only", action="store_true",
+                    help="aniso: stop after stage 1 and write its per-node fits to --out (for a later --stage1)")
     args = ap.parse_args(argv)
+    if args.stage1_only and (args.table != "aniso" or args.out is None or args.stage1 is not None):
+        ap.error("--stage1-only needs the aniso table, an --out file and no --stage1")
     if args.alpha_power is not None:
         if not 0.0 < args.alpha_power <= 1.0:
             ap.error(f"--alpha-power must be in (0, 1], got {args.alpha_power}")
@@ -69,7 +73,7 @@ def main(argv: list[str] | None = None) -> None:
                 stage1 = (f[key].astype(np.float64), f["objective"].astype(np.float64))
         tab = fit_table(samples=args.samples or 576, iters=args.iters or 400, seed=args.seed,
                         device=args.device, stage1=stage1, fresh=args.fresh_samples, n_dirs=args.directions,
-                        polish_iters=args.polish_iters)
+                        polish_iters=args.polish_iters, stage1_only=args.stage1_only)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
             "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),
