@@ -96,6 +96,12 @@ def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1:
         s = wp.dot(p0 + u * a - o, d)
         e = o + s * d - (p0 + u * a)
         e2 = wp.dot(e, e)
+        rmax = wp.max(r0, r1)
+        if e2 > rmax * rmax:
+            # The lines pass farther apart than the thickest cross-section: the ray misses the
+            # cylinder and both end spheres, whose points all lie within rmax of the axis line.
+            # Most leaf tests end here, before the two sphere tests.
+            return wp.vec4(-1.0, 0.0, 0.0, r0)
         if e2 < r * r:
             t = s - wp.sqrt((r * r - e2) * aa / den)  # depth over sin(ray, axis)
             ue = wp.dot(o + t * d - p0, a) / aa
@@ -199,13 +205,18 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
         else:
             nd = g.nodes[node]
             c = nd.child
-            hit_l = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max) < 3.0e38
-            hit_r = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max) < 3.0e38
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
+            hit_l = tl < 3.0e38
+            hit_r = tr < 3.0e38
             node = EMPTY
             if hit_l and hit_r:
-                stack[sp] = c[1]
+                # Nearer child first: in dense hair a shadow ray is most often blocked close to
+                # where it starts, so this tends to end the traversal sooner.
+                near_left = tl <= tr
+                stack[sp] = wp.where(near_left, c[1], c[0])
                 sp += 1
-                node = c[0]
+                node = wp.where(near_left, c[0], c[1])
             elif hit_l:
                 node = c[0]
             elif hit_r:

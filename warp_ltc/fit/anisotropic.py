@@ -22,9 +22,7 @@ all. Then all node values are optimised jointly, M_view = M0 (I + Delta) per nod
 an objective evaluated *through that lookup* at the nodes and at random points (uniform in the
 table's coordinates), with the symmetries built into the parameterisation (`table_symmetries`):
 phi_v = 0 and pi/2 nodes mirror-symmetric about the view plane, lambda = 1 nodes the same for
-every phi_v (isotropy in the view frame), theta_v = 0 nodes diagonal and phi-independent, and
-the alpha_x = ALPHA_MIN row (where alpha_y is clamped as well: one isotropic lobe) the lambda = 1
-node for every lambda (since v1.5; before, its nodes were fitted apart and differed by 0.3 %).
+every phi_v (isotropy in the view frame), theta_v = 0 nodes diagonal and phi-independent.
 The objective (v1.4) is mainly what users see, the polygon irradiance error: 64 random
 triangles/quads per point, drawn like the benchmark's lights but with other seeds (polygons.py;
 the benchmark's stay held out), their float64 lobe integrals precomputed once, and the exact
@@ -211,7 +209,6 @@ def impose_symmetries(minv: np.ndarray) -> np.ndarray:
     phi = np.arange(n) / (n - 1) * (np.pi / 2)
     r = _rot_z(phi)
     out[:, -1] = r @ out[:, -1, :, :1] @ np.swapaxes(r, -1, -2)  # isotropic: turned phi = 0
-    out[0] = out[0, -1:]  # alpha_x = ALPHA_MIN: alpha_y is clamped there too, one lobe for every lambda
     return out / np.linalg.norm(out, axis=(-2, -1), keepdims=True)
 
 
@@ -225,16 +222,15 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
     file's stage1_minv) skips stage 1; `stage1_only` stops after it (stage1_minv, objective:
     what `stage1` takes, so that stage 1 can run on a GPU and stage 2 elsewhere)."""
     wo, ax, ay = grid.aniso_grid(n)
-    settings = dict(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, seed=seed,
-                    directions_per_iter=n_dirs, fresh_samples=fresh, objective="sliced-W2" + (", then triangular polish" if polish_iters else ""),
-                    polish_iters=polish_iters, polish_samples=1024)
+    objective = "sliced-W2" + (", then triangular polish" if polish_iters else "")
+    settings = dict(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, seed=seed, directions_per_iter=n_dirs,
+                    fresh_samples=fresh, objective=objective, polish_iters=polish_iters, polish_samples=1024)
     loss = np.zeros((n,) * 4)
     if stage1 is None:
         # Cells that impose_symmetries derives from others are not fitted.
         fit = np.ones((n,) * 4, bool)
         fit[:, :, 0, 1:] = False
         fit[:, -1, :, 1:] = False
-        fit[0, :-1] = False
         minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
         m, t, polished = stage1_cells(wo[fit], ax[fit], ay[fit], samples, iters, polish_iters=polish_iters,
                                       seed=seed, device=device, progress=progress, fresh=fresh, n_dirs=n_dirs)
@@ -299,7 +295,6 @@ def table_symmetries(p: torch.Tensor) -> torch.Tensor:
         for a, b in ((0, 1), (1, 0), (1, 2), (2, 1)):
             t[:, :, :, l, a, b] = 0.0
     t[:, -1] = t[:, -1, :, :1].expand_as(t[:, -1]).clone()
-    t[0] = t[0, -1:].expand_as(t[0]).clone()  # the alpha_x = ALPHA_MIN row: one isotropic lobe
     d = torch.diagonal(t[:, :, 0, 0], dim1=-2, dim2=-1).clone()
     d[:, -1, :2] = d[:, -1, :2].mean(-1, keepdim=True)
     t[:, :, 0] = torch.diag_embed(d)[:, :, None].expand(-1, -1, n, -1, -1)
