@@ -105,3 +105,44 @@ def test04_without_mutual_pairs_the_cheapest_pair_merges(monkeypatch):
     assert np.array_equal(np.sort(items), np.arange(40)) and tree.depth == depths.max()
     b, it = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
     assert np.all(tree.lo[b] <= lo[it].astype(np.float32)) and np.all(tree.hi[b] >= hi[it].astype(np.float32))
+
+
+def walk_wide(child, lo, hi, root):
+    """As walk, for warp_hair.wide_bvh's 4-wide tree: (leaf ids, depth of each leaf, pairs of
+    (node, slot) boxes and the leaf ids beneath them)."""
+    leaves, depths, pairs = [], [], []
+    stack = [(root, 0, [])]
+    while stack:
+        node, d, boxes = stack.pop()
+        if node < 0:
+            leaves.append(-node - 1)
+            depths.append(d)
+            pairs += [(b, -node - 1) for b in boxes]
+            continue
+        for slot in range(4):
+            if child[node, slot] != int(EMPTY):
+                stack.append((child[node, slot], d + 1, boxes + [(node, slot)]))
+    return np.array(leaves), np.array(depths), pairs
+
+
+@pytest.mark.parametrize("kind", ["random", "coincident"])
+def test04_wide_tree_holds_every_leaf_once_in_boxes_half_as_deep(kind):
+    # The collapse keeps every leaf once, each slot's box is the binary tree's box of the same
+    # subtree (so it holds every leaf box below it), and the tree is ceil(depth / 2) deep.
+    from warp_hair.wide_bvh import WIDE_STACK, collapse_to_wide
+
+    rng = np.random.default_rng(4)
+    n = 2000
+    lo = rng.uniform(-5, 5, (n, 3)) if kind == "random" else np.zeros((n, 3))
+    hi = lo + rng.uniform(0, 0.1, (n, 3))
+    tree = build_ploc_tree(lo, hi)
+    child, wlo, whi, root = collapse_to_wide(tree)
+    leaves, depths, pairs = walk_wide(child, wlo, whi, root)
+    assert np.array_equal(np.sort(leaves), np.arange(n))
+    assert depths.max() == (tree.depth + 1) // 2 and 3 * depths.max() <= WIDE_STACK
+    node, slot, leaf = (np.array(x) for x in zip(*[(b[0], b[1], item) for b, item in pairs]))
+    item = tree.order[leaf]
+    assert np.all(wlo[node, slot] <= lo[item].astype(np.float32)) and np.all(whi[node, slot] >= hi[item].astype(np.float32))
+    for m in (0, 1):  # no tree, one leaf: the root passes through, no node is read
+        t = build_ploc_tree(np.zeros((m, 3)), np.ones((m, 3)))
+        assert collapse_to_wide(t)[3] == t.root
