@@ -1,6 +1,6 @@
-"""USD BasisCurves -> linear segments -> our BVH (a binary tree built by ploc_bvh in radix_bvh's
-layout, collapsed by wide_bvh into a 4-wide tree of packed CurveNodes; two vec4 per segment),
-and ray-fibre hits that return h.
+"""USD BasisCurves -> linear segments -> our BVH (radix_bvh's layout, built by ploc_bvh, packed
+on the device as one CurveNode per internal node and two vec4 per segment), and ray-fibre hits
+that return h.
 
 Each segment is a capsule: a cylinder around p0-p1 whose radius is r0..r1 interpolated at the
 ray's closest approach, closed by spheres of radius r0 and r1 at the ends. A hit
@@ -20,14 +20,24 @@ import numpy as np
 import warp as wp
 
 from .ploc_bvh import build_ploc_tree
-from .radix_bvh import EMPTY, build_radix_tree, safe_inverse
+from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
-from .wide_bvh import CurveNode, WideEntryStack, WideNodeStack, child_entries, collapse_to_wide, nearest_first, pack_wide_nodes
+
+
+@wp.struct
+class CurveNode:
+    """An internal node of the fibres' tree, packed: both child boxes and the child ids in one
+    record, so that a traversal step reads one contiguous 56 bytes instead of three arrays."""
+    lo_l: wp.vec3
+    hi_l: wp.vec3
+    lo_r: wp.vec3
+    hi_r: wp.vec3
+    child: wp.vec2i
 
 
 @wp.struct
 class CurveGeometry:
-    root: int  # the 4-wide tree (warp_hair.wide_bvh) over the segments, in its leaf order
+    root: int  # the tree (warp_hair.radix_bvh layout, packed as CurveNode) over the segments, in its leaf order
     nodes: wp.array[CurveNode]
     a: wp.array[wp.vec4]  # segment start (xyz) and its radius (w), in leaf order
     b: wp.array[wp.vec4]  # segment end and its radius
@@ -128,8 +138,8 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     hit.t = t_max
     best = wp.vec4(0.0)
     inv_d = safe_inverse(d)
-    stack = WideNodeStack()
-    entry = WideEntryStack()
+    stack = NodeStack()
+    entry = EntryStack()
     sp = int(0)
     node = g.root
     while node != EMPTY:
@@ -143,16 +153,20 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
             node = EMPTY
         else:
             nd = g.nodes[node]
-            t, c = nearest_first(child_entries(nd, o, inv_d, t_min, hit.t), nd.child)
+            c = nd.child
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
             node = EMPTY
-            if t[0] < 3.0e38:
+            if tl < 3.0e38 and tr < 3.0e38:
+                near_left = tl <= tr
+                stack[sp] = wp.where(near_left, c[1], c[0])
+                entry[sp] = wp.max(tl, tr)
+                sp += 1
+                node = wp.where(near_left, c[0], c[1])
+            elif tl < 3.0e38:
                 node = c[0]
-                # Farthest first, so that the second nearest is popped next.
-                for k in range(3, 0, -1):
-                    if t[k] < 3.0e38:
-                        stack[sp] = c[k]
-                        entry[sp] = t[k]
-                        sp += 1
+            elif tr < 3.0e38:
+                node = c[1]
         while node == EMPTY and sp > 0:
             sp -= 1
             if entry[sp] < hit.t:
@@ -178,7 +192,7 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
                    ignore_strand: int, ignore_t: float) -> bool:
     """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
     inv_d = safe_inverse(d)
-    stack = WideNodeStack()
+    stack = NodeStack()
     sp = int(0)
     node = g.root
     while node != EMPTY:
@@ -190,20 +204,39 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
             node = EMPTY
         else:
             nd = g.nodes[node]
-            # Nearer children first: in dense hair a shadow ray is most often blocked close to
-            # where it starts, so this tends to end the traversal sooner.
-            t, c = nearest_first(child_entries(nd, o, inv_d, t_min, t_max), nd.child)
+            c = nd.child
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
+            hit_l = tl < 3.0e38
+            hit_r = tr < 3.0e38
             node = EMPTY
-            if t[0] < 3.0e38:
+            if hit_l and hit_r:
+                # Nearer child first: in dense hair a shadow ray is most often blocked close to
+                # where it starts, so this tends to end the traversal sooner.
+                near_left = tl <= tr
+                stack[sp] = wp.where(near_left, c[1], c[0])
+                sp += 1
+                node = wp.where(near_left, c[0], c[1])
+            elif hit_l:
                 node = c[0]
-                for k in range(3, 0, -1):
-                    if t[k] < 3.0e38:
-                        stack[sp] = c[k]
-                        sp += 1
+            elif hit_r:
+                node = c[1]
         if node == EMPTY and sp > 0:
             sp -= 1
             node = stack[sp]
     return False
+
+
+@wp.kernel
+def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], nodes: wp.array[CurveNode]):
+    k = wp.tid()
+    nd = CurveNode()
+    nd.lo_l = lo[2 * k]
+    nd.hi_l = hi[2 * k]
+    nd.lo_r = lo[2 * k + 1]
+    nd.hi_r = hi[2 * k + 1]
+    nd.child = child[k]
+    nodes[k] = nd
 
 
 @wp.kernel
@@ -277,12 +310,12 @@ class CurveBVH:
         self.depth = tree.depth
         seg = Segments(*(np.ascontiguousarray(getattr(seg, f.name)[tree.order]) for f in fields(Segments)))
         self.segments = seg
+        self.root = tree.root
         arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
         pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
-        child, lo, hi, self.root = collapse_to_wide(tree)
-        self.nodes = wp.empty(len(child), dtype=CurveNode, device=self.device)
-        wp.launch(pack_wide_nodes, len(child), [arr(child, wp.vec4i), arr(lo, wp.vec3), arr(hi, wp.vec3), self.nodes],
-                  device=self.device)
+        self.nodes = wp.empty(max(len(tree.child), 1), dtype=CurveNode, device=self.device)
+        wp.launch(pack_nodes, len(tree.child), [arr(pad(tree.child), wp.vec2i), arr(pad(tree.lo), wp.vec3),
+                                                arr(pad(tree.hi), wp.vec3), self.nodes], device=self.device)
         self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
         self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)

@@ -14,8 +14,8 @@ Layout (`RadixTree`): internal node k has children `child[k] = (l, r)` and boxes
 node; c < 0 is the leaf holding item `order[-c - 1]`, so items are addressed in tree order
 (callers reorder their arrays by `order`, which also makes neighbouring leaves neighbours in
 memory). The root is node 0, or leaf -1 for one item, or EMPTY for none. No path is deeper
-than MAX_DEPTH (ranges that would go deeper split at their median), which bounds the stack of
-a traversal (warp_hair.wide_bvh: of the 4-wide tree that kernels traverse).
+than MAX_DEPTH (ranges that would go deeper split at their median), so a traversal stack of
+MAX_DEPTH entries cannot overflow.
 """
 
 from dataclasses import dataclass
@@ -27,6 +27,8 @@ MAX_DEPTH = 64
 EMPTY = wp.constant(2147483647)  # "no node": the root of an empty tree, or nothing left to visit
 BOX_PAD = 1.0e-6  # relative padding: float32 slab tests must not miss a box a fibre touches
 
+NodeStack = wp.types.vector(length=MAX_DEPTH, dtype=wp.int32)
+EntryStack = wp.types.vector(length=MAX_DEPTH, dtype=wp.float32)
 
 
 @dataclass
