@@ -307,3 +307,22 @@ def test_14_fresh_sample_fit_generalises_better_than_a_fixed_set():
         held_out[fresh] = sw_distance(m, wo, ax, ay, samples=4096, seed=99)
     assert np.all(np.isfinite(held_out[True]))
     assert np.median(held_out[True] / held_out[False]) < 0.8, held_out
+
+
+def test_15_stage1_only_writes_what_stage1_reads(tmp_path):
+    """`--stage1-only` (stage 1 on one machine, stage 2 on another) refuses a run that would
+    overwrite the shipped table or has nothing to split, and writes the keys `--stage1` loads:
+    on a 2^4 grid, the per-node fits with the symmetries imposed and regular, det > 0."""
+    from warp_ltc.fit.__main__ import main
+    from warp_ltc.fit.anisotropic import fit_table
+
+    for argv in (["aniso", "--stage1-only"], ["iso", "--stage1-only", "--out", str(tmp_path / "x.npz")],
+                 ["aniso", "--stage1-only", "--out", str(tmp_path / "x.npz"), "--stage1", str(tmp_path / "y.npz")]):
+        with pytest.raises(SystemExit):
+            main(argv)
+    tab = fit_table(samples=16, iters=2, n=2, polish_iters=0, progress=False, fresh=True, stage1_only=True)
+    assert set(tab) == {"stage1_minv", "objective", "settings"}
+    minv = tab["stage1_minv"].astype(np.float64)
+    assert minv.shape == (2,) * 4 + (3, 3) and np.all(np.linalg.det(minv) > 0)
+    np.testing.assert_allclose(minv[:, 0, 0, 1], minv[:, 0, 0, 0], atol=1e-6)  # theta_v = 0: no phi
+    assert tab["settings"]["objective"] == "sliced-W2" and tab["settings"]["fresh_samples"]
