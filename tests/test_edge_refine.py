@@ -123,3 +123,41 @@ def test_msaa_edge_pixels_match_ray_by_ray_shading():
         assert np.isfinite(once).all()
         pairs.append(so["pairs"])
     assert pairs[0] < pairs[1] < 0.5 * se["pairs"], (pairs, se["pairs"])
+
+
+def test_msaa_measures_an_emitters_outline_with_more_rays():
+    """A multisampled pixel that an emitter's outline crosses takes the emission from EMIT_RAYS
+    R2 rays, not its 16 x 16 fine rays: the light's radiance multiplies the coverage error
+    (default.usda at 512 x 512: the SphereLight's outline was 3.8e-5 of the image MSE, 6e-7
+    after). Checked where the Rim light (radiance 40) is seen against nothing: the pixel is its
+    coverage x 40, against a float64 coverage from 128 x 128 stratified rays a pixel (measured
+    at 128 x 128 on 36 pixels: relative rms 0.0059 with the fine rays alone, 0.0008 now)."""
+    from warp_ltc.camera import camera_data
+
+    res = 128
+    scene = usd_scenes.load(usd_scenes.default_scene_path())
+    img, _ = render_with_stats(scene, "ltc-shadow", RenderOptions(max_depth=1, device="cpu", resolution=(res, res)))
+    rim = next(l for l in scene.lights if l.path.endswith("Rim"))
+    centre, radius = np.asarray(rim.xform, np.float64)[:3, 3], float(rim.radius)
+    cam = camera_data(scene.camera, res, res)
+    o, right, up, fwd = (np.array(v, np.float64) for v in (cam.origin, cam.right, cam.up, cam.forward))
+    dist = np.linalg.norm(centre - o)
+    axis = (centre - o) / dist
+    # Pixels near the light's image: where the direction to its centre lands, +- its angular size.
+    xy = np.array([np.dot(axis, right) / np.dot(right, right), np.dot(axis, up) / np.dot(up, up)]) / np.dot(axis, fwd)
+    cx, cy = (xy[0] + 1) * res / 2, (1 - xy[1]) * res / 2
+    r_px = radius / dist / np.linalg.norm(up) * res  # generous: the outline is within 2 r_px
+    u = (np.arange(128) + 0.5) / 128
+    checked = []
+    for y in range(int(cy - 2 * r_px), int(cy + 2 * r_px) + 1):
+        for x in range(int(cx - 2 * r_px), int(cx + 2 * r_px) + 1):
+            fx, fy = np.meshgrid(x + u, y + u)
+            d = fwd + (2 * fx / res - 1)[..., None] * right + (1 - 2 * fy / res)[..., None] * up
+            d /= np.linalg.norm(d, axis=-1, keepdims=True)
+            along = d @ (centre - o)
+            cov = float((dist ** 2 - along ** 2 < radius ** 2).mean())
+            if 0.0 < cov < 1.0 and not img[y - 1:y + 2, x - 1:x + 2].min(-1).min() > 0.0:
+                checked.append((img[y, x].astype(np.float64) / 40.0 - cov))
+    err = np.array(checked)
+    assert len(err) >= 12 and np.isfinite(img).all()
+    assert np.sqrt((err ** 2).mean()) < 0.0025, (len(err), np.sqrt((err ** 2).mean()))

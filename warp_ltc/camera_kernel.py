@@ -83,6 +83,10 @@ def same_surface(a: EdgeKey, b: EdgeKey) -> bool:
 
 PASS_COARSE, PASS_FINE = 0, 1
 MSAA_CLUSTERS = 4  # surfaces an edge pixel's rays may see before the rest are shaded ray by ray
+# Rays (R2 points) that measure an emitter's outline in a multisampled pixel: its coverage is the
+# only error there and the light's radiance multiplies it (default.usda at 512 x 512, 16 x 16 rays:
+# the SphereLight's outline alone was 3.8e-5 of the image MSE, against 8.5e-5 in all on an H200).
+EMIT_RAYS = 4096
 EDGE_SURFACE, EDGE_EMITTER = 1, 2  # coarse-pass flags: an edge between surfaces, an emitter's outline
 
 
@@ -299,7 +303,8 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
 
 def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     """The edge pixels by multisampling, one thread a pixel (camera_launch, msaa): its kr x kr
-    fine rays give each surface's coverage and every ray's emission; each surface (the first
+    fine rays give each surface's coverage and every ray's emission (EMIT_RAYS of them where an
+    emitter's outline crosses the pixel); each surface (the first
     ns <= MSAA_CLUSTERS; slots holds their keys, ns a pixel) is shaded once per pixel quadrant
     it covers, at its rays' centroid there, weighted by their count. The light integrals vary
     smoothly over a piece of one surface, the coverage does not: that is where the rays go.
@@ -324,6 +329,7 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
         px = float(pix % width)
         py = float(pix // width)
         L = wp.vec3(0.0)
+        emits = int(0)
         cnt = Counters()
         cn = wp.mat44(0.0)  # [surface, quadrant]: rays, their summed x and y, the first one
         cx = wp.mat44(0.0)
@@ -335,6 +341,7 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
             f = fine_offset(i)
             cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
             L += cr.L_emit  # emission per ray: a light's outline is coverage too
+            emits += cr.key.emits
             kk = surface_key(cr.key)
             c = slot_of(slots, s0, nc, kk)
             if c < 0 and nc < ns:
@@ -350,6 +357,12 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
                 cn[c, q] = cn[c, q] + 1.0
                 cx[c, q] = cx[c, q] + f[0]
                 cy[c, q] = cy[c, q] + f[1]
+        if emits > 0 and emits < n:  # an emitter's outline: its coverage from EMIT_RAYS rays
+            m = wp.max(n, EMIT_RAYS)
+            for i in range(n, m):
+                f = fine_offset(i)
+                L += camera_trace(scene, cam, width, height, px + f[0], py + f[1]).L_emit
+            L = L * (float(n) / float(m))
         # Shading, from one call site: the (surface, quadrant) cells, then (if any ray found no
         # slot) every such ray, traced again.
         for j in range(4 * nc + spill * n):
