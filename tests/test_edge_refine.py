@@ -125,18 +125,12 @@ def test_msaa_edge_pixels_match_ray_by_ray_shading():
     assert pairs[0] < pairs[1] < 0.5 * se["pairs"], (pairs, se["pairs"])
 
 
-def test_msaa_measures_an_emitters_outline_with_more_rays():
-    """A multisampled pixel that an emitter's outline crosses takes the emission from EMIT_RAYS
-    R2 rays, not its 16 x 16 fine rays: the light's radiance multiplies the coverage error
-    (default.usda at 512 x 512: the SphereLight's outline was 3.8e-5 of the image MSE, 6e-7
-    after). Checked where the Rim light (radiance 40) is seen against nothing: the pixel is its
-    coverage x 40, against a float64 coverage from 128 x 128 stratified rays a pixel (measured
-    at 128 x 128 on 36 pixels: relative rms 0.0059 with the fine rays alone, 0.0008 now)."""
+def rim_outline_errors(scene, img, res: int) -> np.ndarray:
+    """Relative errors img / 40 - coverage at the pixels that default.usda's Rim SphereLight
+    (radiance 40) partly covers where it is seen against nothing (a neighbour or the pixel has
+    a zero channel), the coverage in float64 from 128 x 128 stratified rays a pixel."""
     from warp_ltc.camera import camera_data
 
-    res = 128
-    scene = usd_scenes.load(usd_scenes.default_scene_path())
-    img, _ = render_with_stats(scene, "ltc-shadow", RenderOptions(max_depth=1, device="cpu", resolution=(res, res)))
     rim = next(l for l in scene.lights if l.path.endswith("Rim"))
     centre, radius = np.asarray(rim.xform, np.float64)[:3, 3], float(rim.radius)
     cam = camera_data(scene.camera, res, res)
@@ -148,7 +142,7 @@ def test_msaa_measures_an_emitters_outline_with_more_rays():
     cx, cy = (xy[0] + 1) * res / 2, (1 - xy[1]) * res / 2
     r_px = radius / dist / np.linalg.norm(up) * res  # generous: the outline is within 2 r_px
     u = (np.arange(128) + 0.5) / 128
-    checked = []
+    out = []
     for y in range(int(cy - 2 * r_px), int(cy + 2 * r_px) + 1):
         for x in range(int(cx - 2 * r_px), int(cx + 2 * r_px) + 1):
             fx, fy = np.meshgrid(x + u, y + u)
@@ -157,7 +151,35 @@ def test_msaa_measures_an_emitters_outline_with_more_rays():
             along = d @ (centre - o)
             cov = float((dist ** 2 - along ** 2 < radius ** 2).mean())
             if 0.0 < cov < 1.0 and not img[y - 1:y + 2, x - 1:x + 2].min(-1).min() > 0.0:
-                checked.append((img[y, x].astype(np.float64) / 40.0 - cov))
-    err = np.array(checked)
+                out.append(img[y, x].astype(np.float64) / 40.0 - cov)
+    return np.array(out)
+
+
+def test_msaa_measures_an_emitters_outline_with_more_rays():
+    """A multisampled pixel that an emitter's outline crosses takes the emission from EMIT_RAYS
+    R2 rays, not its 16 x 16 fine rays: the light's radiance multiplies the coverage error
+    (default.usda at 512 x 512: the SphereLight's outline was 3.8e-5 of the image MSE, 6e-7
+    after). Where the Rim light is seen against nothing the pixel is its coverage x 40
+    (measured at 128 x 128 on 36 pixels: relative rms 0.0059 with the fine rays alone, 0.0008
+    now)."""
+    res = 128
+    scene = usd_scenes.load(usd_scenes.default_scene_path())
+    img, _ = render_with_stats(scene, "ltc-shadow", RenderOptions(max_depth=1, device="cpu", resolution=(res, res)))
+    err = rim_outline_errors(scene, img, res)
     assert len(err) >= 12 and np.isfinite(img).all()
     assert np.sqrt((err ** 2).mean()) < 0.0025, (len(err), np.sqrt((err ** 2).mean()))
+
+
+def test_grid_sampling_finds_emitter_slivers_no_coarse_ray_met():
+    """With a k x k grid a pixel whose rays all see the light, beside one whose rays all miss
+    it, holds the outline (or its neighbour does) where no coarse ray met it: emitter_neighbours
+    flags both, and the fine pass measures it. 256 x 256, a 3 x 3 grid refined to 12 x 12 R2
+    rays (measured: relative rms 0.0098, worst 0.023; without emitter_neighbours 0.026 and
+    0.15, slivers keeping the full radiance 40 or none of it)."""
+    res = 256
+    scene = usd_scenes.load(usd_scenes.default_scene_path())
+    opts = RenderOptions(spp=9, max_depth=1, device="cpu", resolution=(res, res), extra={"edge_refine": 4})
+    img, _ = render_with_stats(scene, "ltc-shadow", opts)
+    err = rim_outline_errors(scene, img, res)
+    assert len(err) >= 40 and np.isfinite(img).all()
+    assert np.abs(err).max() < 0.05 and np.sqrt((err ** 2).mean()) < 0.015, (len(err), np.sqrt((err ** 2).mean()), np.abs(err).max())

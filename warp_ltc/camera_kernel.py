@@ -286,9 +286,9 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
                     edge = edge_between(edge, first, cs.key)
         if mode == PASS_COARSE:
             img[pix] = acc / float(n)
-            if kr > k and k == 1:
-                keys[pix] = first  # neighbour_edges flags it
-            elif kr > k:
+            if kr > k:
+                keys[pix] = first  # neighbour_edges / emitter_neighbours compare it with the neighbours'
+            if kr > k and k > 1:
                 flags[pix] = edge
             if wp.static(VIS != VIS_NONE):
                 counts[pix] = cnt
