@@ -173,13 +173,14 @@ def test_msaa_measures_an_emitters_outline_with_more_rays():
 def test_grid_sampling_finds_emitter_slivers_no_coarse_ray_met():
     """With a k x k grid a pixel whose rays all see the light, beside one whose rays all miss
     it, holds the outline (or its neighbour does) where no coarse ray met it: emitter_neighbours
-    flags both, and the fine pass measures it. 256 x 256, a 3 x 3 grid refined to 12 x 12 R2
-    rays (measured: relative rms 0.0098, worst 0.023; without emitter_neighbours 0.026 and
-    0.15, slivers keeping the full radiance 40 or none of it)."""
+    flags both; then the fine pass shades its 12 x 12 R2 rays and outline_emission remeasures
+    the emission with EMIT_RAYS. 256 x 256, a 3 x 3 grid (measured: relative rms 0.0015, worst
+    0.010; 0.0098 and 0.023 with the fine rays' own emission; 0.026 and 0.15 without
+    emitter_neighbours either, slivers keeping the full radiance 40 or none of it)."""
     res = 256
     scene = usd_scenes.load(usd_scenes.default_scene_path())
     opts = RenderOptions(spp=9, max_depth=1, device="cpu", resolution=(res, res), extra={"edge_refine": 4})
     img, _ = render_with_stats(scene, "ltc-shadow", opts)
     err = rim_outline_errors(scene, img, res)
     assert len(err) >= 40 and np.isfinite(img).all()
-    assert np.abs(err).max() < 0.05 and np.sqrt((err ** 2).mean()) < 0.015, (len(err), np.sqrt((err ** 2).mean()), np.abs(err).max())
+    assert np.abs(err).max() < 0.03 and np.sqrt((err ** 2).mean()) < 0.004, (len(err), np.sqrt((err ** 2).mean()), np.abs(err).max())

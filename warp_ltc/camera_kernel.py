@@ -395,3 +395,39 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
 
     _KERNELS[key] = msaa_shading
     return msaa_shading
+
+
+def outline_emission_kernel() -> wp.Kernel:
+    """Grid sampling's fine pass at an emitter's outline (multisampling does this inside
+    msaa_kernel): for each edge pixel whose kr x kr fine rays see an emitter and something else,
+    img += (emission over EMIT_RAYS R2 rays) - (over the kr^2 fine rays, the very rays the fine
+    pass shaded, so their emission cancels exactly). It traces, and shades nothing."""
+    key = ("outline_emission",)
+    if key in _KERNELS:
+        return _KERNELS[key]
+    camera_trace = camera_funcs(False, VIS_NONE)[0]  # tracing depends on neither choice
+
+    @wp.kernel(module="unique", enable_backward=False)
+    def outline_emission(scene: SceneData, cam: CameraData, width: int, height: int, kr: int,
+                         edges: wp.array[wp.int32], img: wp.array[wp.vec3]):
+        pix = edges[wp.tid()]
+        px = float(pix % width)
+        py = float(pix // width)
+        n = kr * kr
+        e = wp.vec3(0.0)
+        emits = int(0)
+        for i in range(n):
+            f = fine_offset(i)
+            cr = camera_trace(scene, cam, width, height, px + f[0], py + f[1])
+            e += cr.L_emit
+            emits += cr.key.emits
+        if emits > 0 and emits < n:
+            m = wp.max(n, EMIT_RAYS)
+            fine = e
+            for i in range(n, m):
+                f = fine_offset(i)
+                fine += camera_trace(scene, cam, width, height, px + f[0], py + f[1]).L_emit
+            img[pix] = img[pix] + fine / float(m) - e / float(n)
+
+    _KERNELS[key] = outline_emission
+    return outline_emission

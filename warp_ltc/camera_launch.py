@@ -16,7 +16,7 @@ import warp as wp
 from usd_scenes.device import DeviceScene
 from .camera import camera_data, tiled_launch_dim
 from .camera_kernel import (EDGE_EMITTER, FINE_GRID_MAX, MSAA_CLUSTERS, PASS_COARSE, PASS_FINE, EdgeKey, add_counts,
-                            edge_between, msaa_kernel, shading_kernel)
+                            edge_between, msaa_kernel, outline_emission_kernel, shading_kernel)
 from .shade_data import LtcScene
 from .shadow import VIS_NONE, Counters
 from .shadow_data import ShadowData, ShadowScene
@@ -192,6 +192,8 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
                       inputs=fixed + [PASS_FINE, edges, img, counts, flags, rows, row_counts, keys])
             wp.launch(finish_edges, dim=n_edges, device=dev,
                       inputs=[edges, kr, rows, row_counts, int(visibility != VIS_NONE), img, counts])
+            wp.launch(outline_emission_kernel(), dim=n_edges, device=dev,
+                      inputs=[dscene.data, cam, width, height, kr, edges, img])
     wp.synchronize_device(dev)
     seconds = time.perf_counter() - t0
     c = counts.numpy().reshape(height, width, -1) if visibility != VIS_NONE else None

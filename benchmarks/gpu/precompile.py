@@ -42,6 +42,7 @@ def build_factory_kernels(aniso_options) -> None:
         for vis in (VIS_NONE, VIS_SHADOWS):
             camera_kernel.shading_kernel(aniso, vis)
             camera_kernel.msaa_kernel(aniso, vis)
+    camera_kernel.outline_emission_kernel()
     reference.pt_kernel()
     pathtrace.hair_pt_kernel()
 
