@@ -134,8 +134,8 @@ def fine_grid(k: int, refine: int, neighbours: bool = False) -> int:
 
 def refined_rays(width: int, height: int, k: int, refine: int, edge_pixels: int, neighbours: bool = False) -> int:
     """Camera rays a launch traced: the k x k grid everywhere, plus the refined edge pixels'
-    (not counted: multisampling's rays to the surfaces' centroids and the EMIT_RAYS that measure
-    an emitter's outline, camera_kernel.msaa_kernel)."""
+    (not counted: multisampling's rays to the surfaces' centroids, and the rays that remeasure
+    an emitter's outline, camera_kernel.msaa_kernel and outline_emission_kernel)."""
     kr = fine_grid(k, refine, neighbours)
     return width * height * k * k + (edge_pixels * kr * kr if kr > k else 0)
 
