@@ -172,11 +172,11 @@ def test_msaa_measures_an_emitters_outline_with_more_rays():
 
 def test_grid_sampling_finds_emitter_slivers_no_coarse_ray_met():
     """With a k x k grid a pixel whose rays all see the light, beside one whose rays all miss
-    it, holds the outline (or its neighbour does) where no coarse ray met it: emitter_neighbours
+    it, holds the outline (or its neighbour does) where no coarse ray met it: neighbour_edges
     flags both; then the fine pass shades its 12 x 12 R2 rays and outline_emission remeasures
     the emission with EMIT_RAYS. 256 x 256, a 3 x 3 grid (measured: relative rms 0.0015, worst
     0.010; 0.0098 and 0.023 with the fine rays' own emission; 0.026 and 0.15 without
-    emitter_neighbours either, slivers keeping the full radiance 40 or none of it)."""
+    the neighbour test either, slivers keeping the full radiance 40 or none of it)."""
     res = 256
     scene = usd_scenes.load(usd_scenes.default_scene_path())
     opts = RenderOptions(spp=9, max_depth=1, device="cpu", resolution=(res, res), extra={"edge_refine": 4})

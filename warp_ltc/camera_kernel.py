@@ -287,7 +287,7 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
         if mode == PASS_COARSE:
             img[pix] = acc / float(n)
             if kr > k:
-                keys[pix] = first  # neighbour_edges / emitter_neighbours compare it with the neighbours'
+                keys[pix] = first  # neighbour_edges compares it with the neighbours'
             if kr > k and k > 1:
                 flags[pix] = edge
             if wp.static(VIS != VIS_NONE):

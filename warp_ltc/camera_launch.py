@@ -1,7 +1,7 @@
 """The edge-pixel passes around the camera-ray kernel (camera_kernel.shading_kernel), and the
 host launch of the whole: the coarse pass over every pixel, the edge flags (within a pixel's
 k x k rays, or against the 4 neighbours' rays at one ray per pixel, neighbour_edges), an
-emitter's outline between two pixels that no coarse ray met (emitter_neighbours), the
+emitter's outline between two pixels that no coarse ray met (neighbour_edges, emitters_only), the
 emitter-outline growth (grow_emitter_edges), compaction, and the fine pass over the edge pixels:
 ray by ray (rows summed by finish_edges) or multisampled (camera_kernel.msaa_kernel).
 """
@@ -25,10 +25,18 @@ __all__ = ["DEFAULT_EDGE_REFINE", "launch_shading", "parse_edge_msaa", "parse_ed
 
 
 @wp.kernel(enable_backward=False)
-def neighbour_edges(keys: wp.array[EdgeKey], width: int, height: int, flags: wp.array[wp.int32]):
+def neighbour_edges(keys: wp.array[EdgeKey], width: int, height: int, emitters_only: int, flags: wp.array[wp.int32]):
     """One ray per pixel: a pixel is on an edge where its ray and a 4-neighbour's see different
-    surfaces (same_surface), or one of them an emitter and the other not."""
+    surfaces (same_surface), or one of them an emitter and the other not.
+    emitters_only (k x k grids, whose coarse pass flagged the pixels its rays straddle): an
+    unflagged pixel whose rays all see an emitter next to one whose rays all miss it (or the
+    other way round) has the outline between them, inside one of the two or on their border,
+    where no coarse ray met it: both are the emitter's outline. (grow_emitter_edges only reaches
+    a ring around pixels whose rays straddle it; default.usda's SphereLight at 512 x 512 left
+    slivers two pixels from those.) Reads only keys, so flags update in place."""
     p = wp.tid()
+    if emitters_only != 0 and flags[p] != 0:
+        return
     x = p % width
     y = p // width
     a = keys[p]
@@ -37,28 +45,13 @@ def neighbour_edges(keys: wp.array[EdgeKey], width: int, height: int, flags: wp.
         nx = x + wp.where(i == 0, 1, wp.where(i == 1, -1, 0))
         ny = y + wp.where(i == 2, 1, wp.where(i == 3, -1, 0))
         if nx >= 0 and nx < width and ny >= 0 and ny < height:
-            f = edge_between(f, a, keys[ny * width + nx])
-    flags[p] = f
-
-
-@wp.kernel(enable_backward=False)
-def emitter_neighbours(keys: wp.array[EdgeKey], width: int, height: int, flags: wp.array[wp.int32]):
-    """k x k grids: a pixel whose rays all see an emitter next to one whose rays all miss it (or
-    the other way round) has the outline between them, inside one of the two or on their
-    border, where no coarse ray met it: both are the emitter's outline. (grow_emitter_edges
-    only reaches a ring around pixels whose rays straddle it; default.usda's SphereLight at
-    512 x 512 left slivers two pixels from those.) Reads only keys, so flags update in place."""
-    p = wp.tid()
-    if flags[p] != 0:
-        return
-    x = p % width
-    y = p // width
-    for i in range(4):
-        nx = x + wp.where(i == 0, 1, wp.where(i == 1, -1, 0))
-        ny = y + wp.where(i == 2, 1, wp.where(i == 3, -1, 0))
-        if nx >= 0 and nx < width and ny >= 0 and ny < height:
-            if keys[ny * width + nx].emits != keys[p].emits:
-                flags[p] = EDGE_EMITTER
+            b = keys[ny * width + nx]
+            if emitters_only == 0:
+                f = edge_between(f, a, b)
+            elif b.emits != a.emits:
+                f = EDGE_EMITTER
+    if emitters_only == 0 or f != 0:
+        flags[p] = f
 
 
 @wp.kernel(enable_backward=False)
@@ -168,11 +161,8 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     wp.launch(kernel, dim=tiled_launch_dim(width, height), device=dev,
               inputs=fixed + [PASS_COARSE, none_i, img, counts, flags, none_v, none_c, keys])
     n_edges = 0
-    if kr > k and k == 1:
-        wp.launch(neighbour_edges, dim=n, device=dev, inputs=[keys, width, height, flags])
-    elif kr > k:
-        wp.launch(emitter_neighbours, dim=n, device=dev, inputs=[keys, width, height, flags])
     if kr > k:
+        wp.launch(neighbour_edges, dim=n, device=dev, inputs=[keys, width, height, int(k > 1), flags])
         grown = wp.empty(n, dtype=wp.int32, device=dev)
         wp.launch(grow_emitter_edges, dim=n, device=dev, inputs=[flags, width, height, grown])
         flags = grown
