@@ -23,6 +23,7 @@ occluders and 4 lights, a per-kernel stage breakdown, and what culling saves.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -144,7 +145,9 @@ class Shadowed:
         return img, counts, med
 
 
-def equal_time(name, device, w, h, ref_spp, k, reps):
+def equal_time(name, device, w, h, ref_spp, k, reps, images=None):
+    """One scene's equal-time record; `images`, a dict, also receives the reference (and its
+    per-pixel variance of the mean) and each ltc-shadow image, for analysis by region."""
     scene = usd_scenes.load(usd_scenes.default_scene_path().replace("default.usda", name))
     s = Shadowed(scene, device)
     variants = []  # other edge refinements, for comparison: time, MSE and edge pixels of each
@@ -170,10 +173,15 @@ def equal_time(name, device, w, h, ref_spp, k, reps):
             im, _, tg = s.timed(w, h, reps, kg, **extra)
             n = max(1, int(tg / t_spp))
             pg, _ = reference.render_pt(s.dscene, scene.camera, w, h, spp=n, seed=3, max_depth=1, progress=False)
+            if images is not None:
+                images[f"ltc_grid{kg}{'_msaa' if extra else ''}"] = im
             grids.append({"ltc_grid": kg, **extra, "seconds": tg, "edge_pixels": s.edge_pixels, "mse": mse(im, ref),
                           "pt_spp": n, "pt_mse": mse(pg, ref), "mse_ratio_pt_over_ltc": mse(pg, ref) / max(mse(im, ref), 1e-30)})
     noise = float(np.mean(rst["_variance_of_mean"]))
     inner = interior_mask(s, w, h)
+    if images is not None:
+        images.update(reference=ref, reference_variance_of_mean=rst["_variance_of_mean"], pt=pt, ltc_grid4=img,
+                      interior=inner)
     noise_in = float(np.mean(rst["_variance_of_mean"][inner]))
     e_ltc, e_pt = all_errors(img, ref), all_errors(pt, ref)
     for e, x in ((e_ltc, img), (e_pt, pt)):
@@ -230,6 +238,8 @@ def main():
     ap.add_argument("--scenes", nargs="+", default=None, help="equal_time scenes (default shadow_box.usda, default.usda)")
     ap.add_argument("--resolution", type=int, nargs=2, default=None, help="equal_time resolution (default 512 512 on CUDA)")
     ap.add_argument("--ref-spp", type=int, default=None, help="equal_time reference spp (default 8192 on CUDA)")
+    ap.add_argument("--save-images", default=None, metavar="DIR",
+                    help="write DIR/<scene>_equal_time.npz: the reference, its variance of the mean and each image")
     ap.add_argument("--tag", default="", help="appended to the record's name (results/ltc_shadow_<device>[_TAG].json)")
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
@@ -242,8 +252,13 @@ def main():
     scenes = args.scenes or ["shadow_box.usda"] + (["default.usda"] if shade.aniso_table_available() else [])
     eq = []
     for name in scenes if "equal_time" in args.sections else []:
-        r = equal_time(name, device, *eq_res, ref_spp, 4, reps)
+        images = {} if args.save_images else None
+        r = equal_time(name, device, *eq_res, ref_spp, 4, reps, images)
         eq.append(r)
+        if images:
+            os.makedirs(args.save_images, exist_ok=True)
+            np.savez_compressed(os.path.join(args.save_images, name.replace(".usda", "") + "_equal_time.npz"),
+                                **{k: np.asarray(v, np.float32) for k, v in images.items()})
         print(f"{name}: ltc-shadow {r['ltc_shadow_seconds'] * 1e3:.2f} ms (4x4 grid), MSE {r['ltc_shadow']['mse']:.3e} | "
               f"PT {r['pt_spp']} spp {r['pt_seconds'] * 1e3:.2f} ms, MSE {r['pt']['mse']:.3e} | ratio "
               f"{r['mse_ratio_pt_over_ltc']:.1f} (ref noise {r['ref_noise_mse']:.1e}); interior ({r['interior_fraction']:.2f}"
