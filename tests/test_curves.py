@@ -7,7 +7,8 @@ import warp as wp
 
 from usd_scenes.scene import Curves
 from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_frame
-from warp_hair.curves import CurveBVH, CurveGeometry, Segments, curves_closest_hit, curves_to_segments, ray_segment, segment_entry
+from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit, curves_closest_hit, curves_to_segments,
+                              ray_segment, segment_entry)
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.tessellate import tessellate_curves
 
@@ -259,12 +260,34 @@ def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.a
     out[i] = wp.vec4(nxt.t, float(nxt.seg), best, 1.0)
 
 
-def test05b_exit_rays_in_dense_hair_match_brute_force():
+@wp.kernel
+def shadow_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec2]):
+    """As exit_vs_brute_kernel, for any-hit: whether a fibre blocks [0, t_max) of the exit ray,
+    t_max drawn either side of brute force's nearest hit, against brute force's answer."""
+    i = wp.tid()
+    out[i] = wp.vec2(-1.0)
+    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
+    if hit.seg < 0:
+        return
+    st = wp.rand_init(12, i)
+    wi = wp.sample_unit_sphere_surface(st)
+    t_max = wp.randf(st, 0.0, 0.2)
+    blocked = int(0)
+    for s in range(n):
+        r = segment_entry(g, s, hit.axis, wi)
+        if r[0] >= 0.0 and r[0] < t_max and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
+            blocked = 1
+    out[i] = wp.vec2(float(curves_any_hit(g, hit.axis, wi, 0.0, t_max, hit.strand, 2.0 * hit.radius)), float(blocked))
+
+
+@pytest.mark.parametrize("leaf_size", [1, 3, 8])
+def test05b_exit_rays_in_dense_hair_match_brute_force(leaf_size):
     """Dense hair, where the staged closest-hit search of exit rays matters: the same closest
-    fibre as brute force for rays that hit near (first pass), farther and nothing at all."""
+    fibre as brute force for rays that hit near (first pass), farther and nothing at all; and
+    the same any-hit answers for shadow rays from there. Leaves of one to eight segments."""
     c = hair_on_sphere(400, style="curly", width_root=0.01, width_tip=0.01, seed=8)
     seg = curves_to_segments([c])
-    bvh = CurveBVH(seg, DEVICE, split_aspect=8.0)
+    bvh = CurveBVH(seg, DEVICE, split_aspect=8.0, leaf_size=leaf_size)
     rng = np.random.default_rng(9)
     o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.0, 1.0, (3000, 3)) * [1, 1, 0]
     d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (3000, 3))
@@ -281,6 +304,13 @@ def test05b_exit_rays_in_dense_hair_match_brute_force():
     assert v.sum() > 500 and near[v].mean() > 0.05 and (v & hit_ref & ~near).sum() > 50 and (v & ~hit_ref).sum() > 50
     assert np.array_equal(s[v] >= 0, hit_ref[v])
     assert np.allclose(t[v & hit_ref], ref[v & hit_ref], rtol=0, atol=1e-6)
+    sh = wp.empty(len(o), dtype=wp.vec2, device=DEVICE)
+    wp.launch(shadow_vs_brute_kernel, len(o), [g, len(bvh.segments.p0), wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE),
+                                               wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), sh], device=DEVICE)
+    got, want = sh.numpy().T
+    ok = want >= 0
+    assert ok.sum() > 500 and 0.1 < want[ok].mean() < 0.9
+    assert np.array_equal(got[ok], want[ok])
 
 
 @wp.kernel

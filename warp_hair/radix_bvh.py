@@ -146,3 +146,63 @@ def ray_box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv_d: wp.vec3, t0: floa
     t_near = wp.max(wp.max(wp.min(a[0], b[0]), wp.min(a[1], b[1])), wp.max(wp.min(a[2], b[2]), t0))
     t_far = wp.min(wp.min(wp.max(a[0], b[0]), wp.max(a[1], b[1])), wp.min(wp.max(a[2], b[2]), t1))
     return wp.where(t_near <= t_far, t_near, 3.0e38)
+
+
+LEAF_BITS = wp.constant(3)  # a collapsed tree's leaf code holds its item count - 1 in its low bits
+MAX_LEAF = wp.constant(1 << 3)
+
+
+def _levels(child: np.ndarray, root: int) -> list:
+    """Internal node ids by depth from `root` (breadth first, each level in its parents' order)."""
+    levels, frontier = [], np.array([root] if 0 <= root < int(EMPTY) else [], np.int64)
+    while len(frontier):
+        levels.append(frontier)
+        kids = child[frontier].reshape(-1)
+        frontier = kids[kids >= 0].astype(np.int64)
+    return levels
+
+
+def collapse_leaves(tree: RadixTree, leaf_size: int) -> RadixTree:
+    """The same tree with each subtree of at most `leaf_size` items made one leaf.
+
+    Items are renumbered depth first, so a subtree's items are contiguous in tree order, and the
+    leaf codes change: c < 0 is the leaf of items order[s : s + k] with -c - 1 = (s << LEAF_BITS)
+    | (k - 1) (`leaf_size` 1 keeps every node and only renumbers). A leaf of k items replaces k - 1
+    node visits near the bottom, where the boxes are as tight as the fibres, by k - 1 more fibre
+    tests. Internal nodes are renumbered breadth first again; the boxes are the tree's own."""
+    if not 1 <= leaf_size <= MAX_LEAF:
+        raise ValueError(f"collapse_leaves: leaf_size {leaf_size} is not in [1, {MAX_LEAF}]")
+    code = lambda s, k: -((s << LEAF_BITS) | (k - 1)) - 1  # noqa: E731
+    child, n = tree.child.astype(np.int64), len(tree.order)
+    if tree.root == int(EMPTY) or tree.root < 0:
+        return RadixTree(tree.child, tree.lo, tree.hi, tree.order, tree.root if tree.root == int(EMPTY) else -1, 0)
+    levels = _levels(child, tree.root)
+    count = np.zeros(len(child), np.int64)
+    items = lambda c: np.where(c < 0, 1, count[np.maximum(c, 0)])  # noqa: E731
+    for ids in reversed(levels):
+        count[ids] = items(child[ids, 0]) + items(child[ids, 1])
+    first = np.zeros(len(child), np.int64)  # depth-first position of each node's first item
+    leaf_pos = np.empty(n, np.int64)  # new position of the item at each old tree position
+    for ids in levels:
+        starts = (first[ids], first[ids] + items(child[ids, 0]))
+        for side in (0, 1):
+            c = child[ids, side]
+            leaf_pos[-c[c < 0] - 1] = starts[side][c < 0]
+            first[c[c >= 0]] = starts[side][c >= 0]
+    order = np.empty(n, np.int64)
+    order[leaf_pos] = tree.order
+    flat = child.reshape(-1)
+    small = (flat >= 0) & (count[np.maximum(flat, 0)] <= leaf_size)
+    new = np.where(flat < 0, code(leaf_pos[np.maximum(-flat - 1, 0)], 1), flat)
+    new[small] = code(first[flat[small]], count[flat[small]])
+    new = new.reshape(-1, 2)
+    if count[tree.root] <= leaf_size:
+        return RadixTree(np.zeros((0, 2), np.int32), np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32),
+                         order, code(0, n), 0)
+    kept = np.concatenate(_levels(new, tree.root))
+    new_id = np.full(len(child), -1, np.int64)
+    new_id[kept] = np.arange(len(kept))
+    out = new[kept]
+    out = np.where(out >= 0, new_id[np.maximum(out, 0)], out).astype(np.int32)
+    boxes = lambda b: b.reshape(-1, 2, 3)[kept].reshape(-1, 3)  # noqa: E731
+    return RadixTree(out, boxes(tree.lo), boxes(tree.hi), order, 0, len(_levels(out, 0)))
