@@ -25,7 +25,7 @@ import warp as wp
 import usd_scenes
 from usd_scenes.device import upload
 from warp_hair import pathtrace
-from warp_hair.curves import LEAF_SIZE, TREE_BUILDERS, CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
+from warp_hair.curves import TREE_BUILDERS, CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
 from warp_hair.generate import hair_on_sphere
 from warp_hair.hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
@@ -111,11 +111,11 @@ def _hair_mask(bvh, cam, w, h, device):
     return hits.numpy()
 
 
-def secondary(scene, device, w, h, reps, aspect, builder="ploc", leaf_size=None):
+def secondary(scene, device, w, h, reps, aspect, builder="ploc"):
     """Incoherent rays leaving the fibres (what path tracing traces), against camera rays: their
     rates are (hair pixels) / (time with them - time of the camera rays alone)."""
     t0 = time.perf_counter()
-    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect, builder, leaf_size)
+    bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect, builder)
     wp.synchronize_device(device)
     build = time.perf_counter() - t0
     cam = camera_data(scene.camera, w, h)
@@ -124,12 +124,12 @@ def secondary(scene, device, w, h, reps, aspect, builder="ploc", leaf_size=None)
     for mode in (0, 1, 2):
         times[mode] = timed_launch(secondary_kernel, w * h, [bvh.geometry, cam, w, h, mode, hits], device, reps)
     n_hair = float(np.count_nonzero(_hair_mask(bvh, cam, w, h, device)))
-    row = {"split_aspect": aspect, "leaf_size": leaf_size or LEAF_SIZE, "build_seconds": build, "tree_build_seconds": bvh.build_seconds, "tree_depth": bvh.depth, "camera_seconds": times[0],
+    row = {"split_aspect": aspect, "build_seconds": build, "tree_build_seconds": bvh.build_seconds, "tree_depth": bvh.depth, "camera_seconds": times[0],
            "camera_rays_per_second": w * h / times[0], "hair_pixels": int(n_hair),
            # nan where the difference is lost in timing noise (tiny CPU runs)
            "closest_hit_rays_per_second": n_hair / (times[1] - times[0]) if times[1] > times[0] else float("nan"),
            "any_hit_rays_per_second": n_hair / (times[2] - times[0]) if times[2] > times[0] else float("nan")}
-    print(f"secondary (split {aspect}, leaf size {row['leaf_size']}, build {build:.2f} s, tree depth {bvh.depth}): {n_hair:.0f} hair pixels, "
+    print(f"secondary (split {aspect}, build {build:.2f} s, tree depth {bvh.depth}): {n_hair:.0f} hair pixels, "
           f"camera {row['camera_rays_per_second'] / 1e6:.3g} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.3g} M rays/s, "
           f"any-hit {row['any_hit_rays_per_second'] / 1e6:.3g} M rays/s", flush=True)
     return row
@@ -179,8 +179,6 @@ def main():
                     help="paths per pixel per launch of the frame (1: no path regeneration across samples)")
     ap.add_argument("--builder", choices=sorted(TREE_BUILDERS), default="ploc",
                     help="fibre tree build of the secondary and frame sections (radix: the LBVH, for comparison)")
-    ap.add_argument("--leaf-sizes", type=int, nargs="+", default=[LEAF_SIZE],
-                    help="segments per tree leaf at most: the secondary and frame sections run once per size")
     ap.add_argument("--tag", default="", help="appended to the record's name (keeps earlier records)")
     ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
                     help="frame section: one row per tracer (the depth and e_share sections use the first)")
@@ -194,28 +192,22 @@ def main():
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     if "secondary" in on:
-        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, args.builder, k)
-                            for k in args.leaf_sizes]
+        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, args.builder)]
     save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
-    hairs = {}
-    for k in args.leaf_sizes:
-        t0 = time.perf_counter()
-        hairs[k] = upload_hair(scene, device, builder=args.builder, leaf_size=k)
-        wp.synchronize_device(device)
-        rec.setdefault("curve_bvh_seconds", {})[k] = time.perf_counter() - t0
-    hair = hairs[args.leaf_sizes[0]]
-    rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, leaf_size=args.leaf_sizes[0])
+    t0 = time.perf_counter()
+    hair = upload_hair(scene, device, builder=args.builder)
+    wp.synchronize_device(device)
+    rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, curve_bvh_seconds=time.perf_counter() - t0)
     for tr in args.tracers:  # compile + warm-up
         pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1, tracer=tr)
     if "frame" in on:
-        rows = [{**frame(dscene, hairs[k], scene.camera, w, h, args.spp, args.reps, samples_per_launch=args.samples_per_launch,
-                         tracer=tr), "leaf_size": k} for k in args.leaf_sizes for tr in args.tracers]
+        rows = [frame(dscene, hair, scene.camera, w, h, args.spp, args.reps, samples_per_launch=args.samples_per_launch, tracer=tr)
+                for tr in args.tracers]
         first = rows[0]["_img"]
         for f in rows:
             f["same_image_as_first"] = bool(np.array_equal(f.pop("_img"), first))
-            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}, leaf size {f['leaf_size']}: {f['seconds']:.2f} s, "
-                  f"{f['rays_per_second'] / 1e9:.3f} G rays/s, "
+            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
                   f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']}), "
                   f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
         rec["frame"], rec["frames"] = rows[0], rows

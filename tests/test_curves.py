@@ -280,14 +280,13 @@ def shadow_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp
     out[i] = wp.vec2(float(curves_any_hit(g, hit.axis, wi, 0.0, t_max, hit.strand, 2.0 * hit.radius)), float(blocked))
 
 
-@pytest.mark.parametrize("leaf_size", [1, 3, 8])
-def test05b_exit_rays_in_dense_hair_match_brute_force(leaf_size):
+def test05b_exit_rays_in_dense_hair_match_brute_force():
     """Dense hair, where the staged closest-hit search of exit rays matters: the same closest
     fibre as brute force for rays that hit near (first pass), farther and nothing at all; and
-    the same any-hit answers for shadow rays from there. Leaves of one to eight segments."""
+    the same any-hit answers for shadow rays from there."""
     c = hair_on_sphere(400, style="curly", width_root=0.01, width_tip=0.01, seed=8)
     seg = curves_to_segments([c])
-    bvh = CurveBVH(seg, DEVICE, split_aspect=8.0, leaf_size=leaf_size)
+    bvh = CurveBVH(seg, DEVICE, split_aspect=8.0)
     rng = np.random.default_rng(9)
     o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.0, 1.0, (3000, 3)) * [1, 1, 0]
     d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (3000, 3))

@@ -8,7 +8,7 @@ import pytest
 
 from ploc_reference import build_ploc_tree_numpy
 from warp_hair.ploc_bvh import build_ploc_tree
-from warp_hair.radix_bvh import EMPTY, LEAF_BITS, _levels, MAX_DEPTH, MAX_LEAF, build_radix_tree, collapse_leaves
+from warp_hair.radix_bvh import EMPTY, MAX_DEPTH, build_radix_tree
 
 BUILDERS = {"radix": build_radix_tree, "ploc": build_ploc_tree}
 
@@ -105,58 +105,3 @@ def test04_without_mutual_pairs_the_cheapest_pair_merges(monkeypatch):
     assert np.array_equal(np.sort(items), np.arange(40)) and tree.depth == depths.max()
     b, it = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
     assert np.all(tree.lo[b] <= lo[it].astype(np.float32)) and np.all(tree.hi[b] >= hi[it].astype(np.float32))
-
-
-def walk_ranges(tree):
-    """walk() for a collapse_leaves tree: leaves are item ranges."""
-    items, sizes, pairs = [], [], []
-    stack = [(tree.root, [])]
-    while stack:
-        node, boxes = stack.pop()
-        if node < 0:
-            v = -node - 1
-            s, k = v >> LEAF_BITS, (v & (MAX_LEAF - 1)) + 1
-            items += list(tree.order[s:s + k])
-            sizes.append(k)
-            pairs += [(b, it) for b in boxes for it in tree.order[s:s + k]]
-            continue
-        for side in (0, 1):
-            stack.append((tree.child[node, side], boxes + [2 * node + side]))
-    return np.array(items), np.array(sizes), pairs
-
-
-@pytest.mark.parametrize("kind", ["random", "fibres"])
-@pytest.mark.parametrize("leaf_size", [1, 2, 4, 8])
-def test05_collapsed_leaves_hold_every_item_once_in_contiguous_ranges(kind, leaf_size):
-    """Each subtree of <= leaf_size items becomes one leaf whose items are contiguous in the new
-    order; every item is held once, each stored box still contains its items, and leaf_size 1
-    keeps every node (only the items are renumbered, depth first)."""
-    n = 3000
-    lo, hi = _boxes(kind, n, np.random.default_rng(7))
-    tree = build_ploc_tree(lo, hi, device="cpu")
-    out = collapse_leaves(tree, leaf_size)
-    items, sizes, pairs = walk_ranges(out)
-    assert np.array_equal(np.sort(items), np.arange(n)) and sizes.max() <= leaf_size
-    b, it = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-    assert np.all(out.lo[b] <= lo[it].astype(np.float32)) and np.all(out.hi[b] >= hi[it].astype(np.float32))
-    assert len(out.child) == len(sizes) - 1 and out.depth <= tree.depth
-    if leaf_size == 1:
-        assert len(out.child) == n - 1 and out.depth == tree.depth
-    # Maximal: every node left holds more than leaf_size items (else it would be a leaf).
-    held = lambda c: (((-c - 1) & (MAX_LEAF - 1)) + 1) if c < 0 else held(out.child[c, 0]) + held(out.child[c, 1])  # noqa: E731
-    assert all(held(k) > leaf_size for k in range(len(out.child)))
-    assert len(_levels(out.child.astype(np.int64), out.root)) == out.depth
-    with pytest.raises(ValueError, match="leaf_size 9"):
-        collapse_leaves(tree, 9)
-
-
-@pytest.mark.parametrize("n", [0, 1, 2, 5])
-def test06_collapsing_tiny_trees(n):
-    """Trees of at most leaf_size items become one leaf (no nodes); the empty tree stays empty."""
-    lo = np.random.default_rng(n).uniform(-1, 1, (n, 3))
-    out = collapse_leaves(build_ploc_tree(lo, lo + 0.1, device="cpu"), 8)
-    if n == 0:
-        assert out.root == int(EMPTY)
-        return
-    items, sizes, _ = walk_ranges(out)
-    assert len(out.child) == 0 and np.array_equal(np.sort(items), np.arange(n)) and list(sizes) == [n]

@@ -20,8 +20,7 @@ import numpy as np
 import warp as wp
 
 from .ploc_bvh import build_ploc_tree
-from .radix_bvh import (EMPTY, LEAF_BITS, MAX_LEAF, EntryStack, NodeStack, build_radix_tree, collapse_leaves,
-                        ray_box_entry, safe_inverse)
+from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
 
 
@@ -120,14 +119,6 @@ def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1:
 
 
 @wp.func
-def leaf_range(node: int):
-    """The segments [s0, s1) of leaf code `node` < 0 (radix_bvh.collapse_leaves)."""
-    v = -node - 1
-    s0 = v >> LEAF_BITS
-    return s0, s0 + (v & (MAX_LEAF - 1)) + 1
-
-
-@wp.func
 def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
     """ray_segment against segment s of the geometry (two 16-byte loads)."""
     a = g.a[s]
@@ -153,13 +144,12 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     node = g.root
     while node != EMPTY:
         if node < 0:
-            s0, s1 = leaf_range(node)
-            for s in range(s0, s1):
-                r = segment_entry(g, s, o, d)
-                if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
-                    hit.t = r[0]
-                    hit.seg = s
-                    best = r
+            s = -node - 1
+            r = segment_entry(g, s, o, d)
+            if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
+                hit.t = r[0]
+                hit.seg = s
+                best = r
             node = EMPTY
         else:
             nd = g.nodes[node]
@@ -207,11 +197,10 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
     node = g.root
     while node != EMPTY:
         if node < 0:
-            s0, s1 = leaf_range(node)
-            for s in range(s0, s1):
-                r = segment_entry(g, s, o, d)
-                if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
-                    return True
+            s = -node - 1
+            r = segment_entry(g, s, o, d)
+            if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
+                return True
             node = EMPTY
         else:
             nd = g.nodes[node]
@@ -299,9 +288,6 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
     return Segments(*cols)
 
 
-# Segments per leaf at most (radix_bvh.collapse_leaves); the default of CurveBVH's leaf_size.
-LEAF_SIZE = 1
-
 # (lo, hi, device) -> RadixTree. ploc builds on the device; radix (the LBVH, kept for comparison)
 # on the host.
 TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": lambda lo, hi, device=None: build_radix_tree(lo, hi)}
@@ -311,8 +297,7 @@ class CurveBVH:
     """Device-side fibre segments and their tree (warp_hair.ploc_bvh); `geometry` is what
     kernels take. `segments` are held in the tree's leaf order, which is how hits index them."""
 
-    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None, builder: str = "ploc",
-                 leaf_size: int | None = None):
+    def __init__(self, seg: Segments, device=None, split_aspect: float | None = None, builder: str = "ploc"):
         if builder not in TREE_BUILDERS:
             raise ValueError(f"CurveBVH: builder {builder!r} is not one of {sorted(TREE_BUILDERS)}")
         if split_aspect is not None:
@@ -321,7 +306,6 @@ class CurveBVH:
         self.device = wp.get_device(device)
         t0 = time.perf_counter()
         tree = TREE_BUILDERS[builder](np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r, device=self.device)
-        tree = collapse_leaves(tree, LEAF_SIZE if leaf_size is None else leaf_size)
         self.build_seconds = time.perf_counter() - t0
         self.depth = tree.depth
         seg = Segments(*(np.ascontiguousarray(getattr(seg, f.name)[tree.order]) for f in fields(Segments)))

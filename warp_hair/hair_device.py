@@ -54,11 +54,10 @@ def hair_materials(scene: Scene) -> list[HairMaterial]:
 
 
 def upload_hair(scene: Scene, device: str | None = None, split_aspect: float | None = DEFAULT_SPLIT_ASPECT,
-                max_error: float | None = None, builder: str = "ploc", leaf_size: int | None = None) -> DeviceHair:
-    """Tessellate, split and build the BVH of the scene's curves on `device` (leaf_size: segments
-    per leaf at most, default curves.LEAF_SIZE)."""
+                max_error: float | None = None, builder: str = "ploc") -> DeviceHair:
+    """Tessellate, split and build the BVH of the scene's curves on `device`."""
     seg = curves_to_segments(scene.curves, max_error) if scene.curves else _empty_segments()
-    bvh = CurveBVH(seg, device, split_aspect if scene.curves else None, builder, leaf_size)
+    bvh = CurveBVH(seg, device, split_aspect if scene.curves else None, builder)
     mats = wp.array(hair_materials(scene), dtype=HairMaterial, device=bvh.device)
     d = HairData()
     d.curves = bvh.geometry
