@@ -129,8 +129,10 @@ class Shadowed:
         self.shd = {}
 
     def run(self, w, h, k=1, vis=shadow.VIS_SHADOWS, refine=camera_launch.DEFAULT_EDGE_REFINE, neighbours=False, msaa=0,
-            **kw):
-        """(image, counters, seconds); the edge pixels refined land in self.edge_pixels; kw: shadow_data.build's."""
+            ratio=1, **kw):
+        """(image, counters, seconds); the edge pixels refined land in self.edge_pixels; ratio: the
+        specular ratio correction (warp_ltc.ltc_ratio) on or off; kw: shadow_data.build's."""
+        self.ltc.data.ratio = ratio
         key = tuple(sorted({**self.kw, **kw}.items()))
         if vis != shadow.VIS_NONE and key not in self.shd:
             self.shd[key] = shadow_data.build(self.scene, self.dscene.device, **dict(key))
@@ -168,13 +170,14 @@ def equal_time(name, device, w, h, ref_spp, k, reps, images=None):
     # The 1 x 1 grid also with its edges found against the neighbours' rays and multisampled
     # with 16 x 16 fine rays (`--edge-neighbours --edge-refine 16 --edge-msaa`).
     grids = []
-    for kg, extra in ((1, {}), (2, {}), (1, {"refine": 16, "neighbours": True, "msaa": camera_launch.parse_edge_msaa(True)})):
+    default = {"refine": 16, "neighbours": True, "msaa": camera_launch.parse_edge_msaa(True)}
+    for kg, extra in ((1, {}), (2, {}), (1, default), (1, {**default, "ratio": 0})):
         if kg != k:
             im, _, tg = s.timed(w, h, reps, kg, **extra)
             n = max(1, int(tg / t_spp))
             pg, _ = reference.render_pt(s.dscene, scene.camera, w, h, spp=n, seed=3, max_depth=1, progress=False)
-            if images is not None:
-                images[f"ltc_grid{kg}{'_msaa' if extra else ''}"] = im
+            if images is not None and extra:  # the 1 x 1 and 2 x 2 images are left out (the 16 MiB a file back)
+                images[f"ltc_grid{kg}{'_msaa' if extra else ''}{'_plain' if extra.get('ratio') == 0 else ''}"] = im
             grids.append({"ltc_grid": kg, **extra, "seconds": tg, "edge_pixels": s.edge_pixels, "mse": mse(im, ref),
                           "pt_spp": n, "pt_mse": mse(pg, ref), "mse_ratio_pt_over_ltc": mse(pg, ref) / max(mse(im, ref), 1e-30)})
     noise = float(np.mean(rst["_variance_of_mean"]))
@@ -205,6 +208,8 @@ def frame(device, w, h, reps, rays):
     _, _, rows["ltc"] = s.timed(w, h, reps, vis=shadow.VIS_NONE)
     img, counts, rows["ltc_shadow"] = s.timed(w, h, reps)
     ref_img = img
+    _, _, rows["ltc_shadow_plain_ltc"] = s.timed(w, h, reps, ratio=0)  # without ltc_ratio
+    _, _, rows["ltc_plain_ltc"] = s.timed(w, h, reps, vis=shadow.VIS_NONE, ratio=0)
     _, c_nc, rows["ltc_shadow_no_cull"] = s.timed(w, h, reps, cull=False)
     _, c_tri, rows["ltc_shadow_per_triangle_parts"] = s.timed(w, h, reps, decompose=False)
     # Stage split by cutting the visibility work short after each stage (same kernel, so the
@@ -269,7 +274,7 @@ def main():
             print(f"    edge refine x{v['edge_refine']}: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e}, "
                   f"{v['edge_pixels']} edge pixels", flush=True)
         for v in r["grid_variants"]:
-            how = f" neighbours, {v['refine']}^2 msaa" if v.get("msaa") else ""
+            how = (f" neighbours, {v['refine']}^2 msaa" if v.get("msaa") else "") + (", plain LTC" if v.get("ratio") == 0 else "")
             print(f"    {v['ltc_grid']}x{v['ltc_grid']} grid{how}: {v['seconds'] * 1e3:.2f} ms, MSE {v['mse']:.3e} | PT "
                   f"{v['pt_spp']} spp MSE {v['pt_mse']:.3e} | ratio {v['mse_ratio_pt_over_ltc']:.1f}", flush=True)
     fr = frame(device, fw, fh, reps, (4, 16, 64)) if "frame" in args.sections else {"median_seconds": {}, "counters": None}

@@ -10,7 +10,9 @@ Metrics (float64 ground truth; the LTC side goes through warp_ltc.tables' Warp l
             meaningless there). "shape" variants divide both sides by the exact magnitude.
             The polygons (warp_ltc.fit.polygons.random_configs, seeds 3 iso / 4 aniso) are held
             out: stage 2 of the aniso fit trains on the same distribution with other seeds.
-Usage: python benchmarks/ltc_tables.py [--polygons 10000] [--out benchmarks/plots]
+            With --ratio, each table also with the renderer's warp_ltc.ltc_ratio correction
+            ("<name>+ratio" rows, shape only: the exact magnitude stands in for the table's).
+Usage: python benchmarks/ltc_tables.py [--polygons 10000] [--ratio] [--out benchmarks/plots]
 """
 
 import argparse
@@ -23,6 +25,9 @@ import warp as wp
 from scipy.stats import qmc
 
 from warp_ltc import tables
+from warp_ltc.ltc_ratio import ltc_ratio
+from warp_ltc.polygon import clipped_loop_vec_begin, clipped_loop_vector
+from warp_ltc.shade import quad_loop
 from warp_ltc.fit import grid
 from warp_ltc.fit import groundtruth as gt
 from warp_ltc.fit.polygons import random_configs  # shared with the fit, which draws other seeds
@@ -181,11 +186,36 @@ def ltc_energy(minv: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return np.array([form_factor(p @ m.T) for m, p in zip(minv, poly)])
 
 
+@wp.kernel
+def ratio_kernel(minv: wp.array[wp.mat33], wo: wp.array[wp.vec3], ax: wp.array[float], ay: wp.array[float],
+                 mag: wp.array[float], a: wp.array[wp.vec3], b: wp.array[wp.vec3], c: wp.array[wp.vec3],
+                 d: wp.array[wp.vec3], out: wp.array[wp.vec4]):
+    """(LTC integral of quad a b c d in either winding, the same times ltc_ratio's factor, |F|,
+    the factor) with F0 = 1 and the magnitude `mag` (so the lobe is p / mag)."""
+    i = wp.tid()
+    f = clipped_loop_vector(quad_loop(clipped_loop_vec_begin(), minv[i], a[i], b[i], c[i], d[i]))
+    if f[2] < 0.0:
+        f = clipped_loop_vector(quad_loop(clipped_loop_vec_begin(), minv[i], a[i], d[i], c[i], b[i]))
+    k = ltc_ratio(f, wp.inverse(minv[i]), wo[i], ax[i], ay[i], wp.vec3(1.0), wp.vec3(mag[i]))
+    out[i] = wp.vec4(f[2], f[2] * k[0], wp.length(f), k[0])
+
+
+def ltc_ratio_energy(minv, wo, ax, ay, mag, poly) -> np.ndarray:
+    """ltc_energy with the renderer's ratio correction (float32, on the CPU): ratio_kernel's
+    (n, 4) rows, column 1 the corrected integral."""
+    arr = lambda x, t: wp.array(np.ascontiguousarray(x, np.float32), dtype=t, device="cpu")  # noqa: E731
+    out = wp.zeros(len(wo), dtype=wp.vec4, device="cpu")
+    wp.launch(ratio_kernel, len(wo), [arr(minv, wp.mat33), arr(wo, wp.vec3), arr(ax, float), arr(ay, float),
+                                      arr(mag, float), *(arr(poly[:, k], wp.vec3) for k in range(4)), out], device="cpu")
+    return out.numpy().astype(np.float64)
+
+
 def percentiles(err: np.ndarray) -> dict:
     return {f"p{q}": float(np.percentile(err, q)) for q in (50, 90, 99)} | {"n": int(err.size)}
 
 
-def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int, compare: bool = True) -> dict:
+def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int, compare: bool = True,
+               ratio: bool = False) -> dict:
     rng = np.random.default_rng(seed)
     wo, ax, ay, poly = random_configs(n, rng, aniso)
     t0 = time.perf_counter()
@@ -211,6 +241,9 @@ def irradiance(n: int, aniso: bool, iso_tabs: dict, aniso_tab, seed: int, compar
     for name, (m, mag) in cands.items():
         e = ltc_energy(m.astype(np.float64), poly)
         res[name + "_shape"] = percentiles(np.abs(e - ref / mag_exact)[keep] / (ref / mag_exact)[keep])
+        if ratio:
+            er = ltc_ratio_energy(m, wo, ax, ay, mag_exact, poly)[:, 1]
+            res[name + "+ratio_shape"] = percentiles(np.abs(er - ref / mag_exact)[keep] / (ref / mag_exact)[keep])
         if mag is not None:
             res[name] = percentiles(np.abs(mag * e - ref)[keep] / ref[keep])
     return res
@@ -331,6 +364,7 @@ def main() -> None:
     ap.add_argument("--skip-iso", action="store_true")
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "plots")
+    ap.add_argument("--ratio", action="store_true", help="also each table with warp_ltc.ltc_ratio's correction")
     ap.add_argument("--aniso-table", type=Path, default=None, help="a candidate .npz instead of the shipped ltc_aniso.npz")
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
@@ -342,14 +376,14 @@ def main() -> None:
     if not args.skip_iso:
         iso_maps = iso_lobe_maps(iso_tabs)
         report["iso_lobe_l1"] = summary(iso_maps)
-        report["iso_irradiance"] = irradiance(args.polygons, False, iso_tabs, None, args.seed)
+        report["iso_irradiance"] = irradiance(args.polygons, False, iso_tabs, None, args.seed, ratio=args.ratio)
     if aniso_tab is not None:
         report["aniso_lobe_l1"] = summary(aniso_lobe_errors(aniso_tab, args.lobe_random, args.seed))
-        report["aniso_irradiance"] = irradiance(args.polygons, True, {}, aniso_tab, args.seed + 1)
+        report["aniso_irradiance"] = irradiance(args.polygons, True, {}, aniso_tab, args.seed + 1, ratio=args.ratio)
     plots(iso_maps, aniso_tab, args.out)
     report["seconds"] = time.perf_counter() - t0
     text = json.dumps(report, indent=1)
-    name = "ltc_tables" + ("_iso" if args.skip_aniso else "") + ("_aniso" if args.skip_iso else "")
+    name = "ltc_tables" + ("_iso" if args.skip_aniso else "") + ("_aniso" if args.skip_iso else "") + ("_ratio" if args.ratio else "")
     (args.out / f"{name}.json").write_text(text)
     print(text)
 

@@ -54,10 +54,11 @@ def bench_scene(kind: str, n_side: int, aniso: bool) -> Scene:
     return Scene(f"bench_{kind}", meshes, lights, [mat], camera=Camera(xform=cam, focal_length=20.0))
 
 
-def measure(kind, aniso, device, w, h, n_side, reps, triangles=False):
+def measure(kind, aniso, device, w, h, n_side, reps, triangles=False, ratio=1):
     scene = bench_scene(kind, n_side, aniso)
     dscene = upload(scene, device)
     ltc = shade_data.build(scene, dscene, force_triangles=triangles)
+    ltc.data.ratio = ratio
     tabs = shade.load_tables(device, aniso)
     shade.render_ltc(dscene, ltc, tabs, scene.camera, w, h)  # compile + warm-up
 
@@ -66,7 +67,8 @@ def measure(kind, aniso, device, w, h, n_side, reps, triangles=False):
 
     med, times = median_time(run, reps)
     n = len(scene.lights)
-    return {"light": kind + ("_triangles" if triangles else ""), "aniso": aniso, "lights": n, "resolution": [w, h],
+    return {"light": kind + ("_triangles" if triangles else ""), "aniso": aniso, "ltc_ratio": bool(ratio), "lights": n,
+            "resolution": [w, h],
             "median_seconds": med, "times": times, "evaluations_per_second": w * h * n / med}
 
 
@@ -87,19 +89,25 @@ def main():
             print("aniso: skipped, no anisotropic LTC table")
             continue
         for kind, tri in (("rect", False), ("disk", False), ("sphere", False), ("mesh", False), ("mesh", True)):
-            r = measure(kind, aniso, device, w, h, 4, reps, tri)
-            rows.append(r)
-            print(f"{r['light']:15s} {'aniso' if aniso else 'iso  '} {r['lights']} lights {w}x{h}: "
-                  f"{r['median_seconds'] * 1e3:9.3f} ms  {r['evaluations_per_second'] / 1e9:8.4f} G evals/s", flush=True)
-    iso = {r["light"]: r for r in rows if not r["aniso"]}
-    ratio = {r["light"]: r["median_seconds"] / iso[r["light"]]["median_seconds"] for r in rows if r["aniso"]}
+            for on in (1, 0):  # with ltc_ratio (the default), then the plain LTC, interleaved
+                r = measure(kind, aniso, device, w, h, 4, reps, tri, on)
+                rows.append(r)
+                print(f"{r['light']:15s} {'aniso' if aniso else 'iso  '} {'ratio' if on else 'plain'} {r['lights']} lights "
+                      f"{w}x{h}: {r['median_seconds'] * 1e3:9.3f} ms  {r['evaluations_per_second'] / 1e9:8.4f} G evals/s",
+                      flush=True)
+    iso = {r["light"]: r for r in rows if not r["aniso"] and r["ltc_ratio"]}
+    ratio = {r["light"]: r["median_seconds"] / iso[r["light"]]["median_seconds"] for r in rows if r["aniso"] and r["ltc_ratio"]}
+    cost = {("aniso_" if r["aniso"] else "iso_") + r["light"]: q["median_seconds"] / r["median_seconds"]
+            for r, q in zip(rows[1::2], rows[0::2])}  # ltc_ratio's cost: with / without
     # The 16-rect 1080p frame is the rect row at 1920x1080 (CPU runs at a small size skip it).
     frame = iso["rect"] if (w, h) == (1920, 1080) else None
     if frame:
-        print(f"1920x1080, 16 rect lights, camera rays included: {frame['median_seconds'] * 1e3:.3f} ms")
+        print(f"1920x1080, 16 rect lights, camera rays included: {frame['median_seconds'] * 1e3:.3f} ms "
+              f"({rows[1]['median_seconds'] * 1e3:.3f} ms without ltc_ratio)")
     print(f"aniso/iso cost: {ratio}")
+    print(f"ltc_ratio cost (with / without): {cost}")
     path = save(f"ltc_throughput_{device.replace(':', '')}", {**provenance(device), "rows": rows, "aniso_over_iso": ratio,
-                                                              "frame_1080p_16_rects": frame})
+                                                              "ltc_ratio_cost": cost, "frame_1080p_16_rects": frame})
     print("wrote", path)
 
 

@@ -184,7 +184,7 @@ def streamed_kernel(c: wp.array[wp.vec3], a: wp.array[wp.vec3], R: wp.array[wp.m
     i = wp.tid()
     e = shade.cylinder_pair(R[i], minv[i], c[i], a[i], radius, k, True)
     p = cylinder_polygon(c[i], a[i], radius, k)
-    out[i] = wp.vec4(e[0], e[1], ltc_evaluate(R[i], p), ltc_evaluate(minv[i], p))
+    out[i] = wp.vec4(e[0], e[3], ltc_evaluate(R[i], p), ltc_evaluate(minv[i], p))
 
 
 def test_06_streamed_cylinder_equals_its_polygon():

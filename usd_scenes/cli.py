@@ -32,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--edge-refine", type=int, default=None, help="ltc, ltc-shadow: pixels whose camera rays straddle a geometric edge are shaded again with (N k)^2 rays (1: off; default 4 with --spp given, 16 with the default sampling)")
     p.add_argument("--edge-neighbours", action="store_true", help="ltc, ltc-shadow at --spp 1: find edges by comparing each pixel's ray with its 4 neighbours' and shade those pixels with N^2 rays")
     p.add_argument("--edge-msaa", action="store_true", help="ltc, ltc-shadow: shade each surface an edge pixel's fine rays see once, at their centroid, weighted by its coverage (multisampling: faster, smooth shading assumed within a pixel)")
+    p.add_argument("--no-ltc-ratio", action="store_true", help="ltc, ltc-shadow: the plain LTC specular integral, without the five-point ratio correction against the exact GGX lobe and Fresnel (warp_ltc.ltc_ratio; faster, the tables' error)")
     p.add_argument("--exposure", type=float, default=0.0, help="PNG preview exposure in stops (the EXR is never scaled)")
     p.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -66,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         spp=args.spp, seed=args.seed, max_depth=args.max_depth, device=args.device,
         resolution=tuple(args.resolution) if args.resolution else None, beta=args.beta,
         progress=not (args.no_progress or args.json), extra={"visibility": args.visibility, "max_loop_edges": args.max_loop_edges, "edge_refine": args.edge_refine,
-               "edge_neighbours": args.edge_neighbours, "edge_msaa": args.edge_msaa,
+               "edge_neighbours": args.edge_neighbours, "edge_msaa": args.edge_msaa, "ltc_ratio": not args.no_ltc_ratio,
                "samples_per_iteration": args.samples_per_iteration, "tracer": args.tracer,
                "sigma_output": args.sigma_output, **({"profile": True} if args.profile else {})},
     )

@@ -21,7 +21,7 @@ import warp as wp
 from usd_scenes.device import SceneData
 from .camera import CameraData, camera_ray_dir, tile_pixel
 from .material import has_specular
-from .shade import camera_emission, light_above, light_colour, shade_hit, specular_scale
+from .shade import camera_emission, light_above, light_colour, lobe_matrix, ratio_specular, shade_hit, specular_scale
 from .shade_data import LtcData
 from .shadow import C_FLAGS, VIS_NONE, VIS_SHADOWS, Counters, shade_light
 from .shadow_data import ShadowData
@@ -195,17 +195,18 @@ def camera_funcs(aniso: bool, visibility: int) -> tuple:
             else:
                 lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
         if wp.static(VIS == VIS_NONE):
-            cs.L = shade_hit(scene, ltc, hit, m, lobe, spec)
+            cs.L = shade_hit(scene, ltc, hit, m, lobe, wo, spec)
         else:
             R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
             minv = lobe.minv * R
             f_spec = specular_scale(m, lobe)
+            M = lobe_matrix(lobe, spec)
             out = wp.vec3(0.0)  # summed as shade_hit sums, so unoccluded pixels equal `ltc`'s
             for li in range(scene.num_lights):
                 light = scene.lights[li]
                 if light_above(light, ltc.bound[li], hit):
                     r = shade_light(scene, ltc, shd, li, hit, R, minv, m, wo, spec, key * scene.num_lights + li)
-                    out += light_colour(light, m, f_spec, r.e, spec)
+                    out += light_colour(light, m, ratio_specular(ltc, m, M, wo, f_spec, r.f, spec), r.e, spec)
                     fl = cs.c[C_FLAGS] | r.c[C_FLAGS]
                     cs.c += r.c
                     cs.c[C_FLAGS] = fl  # flags are or-ed, the rest summed

@@ -72,6 +72,19 @@ class ClippedLoop64:
     has_first_entry: wp.int32
 
 
+@wp.struct
+class ClippedLoopVec:
+    """ClippedLoop that also sums the whole form-factor vector (clipped_loop_vector), whose
+    direction and length warp_ltc.ltc_ratio takes as the clipped polygon's centre and size."""
+
+    sum: wp.float64
+    vec: wp.vec3  # 2 pi x the form-factor vector so far (its z is `sum`, kept in float64)
+    exit: wp.vec3
+    first_entry: wp.vec3
+    has_exit: wp.int32
+    has_first_entry: wp.int32
+
+
 @wp.func
 def polygon_empty() -> Polygon:
     return Polygon()  # zero-initialised: n = 0
@@ -193,22 +206,51 @@ def clipped_loop_begin(like: wp.vec3d) -> ClippedLoop64:
 
 
 @wp.func
+def clipped_loop_vec_begin() -> ClippedLoopVec:
+    return ClippedLoopVec()
+
+
+@wp.func
+def loop_add(acc: ClippedLoop, a: wp.vec3, b: wp.vec3) -> ClippedLoop:
+    """Add the great arc a -> b (wholly above the horizon) to the running sums."""
+    r = acc
+    r.sum = r.sum + wp.float64(edge_integral(a, b))
+    return r
+
+
+@wp.func
+def loop_add(acc: ClippedLoop64, a: wp.vec3d, b: wp.vec3d) -> ClippedLoop64:
+    r = acc
+    r.sum = r.sum + wp.float64(edge_integral(a, b))
+    return r
+
+
+@wp.func
+def loop_add(acc: ClippedLoopVec, a: wp.vec3, b: wp.vec3) -> ClippedLoopVec:
+    r = acc
+    e = edge_integral_vec(a, b)
+    r.sum = r.sum + wp.float64(e[2])
+    r.vec = r.vec + e
+    return r
+
+
+@wp.func
 def clipped_loop_edge(acc: Any, a: Any, b: Any):
     """Add edge a -> b of the loop clipped to z >= 0: its part above the horizon, plus the
     horizon arc from the previous exit when the edge comes back up."""
     r = acc
     if a[2] >= 0.0 and b[2] >= 0.0:
-        r.sum = r.sum + wp.float64(edge_integral(a, b))
+        r = loop_add(r, a, b)
     elif a[2] >= 0.0:
         h = horizon_point(a, b)
-        r.sum = r.sum + wp.float64(edge_integral(a, h))
+        r = loop_add(r, a, h)
         r.exit = h
         r.has_exit = 1
     elif b[2] >= 0.0:
         h = horizon_point(a, b)
-        r.sum = r.sum + wp.float64(edge_integral(h, b))
+        r = loop_add(r, h, b)
         if r.has_exit != 0:
-            r.sum = r.sum + wp.float64(edge_integral(r.exit, h))
+            r = loop_add(r, r.exit, h)
         else:
             r.first_entry = h
             r.has_first_entry = 1
@@ -222,6 +264,18 @@ def clipped_loop_end(acc: Any):
     if acc.has_first_entry != 0 and acc.has_exit != 0:
         s = s + wp.float64(edge_integral(acc.exit, acc.first_entry))
     return type(acc.exit[0])(s / wp.float64(TWO_PI))
+
+
+@wp.func
+def clipped_loop_vector(acc: ClippedLoopVec) -> wp.vec3:
+    """The clipped loop's form-factor vector F: F.z is clipped_loop_end's form factor, |F| in
+    [0, 1] its size (1: the whole hemisphere) and F / |F| its centre, horizon arcs included."""
+    v = acc.vec
+    if acc.has_first_entry != 0 and acc.has_exit != 0:
+        v = v + edge_integral_vec(acc.exit, acc.first_entry)
+    f = v / float(TWO_PI)
+    f[2] = clipped_loop_end(acc)
+    return f
 
 
 @wp.func

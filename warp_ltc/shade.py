@@ -2,8 +2,10 @@
 
 For each light, the diffuse term is albedo x the form factor of the light's polygon (Lambert
 is the identity LTC) and the specular term is (F0 magnitude + (1 - F0) fresnel) x the LTC
-integral with the table's Minv, exactly the Lambert + Schlick-GGX sum of material.py; F0 == 0
-has no specular lobe. Lights wholly below the shading horizon (bounding sphere) or behind a
+integral with the table's Minv, exactly the Lambert + Schlick-GGX sum of material.py, times
+ltc_ratio's per-light correction (a five-point ratio quadrature of the exact lobe with Fresnel
+against the LTC, blended in as the light gets small against the lobe); F0 == 0 has no specular
+lobe. Lights wholly below the shading horizon (bounding sphere) or behind a
 one-sided face are skipped. The kernel is specialised on `aniso` with wp.static, so an
 all-isotropic scene never reads the anisotropic table.
 
@@ -18,6 +20,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import warp as wp
@@ -27,7 +30,9 @@ from usd_scenes.scene import LightKind
 from .emitters import CYLINDER, DISK, DOME, MESH, RECT, SPHERE, dome_radiance, emission_along_ray
 from .light_sampling import INF
 from .light_shapes import cylinder_polygon, disk_polygon, rect_polygon, sphere_polygon
-from .polygon import ClippedLoop, Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end, direction, polygon_empty
+from .ltc_ratio import ltc_ratio
+from .polygon import (ClippedLoop, ClippedLoopVec, Polygon, clipped_loop_begin, clipped_loop_edge, clipped_loop_end,
+                      clipped_loop_vec_begin, clipped_loop_vector, direction, polygon_empty)
 from .sampling import basis_from_normal
 from .shade_data import LtcData, LtcScene, MeshLight
 from .silhouette import MeshEdges, faces_point, silhouette_first, silhouette_next
@@ -83,7 +88,7 @@ class LoopPair:
     in the shading frame) and specular through the LTC's M^-1. Vertices are fed once each
     (loop_pair_to); the last and first are kept transformed, so no vertex is transformed twice."""
     d: ClippedLoop
-    s: ClippedLoop
+    s: ClippedLoopVec  # also the form-factor vector, for ltc_ratio
     last_d: wp.vec3  # the last vertex through R, and through M^-1
     last_s: wp.vec3
     first_d: wp.vec3  # the first, to close the loop
@@ -94,7 +99,7 @@ class LoopPair:
 def loop_pair_begin(R: wp.mat33, minv: wp.mat33, first: wp.vec3, spec: bool) -> LoopPair:
     lp = LoopPair()
     lp.d = clipped_loop_begin()
-    lp.s = clipped_loop_begin()
+    lp.s = clipped_loop_vec_begin()
     lp.first_d = direction(R * first)
     lp.last_d = lp.first_d
     if spec:
@@ -118,27 +123,28 @@ def loop_pair_to(lp: LoopPair, R: wp.mat33, minv: wp.mat33, q: wp.vec3, spec: bo
 
 
 @wp.func
-def loop_pair_close(lp: LoopPair, spec: bool) -> wp.vec2:
-    """Add the edge from the last vertex back to the first; the (diffuse, specular) integrals."""
+def loop_pair_close(lp: LoopPair, spec: bool) -> wp.vec4:
+    """Add the edge from the last vertex back to the first: (diffuse integral, specular F), F the
+    LTC's form-factor vector (its z the LTC integral; 0 unless spec)."""
     d = clipped_loop_edge(lp.d, lp.last_d, lp.first_d)
-    s = float(0.0)
+    f = wp.vec3(0.0)
     if spec:
-        s = clipped_loop_end(clipped_loop_edge(lp.s, lp.last_s, lp.first_s))
-    return wp.vec2(clipped_loop_end(d), s)
+        f = clipped_loop_vector(clipped_loop_edge(lp.s, lp.last_s, lp.first_s))
+    return wp.vec4(clipped_loop_end(d), f[0], f[1], f[2])
 
 
 @wp.func
-def silhouette_pair(R: wp.mat33, minv: wp.mat33, m: MeshEdges, x: wp.vec3) -> wp.vec2:
-    """(diffuse, specular) integrals of a convex mesh's silhouette loop, walked once."""
+def silhouette_pair(R: wp.mat33, minv: wp.mat33, m: MeshEdges, x: wp.vec3) -> wp.vec4:
+    """(diffuse, specular F) of a convex mesh's silhouette loop, walked once."""
     v0 = silhouette_first(m, x)
     if v0 < 0:
-        return wp.vec2(0.0)
+        return wp.vec4(0.0)
     lp = loop_pair_begin(R, minv, m.points[v0] - x, True)
     v = v0
     for i in range(m.edge_verts.shape[0]):
         v = silhouette_next(m, v, x)
         if v < 0:
-            return wp.vec2(0.0)  # no closed loop: x is on a face plane or inside
+            return wp.vec4(0.0)  # no closed loop: x is on a face plane or inside
         if v == v0:
             break
         lp = loop_pair_to(lp, R, minv, m.points[v] - x, True)
@@ -146,7 +152,7 @@ def silhouette_pair(R: wp.mat33, minv: wp.mat33, m: MeshEdges, x: wp.vec3) -> wp
 
 
 @wp.func
-def triangle_pair(R: wp.mat33, minv: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec2:
+def triangle_pair(R: wp.mat33, minv: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3) -> wp.vec4:
     lp = loop_pair_to(loop_pair_to(loop_pair_begin(R, minv, a, True), R, minv, b, True), R, minv, c, True)
     return loop_pair_close(lp, True)
 
@@ -181,13 +187,13 @@ def emitting_face(ml: MeshLight, f: int, x: wp.vec3) -> EmittingFace:
 
 
 @wp.func
-def mesh_light_pair(R: wp.mat33, minv: wp.mat33, ml: MeshLight, x: wp.vec3) -> wp.vec2:
+def mesh_light_pair(R: wp.mat33, minv: wp.mat33, ml: MeshLight, x: wp.vec3) -> wp.vec4:
     """Silhouette for convex mesh lights; else every face towards x, plus (two-sided open
     meshes) every face away from x with its winding reversed."""
     m = ml.edges
     if ml.convex != 0:
         return silhouette_pair(R, minv, m, x)
-    s = wp.vec2(0.0)
+    s = wp.vec4(0.0)  # the faces' integrals and F vectors add
     for f in range(m.triangles.shape[0]):
         e = emitting_face(ml, f, x)
         if e.emits:
@@ -214,41 +220,42 @@ def light_above(light: LightData, b: wp.vec4, hit: SurfaceHit) -> bool:
 
 @wp.func
 def rect_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int,
-              spec: bool) -> wp.vec2:
+              spec: bool) -> wp.vec4:
     """(form factor, LTC integral) of a RectLight, streamed edge by edge through the clipped
     loop: the same vertices and winding as light_shapes.rect_polygon, but no 24-slot polygon
     is built or copied, which is most of the cost of a quad light."""
     front = wp.dot(c, wp.cross(ex, ey))
     if front == 0.0 or (front < 0.0 and two_sided == 0):
-        return wp.vec2(0.0)
+        return wp.vec4(0.0)
     if front < 0.0:
         ey = -ey
     # One loop at a time: a quad's four vertices are cheap to rebuild, and one running loop
     # holds half the registers of a LoopPair.
-    e = wp.vec2(quad_integral(R, c + ex - ey, c - ex - ey, c - ex + ey, c + ex + ey), 0.0)
+    e = wp.vec4(clipped_loop_end(quad_loop(clipped_loop_begin(), R, c + ex - ey, c - ex - ey, c - ex + ey, c + ex + ey)))
     if spec:
-        e[1] = quad_integral(minv, c + ex - ey, c - ex - ey, c - ex + ey, c + ex + ey)
+        f = clipped_loop_vector(quad_loop(clipped_loop_vec_begin(), minv, c + ex - ey, c - ex - ey, c - ex + ey, c + ex + ey))
+        e = wp.vec4(e[0], f[0], f[1], f[2])
     return e
 
 
 @wp.func
-def quad_integral(M: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3, d: wp.vec3) -> float:
-    """The clipped-loop integral of quad a b c d through M (edges a-b, b-c, c-d, d-a)."""
+def quad_loop(acc: Any, M: wp.mat33, a: wp.vec3, b: wp.vec3, c: wp.vec3, d: wp.vec3):
+    """Quad a b c d through M fed to the clipped loop acc (edges a-b, b-c, c-d, d-a)."""
     pa = direction(M * a)
     pb = direction(M * b)
     pc = direction(M * c)
     pd = direction(M * d)
-    acc = clipped_loop_edge(clipped_loop_edge(clipped_loop_begin(), pa, pb), pb, pc)
-    return clipped_loop_end(clipped_loop_edge(clipped_loop_edge(acc, pc, pd), pd, pa))
+    r = clipped_loop_edge(clipped_loop_edge(acc, pa, pb), pb, pc)
+    return clipped_loop_edge(clipped_loop_edge(r, pc, pd), pd, pa)
 
 
 @wp.func
 def disk_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3, two_sided: int,
-              spec: bool) -> wp.vec2:
+              spec: bool) -> wp.vec4:
     """light_shapes.disk_polygon's DISK_VERTS-gon, streamed through the clipped loop."""
     front = wp.dot(c, wp.cross(ex, ey))
     if front == 0.0 or (front < 0.0 and two_sided == 0):
-        return wp.vec2(0.0)
+        return wp.vec4(0.0)
     step = 2.0 * wp.pi / float(DISK_VERTS)
     scale = wp.sqrt(step / wp.sin(step))
     u = ex * scale
@@ -267,12 +274,12 @@ def disk_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ex: wp.vec3, ey: wp.vec3,
 
 
 @wp.func
-def sphere_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, radius: float, spec: bool) -> wp.vec2:
+def sphere_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, radius: float, spec: bool) -> wp.vec4:
     """A SphereLight integrates as the disk of its tangent-cone circle (light_shapes)."""
     d2 = wp.dot(c, c)
     r2 = radius * radius
     if d2 <= r2:
-        return wp.vec2(0.0)
+        return wp.vec4(0.0)
     f = basis_from_normal(c / wp.sqrt(d2))
     rho = radius * wp.sqrt((d2 - r2) / d2)
     t1 = wp.vec3(f[0, 0], f[0, 1], f[0, 2]) * rho
@@ -292,13 +299,13 @@ def cylinder_vertex(c: wp.vec3, ax: wp.vec3, e1: wp.vec3, e2: wp.vec3, radius: f
 
 @wp.func
 def cylinder_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ax: wp.vec3, radius: float, k: int,
-                  spec: bool) -> wp.vec2:
+                  spec: bool) -> wp.vec4:
     """light_shapes.cylinder_polygon's 2 k + 2 vertices, streamed through the clipped loop."""
     u = wp.normalize(ax)
     q = -c - wp.dot(-c, u) * u
     rho = wp.length(q)
     if rho <= radius:
-        return wp.vec2(0.0)
+        return wp.vec4(0.0)
     e1 = q / rho
     e2 = wp.cross(u, e1)
     alpha = wp.acos(radius / rho)
@@ -312,9 +319,10 @@ def cylinder_pair(R: wp.mat33, minv: wp.mat33, c: wp.vec3, ax: wp.vec3, radius: 
 
 @wp.func
 def unshadowed_pair(ltc: LtcData, li: int, light: LightData, R: wp.mat33, minv: wp.mat33, x: wp.vec3,
-                    spec: bool) -> wp.vec2:
-    """(form factor, LTC integral) of light li seen from x, without occluders."""
-    e = wp.vec2(0.0)
+                    spec: bool) -> wp.vec4:
+    """(form factor, specular F) of light li seen from x, without occluders: pair_integrals
+    gives (form factor, LTC integral), pair_vector F (0 unless spec)."""
+    e = wp.vec4(0.0)
     c = light.center - x
     if light.kind == MESH:
         e = mesh_light_pair(R, minv, ltc.mesh_lights[ltc.mesh_slot[li]], x)
@@ -327,7 +335,7 @@ def unshadowed_pair(ltc: LtcData, li: int, light: LightData, R: wp.mat33, minv: 
     elif light.kind == CYLINDER:
         e = cylinder_pair(R, minv, c, light.ax * light.half_length, light.radius, CYL_CHORDS, spec)
     # Light polygons are positively wound: anything below 0 is float rounding.
-    return wp.vec2(wp.max(e[0], 0.0), wp.max(e[1], 0.0))
+    return wp.vec4(wp.max(e[0], 0.0), e[1], e[2], wp.max(e[3], 0.0))
 
 
 @wp.func
@@ -344,16 +352,51 @@ def specular_scale(m: MaterialData, lobe: LtcLobe) -> wp.vec3:
 
 
 @wp.func
-def shade_hit(scene: SceneData, ltc: LtcData, hit: SurfaceHit, m: MaterialData, lobe: LtcLobe, spec: bool) -> wp.vec3:
-    """Reflected radiance at a camera hit, summed over the lights; lobe is the LTC for wo."""
+def pair_integrals(e: wp.vec4) -> wp.vec2:
+    """(form factor, LTC integral) of an unshadowed_pair result."""
+    return wp.vec2(e[0], e[3])
+
+
+@wp.func
+def pair_vector(e: wp.vec4) -> wp.vec3:
+    """The specular form-factor vector F of an unshadowed_pair result (F.z: the LTC integral)."""
+    return wp.vec3(e[1], e[2], e[3])
+
+
+@wp.func
+def lobe_matrix(lobe: LtcLobe, spec: bool) -> wp.mat33:
+    """The LTC's M (cosine space -> shading frame), for ltc_ratio."""
+    if spec:
+        return wp.inverse(lobe.minv)
+    return wp.identity(n=3, dtype=float)
+
+
+@wp.func
+def ratio_specular(ltc: LtcData, m: MaterialData, M: wp.mat33, wo: wp.vec3, f_spec: wp.vec3, f: wp.vec3,
+                   spec: bool) -> wp.vec3:
+    """f_spec times ltc_ratio's per-channel correction for one light of specular vector f
+    (f_spec itself where ltc.ratio is 0)."""
+    if not spec or ltc.ratio == 0:
+        return f_spec
+    return wp.cw_mul(f_spec, ltc_ratio(f, M, wo, m.alpha_x, m.alpha_y, m.f0, f_spec))
+
+
+@wp.func
+def shade_hit(scene: SceneData, ltc: LtcData, hit: SurfaceHit, m: MaterialData, lobe: LtcLobe, wo: wp.vec3,
+              spec: bool) -> wp.vec3:
+    """Reflected radiance at a camera hit seen along wo (shading frame), summed over the lights;
+    lobe is the LTC for wo."""
     R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
     minv = lobe.minv * R
+    M = lobe_matrix(lobe, spec)
     f_spec = specular_scale(m, lobe)
     out = wp.vec3(0.0)
     for li in range(scene.num_lights):
         light = scene.lights[li]
         if light_above(light, ltc.bound[li], hit):
-            out += light_colour(light, m, f_spec, unshadowed_pair(ltc, li, light, R, minv, hit.p, spec), spec)
+            e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+            out += light_colour(light, m, ratio_specular(ltc, m, M, wo, f_spec, pair_vector(e), spec), pair_integrals(e),
+                                spec)
     return out
 
 
@@ -435,7 +478,7 @@ def render_ltc(dscene: DeviceScene, ltc: LtcScene, tabs: LtcTables, camera, widt
     rays = refined_rays(width, height, k, refine, edges, neighbours)
     evals = rays * n_lights
     stats = {"seconds": seconds, "camera_rays": rays, "light_pixel_evaluations": evals, "edge_refine": refine,
-             "edge_pixels": edges, "edge_neighbours": neighbours, "edge_msaa": msaa, "evaluations_per_second": evals / max(seconds, 1e-12),
+             "edge_pixels": edges, "edge_neighbours": neighbours, "edge_msaa": msaa, "ltc_ratio": bool(ltc.data.ratio), "evaluations_per_second": evals / max(seconds, 1e-12),
              "aniso_kernel": aniso, **ltc.stats}
     return img, stats
 
@@ -454,6 +497,7 @@ def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False
     t = time.perf_counter()
     tri = bool(force_triangles or opts.extra.get("mesh_triangles", False))
     ltc = dscene.cached(("ltc_light_data", tri), lambda: shade_data.build(scene, dscene, force_triangles=tri))
+    ltc.data.ratio = shade_data.parse_ltc_ratio(opts.extra.get("ltc_ratio", True))
     stages["ltc_light_data"] = time.perf_counter() - t
     t = time.perf_counter()
     wp.load_module(shade_kernel(dscene.has_aniso).module, device=dscene.device)

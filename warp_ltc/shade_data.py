@@ -33,6 +33,7 @@ class LtcData:
     bound: wp.array[wp.vec4]  # per light: bounding sphere (centre, radius), for the horizon cull
     mesh_slot: wp.array[int]  # per light: index into mesh_lights, or -1
     mesh_lights: wp.array[MeshLight]
+    ratio: wp.int32  # 1: specular terms take warp_ltc.ltc_ratio's correction (the default); 0: plain LTC
 
 
 @dataclass
@@ -41,6 +42,15 @@ class LtcScene:
     convex: list[bool]  # per mesh light, in slot order
     keep: list = field(default_factory=list)  # the MeshEdges arrays referenced by data
     stats: dict = field(default_factory=dict)
+
+
+def parse_ltc_ratio(value) -> int:
+    """RenderOptions.extra["ltc_ratio"] (True by default): the specular ratio correction on or off."""
+    if isinstance(value, str):
+        if value.lower() not in ("on", "off", "true", "false", "1", "0"):
+            raise ValueError(f"ltc_ratio: {value!r} is not on or off")
+        return int(value.lower() in ("on", "true", "1"))
+    return int(bool(value))
 
 
 def weld(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -146,6 +156,7 @@ def build(scene: Scene, dscene: DeviceScene, force_triangles: bool = False) -> L
     d.bound = wp.array(np.asarray(bounds or np.zeros((1, 4)), np.float32), dtype=wp.vec4, device=device)
     d.mesh_slot = wp.array(np.asarray(slots or [-1], np.int32), dtype=int, device=device)
     d.mesh_lights = wp.array(mls or [MeshLight()], dtype=MeshLight, device=device)
+    d.ratio = 1
     stats = {"mesh_lights_silhouette": sum(m.convex for m in mls),
              "mesh_lights_per_triangle": len(mls) - sum(m.convex for m in mls)}
     return LtcScene(d, convex, keep=mls, stats=stats)

@@ -34,7 +34,7 @@ from .ggx import ggx_eval
 from .light_sampling import INF
 from .occluders import LOOP_BROKEN, LOOP_EMPTY, LOOP_OK, LOOP_OVERFLOW, STAGE_CULL, OccluderData, PartLoop
 from .polygon import CAPACITY, polygon_add, polygon_empty, polygon_triangle
-from .shade import cull_polygon, emitting_face, light_polygon, unshadowed_pair
+from .shade import cull_polygon, emitting_face, light_polygon, pair_integrals, pair_vector, unshadowed_pair
 from .shade_data import LtcData
 from .shadow_data import ShadowData
 from .silhouette import MeshEdges, silhouette_first, silhouette_next
@@ -54,6 +54,7 @@ Counters = wp.types.vector(length=10, dtype=wp.int32)
 @wp.struct
 class LightShade:
     e: wp.vec2  # (form factor, LTC integral) of the visible light
+    f: wp.vec3  # the unshadowed light's specular form-factor vector (ltc_ratio's), 0 unless spec
     c: Counters
 
 
@@ -190,7 +191,9 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
                 lead = first[0]
             if lead < 0:
                 out.c[C_SKIPPED] = 1
-                out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+                e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+                out.e = pair_integrals(e)
+                out.f = pair_vector(e)
                 return out
             if light.kind == DISK or light.kind == SPHERE:
                 poly = light_polygon(light, light.center - x)
@@ -199,11 +202,15 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
         # (no culling: light_visible below builds the polygon and runs step 1 itself)
     elif shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
         out.c[C_SKIPPED] = 1
-        out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+        e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+        out.e = pair_integrals(e)
+        out.f = pair_vector(e)
         return out
     if occ.stages == STAGE_CULL:  # timing step 1 alone
         out.c[C_ANALYTIC] = 1
-        out.e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+        e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
+        out.e = pair_integrals(e)
+        out.f = pair_vector(e)
         return out
     n_rays = shd.rays
     if n_rays == 0:
@@ -219,6 +226,8 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
         if s.flags == 0:
             out.c[C_ANALYTIC] = 1
             out.e = s.e
+            if spec and ltc.ratio != 0:  # the correction's points are the whole light's
+                out.f = pair_vector(unshadowed_pair(ltc, li, light, R, minv, hit.p, spec))
             return out
         out.c[C_FALLBACK] = 1
         out.c[C_FLAGS] = s.flags
@@ -226,7 +235,8 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
     # The unshadowed integrals only where they are used: the analytic path has its own, at x.
     e0 = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
     r = ray_ratio(scene, li, hit, wo, m, spec, n_rays, shd.seed, key)
-    out.e = wp.vec2(e0[0] * r[0], e0[1] * r[1])
+    out.e = wp.vec2(e0[0] * r[0], e0[3] * r[1])
+    out.f = pair_vector(e0)
     out.c[C_RAYS] = int(r[2])
     return out
 
@@ -271,7 +281,8 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     N: occluder silhouettes longer than N edges take the fallback, trading exactness for time),
     edge_refine (camera_kernel; default 4, 1 = off), edge_neighbours (default False; True: at one
     camera ray per pixel, edges are found against the neighbouring pixels' rays), edge_msaa
-    (default False; True: edge pixels multisampled, camera_kernel.msaa_kernel)."""
+    (default False; True: edge pixels multisampled, camera_kernel.msaa_kernel), ltc_ratio
+    (default True: the specular ratio correction, warp_ltc.ltc_ratio)."""
     from usd_scenes.render import image_size
     from . import shade, shade_data, shadow_data
     from .camera_kernel import shading_kernel
@@ -286,6 +297,7 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     t = time.perf_counter()
     tri = bool(opts.extra.get("mesh_triangles", False))
     ltc = dscene.cached(("ltc_light_data", tri), lambda: shade_data.build(scene, dscene, force_triangles=tri))
+    ltc.data.ratio = shade_data.parse_ltc_ratio(opts.extra.get("ltc_ratio", True))
     stages["ltc_light_data"] = time.perf_counter() - t
     t = time.perf_counter()
     cfg = (rays, int(opts.extra.get("fallback_rays", 64)), bool(opts.extra.get("cull", True)),
@@ -320,7 +332,7 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     if not scene.curves:
         skipped["hair"] = "no curves in the scene"
     stats = {"seconds": seconds, "camera_rays": refined_rays(w, h, k, refine, edges, nb), "edge_refine": refine,
-             "edge_pixels": edges, "edge_neighbours": nb, "edge_msaa": msaa, "visibility": "analytic" if rays == 0 else f"rays:{rays}",
+             "edge_pixels": edges, "edge_neighbours": nb, "edge_msaa": msaa, "ltc_ratio": bool(ltc.data.ratio), "visibility": "analytic" if rays == 0 else f"rays:{rays}",
              "aniso_kernel": dscene.has_aniso, **ltc.stats, **shd.stats, **c, "stages": stages, "skipped": skipped,
              "_counts": counts}
     return img, stats

@@ -1,0 +1,81 @@
+"""The LTC's specular integral corrected by a ratio quadrature over the light (`ltc_ratio`).
+
+An LTC lobe q matches the GGX lobe times Fresnel, p, only up to its table's fitting error, and
+that error is largest where a light is small against the lobe or sits in its tail: there the
+integral is q's local value, not its whole-lobe shape. Over a light P
+
+    int_P p = (int_P q) (int_P p / int_P q),
+
+and the second factor is estimated from five points of P spread by its own size: the clipped
+polygon's form-factor vector F (in the LTC's cosine space, where the loop already runs) gives
+its centre F / |F| and the half-angle s of the cap of equal |F| (|F| = sin^2 s); the points are
+the centre and four at s / 2 around it, each mapped to the shading frame by M. The estimate is
+blended in by w = (1 - I)(1 - |F|)^2, I = F.z the LTC integral: it is exact for a vanishing
+light (w -> 1 and p / q constant across it) and leaves the table's result where the light holds
+the whole lobe (I -> 1, |F| -> 1), whose Fresnel-weighted magnitude the tables hold exactly.
+
+Measured on benchmarks/ltc_tables.py's random polygons (2000 per table, float64 reference),
+relative error p50 / p90 / p99: isotropic 4.1 / 30.7 / 127 % -> 0.7 / 6.3 / 35 %, anisotropic
+6.7 / 55 / 259 % -> 2.5 / 38 / 101 % (RESULTS.md, "LTC tables"). Points in the tail of q where
+p / q is huge would blow a tiny integral up: the ratio is capped at RATIO_MAX.
+"""
+
+import warp as wp
+
+from .ggx import fresnel_schlick, ggx_eval
+
+RATIO_MAX = 64.0
+
+
+@wp.func
+def ltc_density_at(M: wp.mat33, det_minv: float, u: wp.vec3) -> float:
+    """The LTC's density at the shading-frame direction M u / |M u| of the unit cosine-space u:
+    (u.z / pi) |det M^-1| |M u|^3 (the Jacobian of w -> M^-1 w / |M^-1 w|)."""
+    lm = wp.length(M * u)
+    return wp.max(u[2], 0.0) / wp.pi * det_minv * lm * lm * lm
+
+
+@wp.func
+def lobe_at(M: wp.mat33, wo: wp.vec3, u: wp.vec3, ax: float, ay: float, f0: wp.vec3) -> wp.vec3:
+    """p = F(wo . h) D G2 / (4 cos_o) at the shading-frame direction of u (cosine included)."""
+    wi = wp.normalize(M * u)
+    f = ggx_eval(wo, wi, ax, ay) * wi[2]
+    if f <= 0.0:
+        return wp.vec3(0.0)
+    return fresnel_schlick(f0, wp.dot(wo, wp.normalize(wo + wi))) * f
+
+
+@wp.func
+def ltc_ratio(F: wp.vec3, M: wp.mat33, wo: wp.vec3, ax: float, ay: float, f0: wp.vec3, f_spec: wp.vec3) -> wp.vec3:
+    """Per-channel factor c for the specular term f_spec * F.z of one light (module doc): F is the
+    light's clipped form-factor vector through M^-1, f_spec the tables' Fresnel-weighted
+    magnitude, so that the LTC models p as f_spec q. 1 where the light is empty or black."""
+    one = wp.vec3(1.0)
+    fl = wp.length(F)
+    if not (fl > 1.0e-12):
+        return one
+    c = F / fl
+    fl = wp.min(fl, 1.0)
+    w = wp.clamp(1.0 - F[2], 0.0, 1.0) * (1.0 - fl) * (1.0 - fl)
+    half = 0.5 * wp.asin(wp.sqrt(fl))
+    t1 = wp.normalize(wp.cross(c, wp.where(wp.abs(c[0]) < 0.9, wp.vec3(1.0, 0.0, 0.0), wp.vec3(0.0, 1.0, 0.0))))
+    t2 = wp.cross(c, t1)
+    ca = wp.cos(half)
+    sa = wp.sin(half)
+    det_minv = 1.0 / wp.abs(wp.determinant(M))
+    q = ltc_density_at(M, det_minv, c)
+    p = lobe_at(M, wo, c, ax, ay, f0)
+    for k in range(4):
+        t = wp.where(k < 2, t1, t2) * wp.where(k % 2 == 0, 1.0, -1.0)
+        u = ca * c + sa * t
+        if u[2] > 0.0:  # outside the clipped polygon below the cosine-space horizon
+            q += ltc_density_at(M, det_minv, u)
+            p += lobe_at(M, wo, u, ax, ay, f0)
+    out = one
+    for i in range(3):
+        den = q * f_spec[i]
+        if den > 0.0:
+            r = wp.min(p[i] / den, RATIO_MAX)
+            if r == r:  # finite
+                out[i] = 1.0 + w * (r - 1.0)
+    return out
