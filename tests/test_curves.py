@@ -241,16 +241,20 @@ def test05c_axis_aligned_rays_match_brute_force():
 
 
 @wp.kernel
-def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec4]):
+def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec4],
+                         shadow: wp.array[wp.vec2]):
     """Camera ray, then from its fibre's axis an exit ray in a random direction: the BVH's
-    closest hit (staged search) against every segment tested, with the same ignore rule."""
+    closest hit (staged search) against every segment tested, with the same ignore rule; and
+    any-hit over [0, t_max) of the same ray, t_max drawn either side of the nearest hit."""
     i = wp.tid()
     out[i] = wp.vec4(-1.0)
+    shadow[i] = wp.vec2(-1.0)
     hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
     if hit.seg < 0:
         return
     st = wp.rand_init(11, i)
     wi = wp.sample_unit_sphere_surface(st)
+    t_max = wp.randf(st, 0.0, 0.2)
     nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.strand, 2.0 * hit.radius)
     best = float(1.0e30)
     for s in range(n):
@@ -258,26 +262,8 @@ def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.a
         if r[0] >= 0.0 and r[0] < best and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
             best = r[0]
     out[i] = wp.vec4(nxt.t, float(nxt.seg), best, 1.0)
-
-
-@wp.kernel
-def shadow_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec2]):
-    """As exit_vs_brute_kernel, for any-hit: whether a fibre blocks [0, t_max) of the exit ray,
-    t_max drawn either side of brute force's nearest hit, against brute force's answer."""
-    i = wp.tid()
-    out[i] = wp.vec2(-1.0)
-    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
-    if hit.seg < 0:
-        return
-    st = wp.rand_init(12, i)
-    wi = wp.sample_unit_sphere_surface(st)
-    t_max = wp.randf(st, 0.0, 0.2)
-    blocked = int(0)
-    for s in range(n):
-        r = segment_entry(g, s, hit.axis, wi)
-        if r[0] >= 0.0 and r[0] < t_max and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
-            blocked = 1
-    out[i] = wp.vec2(float(curves_any_hit(g, hit.axis, wi, 0.0, t_max, hit.strand, 2.0 * hit.radius)), float(blocked))
+    blocked = curves_any_hit(g, hit.axis, wi, 0.0, t_max, hit.strand, 2.0 * hit.radius)
+    shadow[i] = wp.vec2(float(blocked), float(best < t_max))
 
 
 def test05b_exit_rays_in_dense_hair_match_brute_force():
@@ -293,8 +279,9 @@ def test05b_exit_rays_in_dense_hair_match_brute_force():
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     g = bvh.geometry
     out = wp.empty(len(o), dtype=wp.vec4, device=DEVICE)
+    sh = wp.empty(len(o), dtype=wp.vec2, device=DEVICE)
     wp.launch(exit_vs_brute_kernel, len(o), [g, len(bvh.segments.p0), wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE),
-                                             wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), out], device=DEVICE)
+                                             wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), out, sh], device=DEVICE)
     t, s, ref, valid = out.numpy().T
     v = valid > 0
     hit_ref = ref < 1e30
@@ -303,9 +290,6 @@ def test05b_exit_rays_in_dense_hair_match_brute_force():
     assert v.sum() > 500 and near[v].mean() > 0.05 and (v & hit_ref & ~near).sum() > 50 and (v & ~hit_ref).sum() > 50
     assert np.array_equal(s[v] >= 0, hit_ref[v])
     assert np.allclose(t[v & hit_ref], ref[v & hit_ref], rtol=0, atol=1e-6)
-    sh = wp.empty(len(o), dtype=wp.vec2, device=DEVICE)
-    wp.launch(shadow_vs_brute_kernel, len(o), [g, len(bvh.segments.p0), wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE),
-                                               wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), sh], device=DEVICE)
     got, want = sh.numpy().T
     ok = want >= 0
     assert ok.sum() > 500 and 0.1 < want[ok].mean() < 0.9
