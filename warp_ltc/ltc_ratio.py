@@ -22,27 +22,27 @@ p / q is huge would blow a tiny integral up: the ratio is capped at RATIO_MAX.
 
 import warp as wp
 
-from .ggx import fresnel_schlick, ggx_eval
+from .ggx import fresnel_schlick, ggx_D, ggx_lambda
 
 RATIO_MAX = 64.0
 
 
 @wp.func
-def ltc_density_at(M: wp.mat33, det_minv: float, u: wp.vec3) -> float:
-    """The LTC's density at the shading-frame direction M u / |M u| of the unit cosine-space u:
-    (u.z / pi) |det M^-1| |M u|^3 (the Jacobian of w -> M^-1 w / |M^-1 w|)."""
-    lm = wp.length(M * u)
-    return wp.max(u[2], 0.0) / wp.pi * det_minv * lm * lm * lm
-
-
-@wp.func
-def lobe_at(M: wp.mat33, wo: wp.vec3, u: wp.vec3, ax: float, ay: float, f0: wp.vec3) -> wp.vec3:
-    """p = F(wo . h) D G2 / (4 cos_o) at the shading-frame direction of u (cosine included)."""
-    wi = wp.normalize(M * u)
-    f = ggx_eval(wo, wi, ax, ay) * wi[2]
-    if f <= 0.0:
-        return wp.vec3(0.0)
-    return fresnel_schlick(f0, wp.dot(wo, wp.normalize(wo + wi))) * f
+def ratio_point(M: wp.mat33, det_minv: float, wo: wp.vec3, lambda_o: float, ax: float, ay: float, f0: wp.vec3,
+                u: wp.vec3) -> wp.vec4:
+    """(p, q) at the shading-frame direction w = M u / |M u| of the unit cosine-space u: p = F(wo . h)
+    D G2 / (4 cos_o) (the cosine folded in, per channel), q the LTC's density (u.z / pi) |det M^-1|
+    |M u|^3 (the Jacobian of w -> M^-1 w / |M^-1 w|). lambda_o: Smith's Lambda(wo)."""
+    v = M * u
+    lm = wp.length(v)
+    q = wp.max(u[2], 0.0) / wp.pi * det_minv * lm * lm * lm
+    wi = v / lm
+    if wi[2] <= 0.0:
+        return wp.vec4(0.0, 0.0, 0.0, q)
+    h = wp.normalize(wo + wi)
+    f = ggx_D(h, ax, ay) / (4.0 * wo[2] * (1.0 + lambda_o + ggx_lambda(wi, ax, ay)))
+    p = fresnel_schlick(f0, wp.dot(wo, h)) * f
+    return wp.vec4(p[0], p[1], p[2], q)
 
 
 @wp.func
@@ -52,30 +52,31 @@ def ltc_ratio(F: wp.vec3, M: wp.mat33, wo: wp.vec3, ax: float, ay: float, f0: wp
     magnitude, so that the LTC models p as f_spec q. 1 where the light is empty or black."""
     one = wp.vec3(1.0)
     fl = wp.length(F)
-    if not (fl > 1.0e-12):
+    if not (fl > 1.0e-12) or wo[2] <= 0.0:
         return one
     c = F / fl
     fl = wp.min(fl, 1.0)
     w = wp.clamp(1.0 - F[2], 0.0, 1.0) * (1.0 - fl) * (1.0 - fl)
-    half = 0.5 * wp.asin(wp.sqrt(fl))
+    if w < 1.0e-4:  # a light over (nearly) the whole lobe: the tables' result stands
+        return one
+    # The points at s / 2 from c, where sin^2 s = |F|: cos s = sqrt(1 - |F|), then half angles.
+    cs = wp.sqrt(1.0 - fl)
+    ca = wp.sqrt(0.5 * (1.0 + cs))
+    sa = wp.sqrt(0.5 * (1.0 - cs))
     t1 = wp.normalize(wp.cross(c, wp.where(wp.abs(c[0]) < 0.9, wp.vec3(1.0, 0.0, 0.0), wp.vec3(0.0, 1.0, 0.0))))
     t2 = wp.cross(c, t1)
-    ca = wp.cos(half)
-    sa = wp.sin(half)
     det_minv = 1.0 / wp.abs(wp.determinant(M))
-    q = ltc_density_at(M, det_minv, c)
-    p = lobe_at(M, wo, c, ax, ay, f0)
+    lambda_o = ggx_lambda(wo, ax, ay)
+    pq = ratio_point(M, det_minv, wo, lambda_o, ax, ay, f0, c)
     for k in range(4):
-        t = wp.where(k < 2, t1, t2) * wp.where(k % 2 == 0, 1.0, -1.0)
-        u = ca * c + sa * t
+        u = ca * c + sa * wp.where(k < 2, t1, t2) * wp.where(k % 2 == 0, 1.0, -1.0)
         if u[2] > 0.0:  # outside the clipped polygon below the cosine-space horizon
-            q += ltc_density_at(M, det_minv, u)
-            p += lobe_at(M, wo, u, ax, ay, f0)
+            pq += ratio_point(M, det_minv, wo, lambda_o, ax, ay, f0, u)
     out = one
     for i in range(3):
-        den = q * f_spec[i]
+        den = pq[3] * f_spec[i]
         if den > 0.0:
-            r = wp.min(p[i] / den, RATIO_MAX)
+            r = wp.min(pq[i] / den, RATIO_MAX)
             if r == r:  # finite
                 out[i] = 1.0 + w * (r - 1.0)
     return out
