@@ -73,6 +73,24 @@ def test_analytic_methods_default_to_one_ray_with_multisampled_edges(tmp_path, c
     assert info["edge_pixels"] > 0 and info["camera_rays"] == refined_rays(48, 32, k, refine, info["edge_pixels"], neighbours)
 
 
+@pytest.mark.parametrize("method", ["ltc", "ltc-shadow"])
+def test_ltc_ratio_is_on_by_default_and_off_with_its_flag(tmp_path, capsys, method):
+    """default.usda has GGX receivers, so the correction changes the image; --json says which ran.
+    A value that is neither on nor off is a clear error."""
+    scene = usd_scenes.default_scene_path()
+    imgs = {}
+    for flag in ([], ["--no-ltc-ratio"]):
+        out = tmp_path / f"r{len(flag)}.exr"
+        assert main([scene, "-o", str(out), "--method", method, "--resolution", "32", "18", "--json", "--no-preview",
+                     *flag]) == 0
+        assert json.loads(capsys.readouterr().out)["ltc_ratio"] is (not flag)
+        imgs[bool(flag)] = read_exr(out)
+    assert np.isfinite(imgs[False]).all() and not np.array_equal(imgs[False], imgs[True])
+    with pytest.raises(ValueError, match="ltc_ratio: 'maybe'"):
+        render_with_stats(scene, method, RenderOptions(device="cpu", resolution=(8, 8), max_depth=1,
+                                                       extra={"ltc_ratio": "maybe"}))
+
+
 def test_python_api_takes_the_same_method_defaults():
     opts = RenderOptions(device="cpu", resolution=(24, 16))
     _, st = render_with_stats(BOX, "ltc-shadow", opts)
