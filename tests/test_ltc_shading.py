@@ -191,6 +191,28 @@ def test_04_ggx_aniso_matches_pt_within_table_error(ax_ay):
     assert worst <= meas["p99"], f"worst highlight pixel {worst:.3f} > table p99 {meas['p99']:.3f}"
 
 
+@pytest.mark.parametrize("ax, ay, f0, bound", [
+    (0.3, 0.3, 1.0, 0.03),  # measured 1.3 % (plain LTC 9.7 %)
+    (0.4, 0.1, 1.0, 0.06),  # 3.5 % (14.4 %)
+    (0.3, 0.3, 0.04, 0.05),  # 2.5 % (20.0 %: the tables' whole-lobe Fresnel)
+])
+def test_04b_ratio_correction_brings_ggx_close_to_pt(ax, ay, f0, bound):
+    """With warp_ltc.ltc_ratio (the default) the GGX floor of tests 02/04 is within a few percent
+    of the PT, energy-weighted and in its mean, where the plain LTC (also checked) is not."""
+    if ax != ay and not shade.aniso_table_available():
+        pytest.skip("the anisotropic LTC table is not fitted yet")
+    scene = glossy_scene(ax, ay, (f0,) * 3)
+    ref, _ = render_with_stats(scene, "pt", RenderOptions(spp=1024, max_depth=1, device="cpu"))
+    err = {}
+    for on in (True, False):
+        img, _ = render_with_stats(scene, "ltc", RenderOptions(spp=LTC_SPP, device="cpu", extra={"ltc_ratio": on}))
+        l1, _ = energy_errors(img[..., 0].astype(np.float64), ref[..., 0].astype(np.float64))
+        err[on] = (l1, abs(img[..., 0].sum() / ref[..., 0].sum() - 1.0))
+    print(f"alpha {ax}/{ay}, F0 {f0}: energy-weighted error {err[False][0]:.3f} -> {err[True][0]:.3f}")
+    assert err[True][0] <= bound and err[True][1] <= bound
+    assert err[False][0] > 2.0 * bound  # the plain LTC's error, which the bound would not pass
+
+
 @pytest.mark.skipif(shade.aniso_table_available(), reason="the anisotropic LTC table exists")
 def test_05_aniso_scene_without_table_is_a_clear_error():
     with pytest.raises(MethodUnavailable, match="ltc_aniso.npz"):
