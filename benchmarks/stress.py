@@ -7,7 +7,8 @@
 Sections: LTC polygon integration in float32 against the float64 instantiation of the same
 generic Warp code, and both against an independent float64 formula (grazing views,
 polygons touching or crossing the horizon, tiny and huge polygons, near-singular matrices);
-LTC table lookups at and beyond their clamps; analytic visibility on random and degenerate
+LTC table lookups at and beyond their clamps; the ltc_ratio correction on degenerate lights,
+matrices, views and alphas; analytic visibility on random and degenerate
 occluder configurations; the hair BSDF at extreme h, theta and beta; scene scale and offset
 invariance of the reference PT.
 """
@@ -25,7 +26,7 @@ from warp_ltc.polygon import ltc_evaluate, polygon_add, polygon_empty
 from .common import provenance, save
 from .polygon64 import form_factor_ref, random_polygons
 
-SECTIONS = ("polygons", "hair_bsdf", "ltc_tables", "visibility", "scenes")
+SECTIONS = ("polygons", "hair_bsdf", "ltc_tables", "ltc_ratio", "visibility", "scenes")
 FF_FLOOR = 1e-2  # errors are relative above this integral value and absolute below (see test_polygon)
 
 
@@ -128,11 +129,12 @@ def main(argv=None):
     args = ap.parse_args(argv)
     device = str(wp.get_device(args.device))
     n = 100_000 if args.quick else args.queries
-    from .stress_more import stress_hair, stress_scenes, stress_tables, stress_visibility
+    from .stress_more import stress_hair, stress_ltc_ratio, stress_scenes, stress_tables, stress_visibility
 
     runs = {"polygons": lambda: stress_polygons(n, min(n, 1_000_000), args.seed, device),
             "hair_bsdf": lambda: stress_hair(n, args.seed, device),
             "ltc_tables": lambda: stress_tables(min(n, 1_000_000), args.seed, device),
+            "ltc_ratio": lambda: stress_ltc_ratio(min(n, 1_000_000), args.seed, device),
             "visibility": lambda: stress_visibility(min(n // 20, 100_000), args.seed, device),
             "scenes": lambda: stress_scenes(device)}
     sections = args.sections or [k for k in runs if not (args.quick and k == "scenes")]

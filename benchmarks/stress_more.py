@@ -64,6 +64,33 @@ def stress_tables(total: int, seed: int, device: str) -> dict:
     return {"queries": total, "non_finite": int((~finite).sum()), "singular": int((np.abs(det) < 1e-12).sum())}
 
 
+def stress_ltc_ratio(total: int, seed: int, device: str) -> dict:
+    """warp_ltc.ltc_ratio through benchmarks.ltc_tables.ratio_kernel: random LTC matrices (a third
+    near-singular), quads from tiny to huge, squeezed against the horizon or straddling it, views
+    down to grazing, alphas below and above their clamps, zero magnitudes. Counts non-finite
+    results and factors outside [0, RATIO_MAX]."""
+    from warp_ltc.ltc_ratio import RATIO_MAX
+
+    from .ltc_tables import ltc_ratio_energy
+    from .stress import polygon_batch, random_minv
+
+    rng = np.random.default_rng(seed)
+    minv = random_minv(rng, total).astype(np.float32)
+    quad = lambda b: b[:, :4] if b.shape[1] >= 4 else np.concatenate([b, b[:, -1:]], 1)  # noqa: E731
+    poly = np.concatenate([quad(polygon_batch(rng, total // 4 + 1)) for _ in range(4)])[:total]
+    ct = np.concatenate([rng.uniform(0.0, 1.0, total - 3), [0.0, 1e-7, 1.0]])
+    phi = rng.uniform(0, 2 * np.pi, total)
+    st = np.sqrt(np.maximum(0.0, 1 - ct * ct))
+    wo = np.stack([st * np.cos(phi), st * np.sin(phi), ct], 1)
+    ax, ay = (10 ** rng.uniform(-7, 0.3, total) for _ in range(2))
+    mag = np.where(rng.random(total) < 0.05, 0.0, rng.uniform(0, 1, total))
+    r = ltc_ratio_energy(minv, wo, ax, ay, mag, poly)
+    ok = np.isfinite(r).all(1)
+    k = r[ok, 3]
+    return {"queries": total, "non_finite": int((~ok).sum()), "factor_out_of_range": int(((k < 0) | (k > RATIO_MAX)).sum()),
+            "corrected": int((k != 1.0).sum())}
+
+
 def stress_scenes(device: str) -> dict:
     """Relative change of the default scene's mean radiance when scaled or translated."""
     import usd_scenes

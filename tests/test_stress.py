@@ -17,6 +17,8 @@ def test_stress_quick_has_no_nan_and_bounded_errors():
     assert poly["count_error_over_0.1"] <= 5
     assert r["hair_bsdf"]["bad_results"] == 0
     assert r["ltc_tables"]["non_finite"] == 0 and r["ltc_tables"]["singular"] == 0
+    rat = r["ltc_ratio"]
+    assert rat["non_finite"] == 0 and rat["factor_out_of_range"] == 0 and rat["corrected"] > 0.1 * rat["queries"]
     vis = r["visibility"]
     assert vis["nan_inf_or_negative"] == 0 and vis["visible_exceeds_unshadowed"] == 0
     assert set(vis["flag_counts"]) <= {0, 4}  # only the documented straddling fallback fires
