@@ -6,10 +6,12 @@ integral is q's local value, not its whole-lobe shape. Over a light P
 
     int_P p = (int_P q) (int_P p / int_P q),
 
-and the second factor is estimated from five points of P spread by its own size: the clipped
+and the second factor is estimated from points of P spread by its own size: the clipped
 polygon's form-factor vector F (in the LTC's cosine space, where the loop already runs) gives
 its centre F / |F| and the half-angle s of the cap of equal |F| (|F| = sin^2 s); the points are
-the centre and four at s / 2 around it, each mapped to the shading frame by M. The estimate is
+the centre and, for anisotropic lobes, four at s / 2 around it, each mapped to the shading frame
+by M (for isotropic lobes the centre alone measured as well: p50 / p90 / p99 0.71 / 6.9 / 38 %
+against 0.71 / 6.3 / 35 % with five, on the prototype's 2000 polygons). The estimate is
 blended in by w = (1 - I)(1 - |F|)^2, I = F.z the LTC integral: it is exact for a vanishing
 light (w -> 1 and p / q constant across it) and leaves the table's result where the light holds
 the whole lobe (I -> 1, |F| -> 1), whose Fresnel-weighted magnitude the tables hold exactly.
@@ -59,19 +61,22 @@ def ltc_ratio(F: wp.vec3, M: wp.mat33, wo: wp.vec3, ax: float, ay: float, f0: wp
     w = wp.clamp(1.0 - F[2], 0.0, 1.0) * (1.0 - fl) * (1.0 - fl)
     if w < 1.0e-4:  # a light over (nearly) the whole lobe: the tables' result stands
         return one
-    # The points at s / 2 from c, where sin^2 s = |F|: cos s = sqrt(1 - |F|), then half angles.
-    cs = wp.sqrt(1.0 - fl)
-    ca = wp.sqrt(0.5 * (1.0 + cs))
-    sa = wp.sqrt(0.5 * (1.0 - cs))
-    t1 = wp.normalize(wp.cross(c, wp.where(wp.abs(c[0]) < 0.9, wp.vec3(1.0, 0.0, 0.0), wp.vec3(0.0, 1.0, 0.0))))
-    t2 = wp.cross(c, t1)
     det_minv = 1.0 / wp.abs(wp.determinant(M))
     lambda_o = ggx_lambda(wo, ax, ay)
     pq = ratio_point(M, det_minv, wo, lambda_o, ax, ay, f0, c)
-    for k in range(4):
-        u = ca * c + sa * wp.where(k < 2, t1, t2) * wp.where(k % 2 == 0, 1.0, -1.0)
-        if u[2] > 0.0:  # outside the clipped polygon below the cosine-space horizon
-            pq += ratio_point(M, det_minv, wo, lambda_o, ax, ay, f0, u)
+    if wp.abs(ax - ay) > 1.0e-6 * wp.max(ax, ay):
+        # An anisotropic ratio varies across the light: four more points at s / 2 from c, where
+        # sin^2 s = |F| (cos s = sqrt(1 - |F|), then half angles). For isotropic lobes the centre
+        # alone does as well (module doc) at a fifth of the cost.
+        cs = wp.sqrt(1.0 - fl)
+        ca = wp.sqrt(0.5 * (1.0 + cs))
+        sa = wp.sqrt(0.5 * (1.0 - cs))
+        t1 = wp.normalize(wp.cross(c, wp.where(wp.abs(c[0]) < 0.9, wp.vec3(1.0, 0.0, 0.0), wp.vec3(0.0, 1.0, 0.0))))
+        t2 = wp.cross(c, t1)
+        for k in range(4):
+            u = ca * c + sa * wp.where(k < 2, t1, t2) * wp.where(k % 2 == 0, 1.0, -1.0)
+            if u[2] > 0.0:  # outside the clipped polygon below the cosine-space horizon
+                pq += ratio_point(M, det_minv, wo, lambda_o, ax, ay, f0, u)
     out = one
     for i in range(3):
         den = pq[3] * f_spec[i]
