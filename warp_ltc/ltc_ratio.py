@@ -10,16 +10,16 @@ and the second factor is estimated from points of P spread by its own size: the 
 polygon's form-factor vector F (in the LTC's cosine space, where the loop already runs) gives
 its centre F / |F| and the half-angle s of the cap of equal |F| (|F| = sin^2 s); the points are
 the centre and, for anisotropic lobes, four at s / 2 around it, each mapped to the shading frame
-by M (for isotropic lobes the centre alone measured as well: p50 / p90 / p99 0.71 / 6.9 / 38 %
-against 0.71 / 6.3 / 35 % with five, on the prototype's 2000 polygons). The estimate is
+by M (for isotropic lobes the centre alone is nearly as good at a fifth of the cost). The estimate is
 blended in by w = (1 - I)(1 - |F|)^2, I = F.z the LTC integral: it is exact for a vanishing
 light (w -> 1 and p / q constant across it) and leaves the table's result where the light holds
 the whole lobe (I -> 1, |F| -> 1), whose Fresnel-weighted magnitude the tables hold exactly.
 
-Measured on benchmarks/ltc_tables.py's random polygons (2000 per table, float64 reference),
-relative error p50 / p90 / p99: isotropic 4.1 / 30.7 / 127 % -> 0.7 / 6.3 / 35 %, anisotropic
-6.7 / 55 / 259 % -> 2.5 / 38 / 101 % (RESULTS.md, "LTC tables"). Points in the tail of q where
-p / q is huge would blow a tiny integral up: the ratio is capped at RATIO_MAX.
+Measured by `benchmarks/ltc_tables.py --ratio` on its held-out random polygons (float64
+reference), relative error p50 / p90 / p99: isotropic 4.1 / 28.5 / 121 % -> 0.75 / 8.0 / 55 %
+(five points: 0.75 / 7.4 / 48 %), anisotropic 6.5 / 50.4 / 204 % -> 2.2 / 38.0 / 97 %
+(RESULTS.md, "LTC tables"). Points in the tail of q where p / q is huge would blow a tiny
+integral up: the ratio is capped at RATIO_MAX.
 """
 
 import warp as wp
