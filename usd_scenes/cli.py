@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--edge-refine", type=int, default=None, help="ltc, ltc-shadow: pixels whose camera rays straddle a geometric edge are shaded again with (N k)^2 rays (1: off; default 4 with --spp given, 16 with the default sampling)")
     p.add_argument("--edge-neighbours", action="store_true", help="ltc, ltc-shadow at --spp 1: find edges by comparing each pixel's ray with its 4 neighbours' and shade those pixels with N^2 rays")
     p.add_argument("--edge-msaa", action="store_true", help="ltc, ltc-shadow: shade each surface an edge pixel's fine rays see once, at their centroid, weighted by its coverage (multisampling: faster, smooth shading assumed within a pixel)")
-    p.add_argument("--no-ltc-ratio", action="store_true", help="ltc, ltc-shadow: the plain LTC specular integral, without the five-point ratio correction against the exact GGX lobe and Fresnel (warp_ltc.ltc_ratio; faster, the tables' error)")
+    p.add_argument("--no-ltc-ratio", action="store_true", help="ltc, ltc-shadow: the plain LTC specular integral, without the ratio correction against the exact GGX lobe and Fresnel (warp_ltc.ltc_ratio; faster, the tables' error)")
     p.add_argument("--exposure", type=float, default=0.0, help="PNG preview exposure in stops (the EXR is never scaled)")
     p.add_argument("--no-preview", action="store_true", help="do not write the PNG preview")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")

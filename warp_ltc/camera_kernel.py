@@ -200,7 +200,7 @@ def camera_funcs(aniso: bool, visibility: int) -> tuple:
             R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
             minv = lobe.minv * R
             f_spec = specular_scale(m, lobe)
-            M = lobe_matrix(lobe, spec)
+            M = lobe_matrix(lobe, spec and ltc.ratio != 0)
             out = wp.vec3(0.0)  # summed as shade_hit sums, so unoccluded pixels equal `ltc`'s
             for li in range(scene.num_lights):
                 light = scene.lights[li]

@@ -3,8 +3,8 @@
 For each light, the diffuse term is albedo x the form factor of the light's polygon (Lambert
 is the identity LTC) and the specular term is (F0 magnitude + (1 - F0) fresnel) x the LTC
 integral with the table's Minv, exactly the Lambert + Schlick-GGX sum of material.py, times
-ltc_ratio's per-light correction (a five-point ratio quadrature of the exact lobe with Fresnel
-against the LTC, blended in as the light gets small against the lobe); F0 == 0 has no specular
+ltc_ratio's per-light correction (a ratio quadrature of the exact lobe with Fresnel against the
+LTC at one point, five for anisotropic lobes, blended in as the light gets small against the lobe); F0 == 0 has no specular
 lobe. Lights wholly below the shading horizon (bounding sphere) or behind a
 one-sided face are skipped. The kernel is specialised on `aniso` with wp.static, so an
 all-isotropic scene never reads the anisotropic table.
@@ -365,7 +365,7 @@ def pair_vector(e: wp.vec4) -> wp.vec3:
 
 @wp.func
 def lobe_matrix(lobe: LtcLobe, spec: bool) -> wp.mat33:
-    """The LTC's M (cosine space -> shading frame), for ltc_ratio."""
+    """The LTC's M (cosine space -> shading frame), for ltc_ratio; the identity where unused."""
     if spec:
         return wp.inverse(lobe.minv)
     return wp.identity(n=3, dtype=float)
@@ -388,7 +388,7 @@ def shade_hit(scene: SceneData, ltc: LtcData, hit: SurfaceHit, m: MaterialData, 
     lobe is the LTC for wo."""
     R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
     minv = lobe.minv * R
-    M = lobe_matrix(lobe, spec)
+    M = lobe_matrix(lobe, spec and ltc.ratio != 0)
     f_spec = specular_scale(m, lobe)
     out = wp.vec3(0.0)
     for li in range(scene.num_lights):

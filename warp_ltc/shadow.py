@@ -162,6 +162,15 @@ def ray_ratio(scene: SceneData, li: int, hit: SurfaceHit, wo: wp.vec3, m: Materi
 
 
 @wp.func
+def with_unshadowed(out: LightShade, e: wp.vec4) -> LightShade:
+    """out with the unshadowed_pair result e as its integrals and specular vector."""
+    r = out
+    r.e = pair_integrals(e)
+    r.f = pair_vector(e)
+    return r
+
+
+@wp.func
 def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: SurfaceHit, R: wp.mat33,
                 minv: wp.mat33, m: MaterialData, wo: wp.vec3, spec: bool, key: int) -> LightShade:
     """Visible (form factor, LTC integral) of light li at the hit: steps 1-3 of the module doc."""
@@ -191,10 +200,7 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
                 lead = first[0]
             if lead < 0:
                 out.c[C_SKIPPED] = 1
-                e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
-                out.e = pair_integrals(e)
-                out.f = pair_vector(e)
-                return out
+                return with_unshadowed(out, unshadowed_pair(ltc, li, light, R, minv, hit.p, spec))
             if light.kind == DISK or light.kind == SPHERE:
                 poly = light_polygon(light, light.center - x)
             else:
@@ -202,16 +208,10 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
         # (no culling: light_visible below builds the polygon and runs step 1 itself)
     elif shd.cull != 0 and not reaches(occ, x, hit.ng, hit.eps, ltc.bound[li]):
         out.c[C_SKIPPED] = 1
-        e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
-        out.e = pair_integrals(e)
-        out.f = pair_vector(e)
-        return out
+        return with_unshadowed(out, unshadowed_pair(ltc, li, light, R, minv, hit.p, spec))
     if occ.stages == STAGE_CULL:  # timing step 1 alone
         out.c[C_ANALYTIC] = 1
-        e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
-        out.e = pair_integrals(e)
-        out.f = pair_vector(e)
-        return out
+        return with_unshadowed(out, unshadowed_pair(ltc, li, light, R, minv, hit.p, spec))
     n_rays = shd.rays
     if n_rays == 0:
         s = ShadowedIntegral()
