@@ -56,9 +56,9 @@ def secondary_kernel(g: CurveGeometry, cam: CameraData, width: int, height: int,
     rng = wp.rand_init(17, pix)
     w = wp.sample_unit_sphere_surface(rng)
     if mode == 1:
-        hits[pix] = wp.where(curves_closest_hit(g, h.axis, w, 0.0, 1.0e30, h.strand, 2.0 * h.radius).seg >= 0, 1, 0)
+        hits[pix] = wp.where(curves_closest_hit(g, h.axis, w, 0.0, 1.0e30, h.seg, 2.0 * h.radius).seg >= 0, 1, 0)
     else:
-        hits[pix] = wp.where(curves_any_hit(g, h.axis, w, 0.0, 1.0e30, h.strand, 2.0 * h.radius), 1, 0)
+        hits[pix] = wp.where(curves_any_hit(g, h.axis, w, 0.0, 1.0e30, h.seg, 2.0 * h.radius), 1, 0)
 
 
 def hair_scene(strands: int, style: str, melanin=None):
@@ -111,31 +111,47 @@ def _hair_mask(bvh, cam, w, h, device):
     return hits.numpy()
 
 
-def secondary(scene, device, w, h, reps, aspect, builder="ploc"):
+def secondary(scene, device, w, h, reps, aspect, builder="ploc", from_leaf=(1,)):
     """Incoherent rays leaving the fibres (what path tracing traces), against camera rays: their
-    rates are (hair pixels) / (time with them - time of the camera rays alone)."""
+    rates are (hair pixels) / (time with them - time of the camera rays alone). One row per
+    traversal start (curves.CurveGeometry.from_leaf), on one tree."""
     t0 = time.perf_counter()
     bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect, builder)
     wp.synchronize_device(device)
     build = time.perf_counter() - t0
-    cam = camera_data(scene.camera, w, h)
+    rows = []
+    for fl in from_leaf:
+        bvh.from_leaf = fl
+        rows.append(_secondary_row(bvh, scene.camera, device, w, h, reps, aspect, build))
+    return rows
+
+
+def _secondary_row(bvh, camera, device, w, h, reps, aspect, build):
+    cam = camera_data(camera, w, h)
     hits = wp.zeros(w * h, dtype=wp.int32, device=device)
     times = {}
     for mode in (0, 1, 2):
         times[mode] = timed_launch(secondary_kernel, w * h, [bvh.geometry, cam, w, h, mode, hits], device, reps)
     n_hair = float(np.count_nonzero(_hair_mask(bvh, cam, w, h, device)))
-    row = {"split_aspect": aspect, "build_seconds": build, "tree_build_seconds": bvh.build_seconds, "tree_depth": bvh.depth, "camera_seconds": times[0],
+    row = {"split_aspect": aspect, "from_leaf": bvh.from_leaf, "build_seconds": build, "tree_build_seconds": bvh.build_seconds, "tree_depth": bvh.depth, "camera_seconds": times[0],
            "camera_rays_per_second": w * h / times[0], "hair_pixels": int(n_hair),
            # nan where the difference is lost in timing noise (tiny CPU runs)
            "closest_hit_rays_per_second": n_hair / (times[1] - times[0]) if times[1] > times[0] else float("nan"),
            "any_hit_rays_per_second": n_hair / (times[2] - times[0]) if times[2] > times[0] else float("nan")}
-    print(f"secondary (split {aspect}, build {build:.2f} s, tree depth {bvh.depth}): {n_hair:.0f} hair pixels, "
+    print(f"secondary (split {aspect}, from leaf {bvh.from_leaf}, build {build:.2f} s, tree depth {bvh.depth}): {n_hair:.0f} hair pixels, "
           f"camera {row['camera_rays_per_second'] / 1e6:.3g} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.3g} M rays/s, "
           f"any-hit {row['any_hit_rays_per_second'] / 1e6:.3g} M rays/s", flush=True)
     return row
 
 
-def frame(dscene, hair, camera, w, h, spp, reps, **kw):
+def with_from_leaf(hair, from_leaf: int):
+    """The uploaded hair with its rays leaving a fibre traversed from the leaf (1) or the root (0)."""
+    hair.bvh.from_leaf = from_leaf
+    hair.data.curves = hair.bvh.geometry
+    return hair
+
+
+def frame(hair, dscene, camera, w, h, spp, reps, **kw):
     out = {}
 
     def run():
@@ -147,16 +163,16 @@ def frame(dscene, hair, camera, w, h, spp, reps, **kw):
     st = out
     hist = np.asarray(st["path_length_histogram"])
     cdf = np.cumsum(hist) / hist.sum()
-    hair = st["_hair_coverage"] > 0.5  # E's share where the camera sees hair, not the dome
-    return {"spp": spp, "resolution": [w, h], "seconds": med, "samples_per_launch": kw.get("samples_per_launch"),
+    seen = st["_hair_coverage"] > 0.5  # E's share where the camera sees hair, not the dome
+    return {"spp": spp, "resolution": [w, h], "from_leaf": hair.bvh.from_leaf, "seconds": med, "samples_per_launch": kw.get("samples_per_launch"),
             "tracer": st["tracer"], "waves": st["waves"], "_img": st["img"],
             "times": times, "rays": st["rays"],
             "rays_per_second": st["rays"] / med, "samples_per_second": w * h * spp / med,
             "mean_path_length": st["mean_path_length"], "p99_path_length": int(np.searchsorted(cdf, 0.99)),
             "max_path_length": int(np.nonzero(hist)[0].max()), "rr_kills": st["rr_kills"],
             "rejected_samples": st["rejected_samples"], "path_length_histogram": hist.tolist(),
-            "e_share": _share(st["_E"], st["img"]), "e_share_hair_pixels": _share(st["_E"][hair], st["img"][hair]),
-            "hair_pixels": int(hair.sum())}
+            "e_share": _share(st["_E"], st["img"]), "e_share_hair_pixels": _share(st["_E"][seen], st["img"][seen]),
+            "hair_pixels": int(seen.sum())}
 
 
 def _share(e, l):
@@ -180,6 +196,9 @@ def main():
     ap.add_argument("--builder", choices=sorted(TREE_BUILDERS), default="ploc",
                     help="fibre tree build of the secondary and frame sections (radix: the LBVH, for comparison)")
     ap.add_argument("--tag", default="", help="appended to the record's name (keeps earlier records)")
+    ap.add_argument("--from-leaf", type=int, nargs="+", default=[1], choices=[0, 1],
+                    help="secondary and frame sections: one row per traversal start of rays leaving a fibre "
+                         "(1: from its leaf upwards, 0: from the root)")
     ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
                     help="frame section: one row per tracer (the depth and e_share sections use the first)")
     args = ap.parse_args()
@@ -192,7 +211,7 @@ def main():
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     if "secondary" in on:
-        rec["secondary"] = [secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, args.builder)]
+        rec["secondary"] = secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, args.builder, args.from_leaf)
     save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
     t0 = time.perf_counter()
@@ -202,12 +221,14 @@ def main():
     for tr in args.tracers:  # compile + warm-up
         pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1, tracer=tr)
     if "frame" in on:
-        rows = [frame(dscene, hair, scene.camera, w, h, args.spp, args.reps, samples_per_launch=args.samples_per_launch, tracer=tr)
-                for tr in args.tracers]
+        rows = [frame(with_from_leaf(hair, fl), dscene, scene.camera, w, h, args.spp, args.reps,
+                      samples_per_launch=args.samples_per_launch, tracer=tr)
+                for fl in args.from_leaf for tr in args.tracers]
+        with_from_leaf(hair, args.from_leaf[0])
         first = rows[0]["_img"]
         for f in rows:
             f["same_image_as_first"] = bool(np.array_equal(f.pop("_img"), first))
-            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
+            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}, from leaf {f['from_leaf']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
                   f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']}), "
                   f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
         rec["frame"], rec["frames"] = rows[0], rows
@@ -222,14 +243,14 @@ def main():
     if "depth" in on:
         rec["depth"] = []
         for k in (1, 2, 4, 8, 16, 32, 100):
-            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, args.reps, max_depth=k, tracer=args.tracers[0])
+            r = frame(hair, dscene, scene.camera, w, h, args.aux_spp, args.reps, max_depth=k, tracer=args.tracers[0])
             rec["depth"].append({"max_depth": k, "seconds": r["seconds"], "rays_per_second": r["rays_per_second"]})
             print(f"depth {k:3d}: {r['seconds'] * 1e3:9.2f} ms at {args.aux_spp} spp", flush=True)
         save(name, rec)
     if "e_share" in on:
         rec["e_share"] = []
         for beta in (1, 5, 13):
-            r = frame(dscene, hair, scene.camera, w, h, args.aux_spp, 1, beta=beta, tracer=args.tracers[0])
+            r = frame(hair, dscene, scene.camera, w, h, args.aux_spp, 1, beta=beta, tracer=args.tracers[0])
             rec["e_share"].append({"beta": beta, "spp": args.aux_spp, **{k: r[k] for k in ("e_share", "e_share_hair_pixels", "hair_pixels")}})
             print(f"beta {beta:2d}: E / L = {r['e_share']:.4f} (image), {r['e_share_hair_pixels']:.4f} (hair pixels)", flush=True)
     print("wrote", save(name, rec))

@@ -244,7 +244,7 @@ def test05c_axis_aligned_rays_match_brute_force():
 def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec4],
                          shadow: wp.array[wp.vec2]):
     """Camera ray, then from its fibre's axis an exit ray in a random direction: the BVH's
-    closest hit (staged search) against every segment tested, with the same ignore rule; and
+    closest hit against every segment tested, with the same ignore rule; and
     any-hit over [0, t_max) of the same ray, t_max drawn either side of the nearest hit."""
     i = wp.tid()
     out[i] = wp.vec4(-1.0)
@@ -255,24 +255,26 @@ def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.a
     st = wp.rand_init(11, i)
     wi = wp.sample_unit_sphere_surface(st)
     t_max = wp.randf(st, 0.0, 0.2)
-    nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.strand, 2.0 * hit.radius)
+    nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.seg, 2.0 * hit.radius)
     best = float(1.0e30)
     for s in range(n):
         r = segment_entry(g, s, hit.axis, wi)
         if r[0] >= 0.0 and r[0] < best and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
             best = r[0]
     out[i] = wp.vec4(nxt.t, float(nxt.seg), best, 1.0)
-    blocked = curves_any_hit(g, hit.axis, wi, 0.0, t_max, hit.strand, 2.0 * hit.radius)
+    blocked = curves_any_hit(g, hit.axis, wi, 0.0, t_max, hit.seg, 2.0 * hit.radius)
     shadow[i] = wp.vec2(float(blocked), float(best < t_max))
 
 
-def test05b_exit_rays_in_dense_hair_match_brute_force():
-    """Dense hair, where the staged closest-hit search of exit rays matters: the same closest
-    fibre as brute force for rays that hit near (first pass), farther and nothing at all; and
-    the same any-hit answers for shadow rays from there."""
+@pytest.mark.parametrize("from_leaf", [1, 0])
+def test05b_exit_rays_in_dense_hair_match_brute_force(from_leaf):
+    """Dense hair: exit rays traversed from their segment's leaf upwards (from_leaf 1) or from
+    the root (0) find the same closest fibre as brute force, whether it is near (within 8
+    diameters), farther or absent; and the same any-hit answers for shadow rays from there."""
     c = hair_on_sphere(400, style="curly", width_root=0.01, width_tip=0.01, seed=8)
     seg = curves_to_segments([c])
     bvh = CurveBVH(seg, DEVICE, split_aspect=8.0)
+    bvh.from_leaf = from_leaf
     rng = np.random.default_rng(9)
     o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.0, 1.0, (3000, 3)) * [1, 1, 0]
     d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (3000, 3))
@@ -304,7 +306,7 @@ def exit_kernel(g: CurveGeometry, o: wp.array[wp.vec3], d: wp.array[wp.vec3], se
     if hit.seg >= 0:
         st = wp.rand_init(seed, i)
         wi = wp.sample_unit_sphere_surface(st)
-        nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.strand, 2.0 * hit.radius)
+        nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.seg, 2.0 * hit.radius)
         out[i] = wp.vec2(nxt.t, 0.0)
         if nxt.seg >= 0 and nxt.strand == hit.strand:
             out[i] = wp.vec2(nxt.t, 2.0 * hit.radius)

@@ -9,8 +9,13 @@ offset across the fibre in [-1, 1] in the convention of warp_hair.bsdf: h = dot(
 e the ray's closest-approach offset from the axis and y = normalize(tangent x d).
 
 Exit rays (after a BSDF sample or for shadows) start on the axis, at `hit.axis`, and pass
-`ignore_strand = hit.strand`, `ignore_t = 2 * hit.radius`: the far-field BSDF already covers
-the fibre itself, so hits on the same strand closer than its diameter are its own surface.
+`start_seg = hit.seg`, `ignore_t = 2 * hit.radius`: the far-field BSDF already covers the fibre
+itself, so hits on the same strand closer than its diameter are its own surface. Such a ray is
+traversed from its segment's leaf upwards (`climb`): each ancestor's other child is searched
+once, nearest fibres first, so inside dense hair the best hit (closest hit) or a blocker (any
+hit) is found before the far subtrees, which the shrunken interval then culls at their root.
+A search from the root instead meets many boxes that all contain the origin (entry 0) and
+cannot tell which holds the near fibre. `CurveGeometry.from_leaf = 0` turns this off (A/B runs).
 """
 
 import time
@@ -43,6 +48,9 @@ class CurveGeometry:
     b: wp.array[wp.vec4]  # segment end and its radius
     prim: wp.array[int]  # index of the Curves prim (material lookup)
     strand: wp.array[int]  # global strand index
+    parent: wp.array[int]  # parent of each internal node (EMPTY at the root) ...
+    leaf_parent: wp.array[int]  # ... and of each segment's leaf
+    from_leaf: int  # 1: rays leaving a segment are traversed from its leaf upwards (module doc)
 
 
 @wp.struct
@@ -127,12 +135,38 @@ def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
 
 
 @wp.func
+def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
+    """(first node, the node climbed from, its parent) for a ray leaving start_seg (-1: none)."""
+    if start_seg >= 0 and g.from_leaf != 0:
+        return wp.vec3i(-start_seg - 1, -start_seg - 1, g.leaf_parent[start_seg])
+    return wp.vec3i(g.root, EMPTY, EMPTY)
+
+
+@wp.func
+def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
+    """One step up from at = (_, node climbed from, its parent): the parent's other child if the
+    ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
+    nd = g.nodes[at[2]]
+    c = nd.child
+    lo = nd.lo_l
+    hi = nd.hi_l
+    sib = c[0]
+    if c[0] == at[1]:
+        lo = nd.lo_r
+        hi = nd.hi_r
+        sib = c[1]
+    node = wp.where(ray_box_entry(lo, hi, o, inv_d, t0, t1) < 3.0e38, sib, EMPTY)
+    return wp.vec3i(node, at[2], g.parent[at[2]])
+
+
+@wp.func
 def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
-                       ignore_strand: int, ignore_t: float) -> CurveHit:
+                       start_seg: int, ignore_t: float) -> CurveHit:
     """Closest fibre hit with t in [t_min, t_max) along the unit direction d (seg = -1: none).
 
-    Hits on strand `ignore_strand` closer than `ignore_t` are skipped (pass -1, 0 for camera rays).
-    Nearest child first, and a pushed child whose box starts beyond the best hit is dropped."""
+    start_seg: the segment the ray leaves (-1, with ignore_t 0, for camera rays); hits on its
+    strand closer than `ignore_t` are skipped. Nearest child first, and a pushed child whose
+    box starts beyond the best hit is dropped."""
     hit = CurveHit()
     hit.seg = -1
     hit.t = t_max
@@ -141,7 +175,9 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     stack = NodeStack()
     entry = EntryStack()
     sp = int(0)
-    node = g.root
+    ignore_strand = wp.where(start_seg >= 0, g.strand[wp.max(start_seg, 0)], -1)
+    at = traversal_start(g, start_seg)
+    node = at[0]
     while node != EMPTY:
         if node < 0:
             s = -node - 1
@@ -171,6 +207,9 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
             sp -= 1
             if entry[sp] < hit.t:
                 node = stack[sp]
+        while node == EMPTY and at[2] != EMPTY:
+            at = climb(g, at, o, inv_d, t_min, hit.t)
+            node = at[0]
     if hit.seg < 0:
         hit.t = t_max
     else:
@@ -189,12 +228,14 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
 
 @wp.func
 def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
-                   ignore_strand: int, ignore_t: float) -> bool:
+                   start_seg: int, ignore_t: float) -> bool:
     """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
     inv_d = safe_inverse(d)
     stack = NodeStack()
     sp = int(0)
-    node = g.root
+    ignore_strand = wp.where(start_seg >= 0, g.strand[wp.max(start_seg, 0)], -1)
+    at = traversal_start(g, start_seg)
+    node = at[0]
     while node != EMPTY:
         if node < 0:
             s = -node - 1
@@ -224,6 +265,9 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
         if node == EMPTY and sp > 0:
             sp -= 1
             node = stack[sp]
+        while node == EMPTY and at[2] != EMPTY:
+            at = climb(g, at, o, inv_d, t_min, t_max)
+            node = at[0]
     return False
 
 
@@ -293,6 +337,17 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
 TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": lambda lo, hi, device=None: build_radix_tree(lo, hi)}
 
 
+def tree_parents(child: np.ndarray, n_items: int) -> tuple[np.ndarray, np.ndarray]:
+    """(parent of each internal node, parent of each leaf), EMPTY where there is none."""
+    parent = np.full(len(child), int(EMPTY), np.int32)
+    leaf_parent = np.full(n_items, int(EMPTY), np.int32)
+    k = np.repeat(np.arange(len(child), dtype=np.int32), 2)
+    c = np.asarray(child, np.int64).reshape(-1)
+    parent[c[c >= 0]] = k[c >= 0]
+    leaf_parent[-c[c < 0] - 1] = k[c < 0]
+    return parent, leaf_parent
+
+
 class CurveBVH:
     """Device-side fibre segments and their tree (warp_hair.ploc_bvh); `geometry` is what
     kernels take. `segments` are held in the tree's leaf order, which is how hits index them."""
@@ -319,6 +374,9 @@ class CurveBVH:
         self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
         self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
+        parent, leaf_parent = tree_parents(tree.child, len(tree.order))
+        self.parent, self.leaf_parent = arr(pad(parent), int), arr(pad(leaf_parent), int)
+        self.from_leaf = 1
 
     @classmethod
     def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=None):
@@ -328,6 +386,7 @@ class CurveBVH:
     def geometry(self) -> CurveGeometry:
         g = CurveGeometry()
         g.root, g.nodes, g.a, g.b, g.prim, g.strand = self.root, self.nodes, self.a, self.b, self.prim, self.strand
+        g.parent, g.leaf_parent, g.from_leaf = self.parent, self.leaf_parent, self.from_leaf
         return g
 
     def intersect(self, origins, dirs):

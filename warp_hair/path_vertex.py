@@ -56,12 +56,12 @@ class PathResult:
 
 
 @wp.func
-def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, strand: int, ignore_t: float) -> bool:
+def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, seg: int, ignore_t: float) -> bool:
     t_max = wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
     if wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max):
         return True
     if hair.enabled != 0:
-        return curves_any_hit(hair.curves, p, wi, 0.0, t_max, strand, ignore_t)
+        return curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t)
     return False
 
 
@@ -72,7 +72,7 @@ class ShadowRay:
     o: wp.vec3
     d: wp.vec3
     dist: float
-    strand: int  # the fibre the ray leaves (-1: a mesh vertex)
+    seg: int  # the fibre segment the ray leaves (-1: a mesh vertex)
     ignore_t: float
     L: wp.vec3  # throughput x MIS-weighted light sample: what it adds when unoccluded
     depth: int
@@ -98,7 +98,7 @@ def nee_mesh(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, thr: wp
     sh.o = spawn_origin(hit)
     sh.d = ls.wi
     sh.dist = ls.dist
-    sh.strand = -1
+    sh.seg = -1
     sh.depth = depth
     sh.active = 1
     return sh
@@ -122,7 +122,7 @@ def nee_hair(scene: SceneData, hair: HairData, ch: CurveHit, b: HairBSDF, frame:
     sh.o = ch.axis
     sh.d = ls.wi
     sh.dist = ls.dist
-    sh.strand = ch.strand
+    sh.seg = ch.seg
     sh.ignore_t = 2.0 * ch.radius
     sh.depth = depth
     sh.active = 1
@@ -145,7 +145,7 @@ class PathState:
     thr: wp.vec3  # path throughput
     pdf_prev: float  # solid-angle pdf of the last BSDF sample (MIS on emitters hit)
     t_far: float  # the camera ray's far end (bounce 0 only)
-    strand: int  # self-intersection avoidance for rays leaving a fibre (-1: none)
+    seg: int  # the fibre segment the ray leaves, for self-intersection and the traversal's start (-1: none)
     ignore_t: float
     bounce: int
     done: int
@@ -160,7 +160,7 @@ def path_begin(o: wp.vec3, d: wp.vec3, t_far: float, rng: wp.uint32) -> PathStat
     st.d = d
     st.thr = wp.vec3(1.0)
     st.t_far = t_far
-    st.strand = -1
+    st.seg = -1
     st.rng = rng
     st.r.first = HIT_MISS
     return st
@@ -195,7 +195,7 @@ def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
     h.t = wp.where(q.result, q.t, t_far)
     h.ch.seg = -1
     if hair.enabled != 0:
-        h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.strand, st.ignore_t)
+        h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.seg, st.ignore_t)
     h.kind = wp.where(h.ch.seg >= 0, HIT_HAIR, wp.where(q.result, HIT_MESH, HIT_MISS))
     if h.ch.seg >= 0:
         h.t = h.ch.t
@@ -241,7 +241,7 @@ def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathStat
             r = add_at_depth(r, wp.cw_mul(thr, dome_radiance(scene, d)) * w, bounce, prm.beta)
         return path_end(st, r), sh
     o = st.o
-    strand = int(-1)
+    seg = int(-1)
     ignore_t = float(0.0)
     if kind == HIT_MESH:
         hit = surface_hit(scene, o, d, h.t, h.face, h.u, h.v, h.normal)
@@ -286,7 +286,7 @@ def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathStat
         pdf_prev = hs.pdf
         o = ch.axis
         d = wp.normalize(wp.transpose(frame) * hs.wi)
-        strand = ch.strand
+        seg = ch.seg
         ignore_t = 2.0 * ch.radius
     if bounce + 1 >= prm.rr_start:
         survive = wp.min(wp.max(wp.max(thr[0], thr[1]), thr[2]), 1.0)
@@ -300,7 +300,7 @@ def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathStat
     out.d = d
     out.thr = thr
     out.pdf_prev = pdf_prev
-    out.strand = strand
+    out.seg = seg
     out.ignore_t = ignore_t
     out.rng = rng
     out.r = r
@@ -311,7 +311,7 @@ def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathStat
 
 @wp.func
 def shadow_blocked(scene: SceneData, hair: HairData, sh: ShadowRay) -> bool:
-    return occluded(scene, hair, sh.o, sh.d, sh.dist, sh.strand, sh.ignore_t)
+    return occluded(scene, hair, sh.o, sh.d, sh.dist, sh.seg, sh.ignore_t)
 
 
 @wp.func
