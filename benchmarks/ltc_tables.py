@@ -294,7 +294,7 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
     out = {}
     for where, (rx, lam, t, ph) in sets.items():
         # nodes and centres of our table's axes; random lobes from the fixed benchmark distribution
-        ax, ay = grid.benchmark_alphas(rx, lam) if where == "random" else grid.aniso_alphas(rx, lam, tab.alpha_power)
+        ax, ay = grid.benchmark_alphas(rx, lam) if where == "random" else grid.aniso_alphas(rx, lam, tab.alpha_power, tab.lambda_power)
         wo = grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2)
         m = tables.lookup_aniso(tab, wo, ax, ay)[0].astype(np.float64)
         mag = lobe_mag(wo, ax, ay)
@@ -338,7 +338,7 @@ def plots(iso_maps: dict | None, aniso_tab, out: Path) -> None:
         fig, axs = plt.subplots(1, 4, figsize=(16, 4), constrained_layout=True)
         for a, (j, l) in zip(axs, ((7, 0), (4, 0), (4, 4), (1, 7))):
             rx, t = np.meshgrid(u, u, indexing="ij")
-            ax, ay = grid.aniso_alphas(rx.ravel(), np.full(rx.size, u[j]), aniso_tab.alpha_power)
+            ax, ay = grid.aniso_alphas(rx.ravel(), np.full(rx.size, u[j]), aniso_tab.alpha_power, aniso_tab.lambda_power)
             wo = grid.view_dir(grid.cos_from_t(t.ravel()), np.full(rx.size, u[l] * np.pi / 2))
             m = tables.lookup_aniso(aniso_tab, wo, ax, ay)[0].astype(np.float64)
             img = lobe_l1_chunked(m, wo, ax, ay, lobe_mag(wo, ax, ay)).reshape(8, 8).T

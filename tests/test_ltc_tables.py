@@ -293,6 +293,26 @@ def test_13_alpha_power_axis_maps_nodes_onto_themselves():
         tables.aniso_table(m, ones, ones, "cpu", alpha_power=0.0)
 
 
+def test_13b_lambda_power_axis_maps_nodes_onto_themselves():
+    """The same for the ratio axis: lambda_power 1 (alpha_y / alpha_x = j / 7, KT 2022's) returns
+    node values at its nodes, the sqrt axis of v1.4 (0.5) does not; out-of-range powers raise."""
+    n = grid.ANISO_N
+    j = np.arange(n).reshape(1, n, 1, 1) * np.ones((n, 1, n, n))
+    m = np.zeros((n,) * 4 + (3, 3))
+    m[..., 0, 0] = m[..., 1, 1] = 1.0 + j
+    m[..., 2, 2] = 1.0
+    ones = np.ones((n,) * 4)
+    ax, ay = grid.aniso_alphas(np.full(n - 1, 0.7), np.arange(1, n) / (n - 1), power=0.5, lambda_power=1.0)
+    wo = np.tile([[0.3, 0.2, np.sqrt(1 - 0.13)]], (n - 1, 1))
+    expect = 1.0 / (2.0 + np.arange(n - 1))
+    for power, exact in ((1.0, True), (0.5, False)):
+        minv = tables.lookup_aniso(tables.aniso_table(m, ones, ones, "cpu", lambda_power=power), wo, ax, ay)[0]
+        got = minv[:, 0, 0] / minv[:, 2, 2]
+        assert np.allclose(got, expect, rtol=1e-5) == exact, (power, got)
+    with pytest.raises(ValueError, match="lambda_power"):
+        tables.aniso_table(m, ones, ones, "cpu", lambda_power=1.5)
+
+
 def test_14_fresh_sample_fit_generalises_better_than_a_fixed_set():
     """fit_cells(fresh=True) draws new lobe samples every step, so it cannot overfit one sample
     set: on samples neither fit saw, its SW distance beats the fixed-set fit's at a small sample

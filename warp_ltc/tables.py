@@ -35,6 +35,7 @@ class AnisoTable:
     m: wp.array4d(dtype=wp.mat33)  # [i, j, k, l]: forward M, view frame (warp_ltc.fit.anisotropic)
     amp: wp.array4d(dtype=wp.vec2)
     alpha_power: float  # the alpha_x axis: alpha_x^alpha_power = i / (n - 1) (fit/grid.py)
+    lambda_power: float  # the ratio axis: (alpha_y / alpha_x)^lambda_power = j / (n - 1)
 
 
 @wp.func
@@ -207,7 +208,12 @@ def ltc_aniso_lookup(tab: AnisoTable, wo: wp.vec3, alpha_x: float, alpha_y: floa
         rx = wp.pow(ax, p)
         rx0 = wp.pow(ALPHA_MIN, p)
     rx = _first_node(rx, rx0, u1)
-    lam = _first_node(wp.sqrt(ay / ax), wp.min(wp.sqrt(ALPHA_MIN / ax), 1.0), u1)
+    lam = wp.sqrt(ay / ax)  # up to v1.4
+    lam0 = wp.sqrt(ALPHA_MIN / ax)
+    if tab.lambda_power != 0.5:
+        lam = wp.pow(ay / ax, tab.lambda_power)
+        lam0 = wp.pow(ALPHA_MIN / ax, tab.lambda_power)
+    lam = _first_node(lam, wp.min(lam0, 1.0), u1)
     out = ltc_aniso_canonical(tab, rx, lam, _t_of(wc[2], n), u_phi)
     out.minv = wp.transpose(s) * out.minv * s
     return out
@@ -252,15 +258,19 @@ def iso_table(minv4: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
 
 
 def aniso_table(m: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
-                device: str | None = None, alpha_power: float = 0.5) -> AnisoTable:
+                device: str | None = None, alpha_power: float = 0.5, lambda_power: float = 0.5) -> AnisoTable:
     """m: the view-frame forward matrices (n, n, n, n, 3, 3) stored as ltc_aniso.npz['m'];
-    alpha_power: its alpha_x axis (the metadata's "alpha_power"; 0.5, roughness, up to v1.4)."""
+    alpha_power, lambda_power: its alpha_x and ratio axes (the metadata's "alpha_power" and
+    "lambda_power"; 0.5, roughness and sqrt(alpha_y / alpha_x), up to v1.4)."""
     if not (np.isfinite(m).all() and (np.linalg.det(m) > 0).all()):
         raise ValueError("aniso LTC table has non-finite or non-positive-determinant cells")
     if not 0.0 < alpha_power <= 1.0:
         raise ValueError(f"aniso LTC table: alpha_power must be in (0, 1], got {alpha_power!r}")
+    if not 0.0 < lambda_power <= 1.0:
+        raise ValueError(f"aniso LTC table: lambda_power must be in (0, 1], got {lambda_power!r}")
     tab = AnisoTable()
     tab.alpha_power = float(alpha_power)
+    tab.lambda_power = float(lambda_power)
     tab.m = wp.array(np.asarray(m, np.float32), dtype=wp.mat33, device=device)
     tab.amp = wp.array(np.stack([magnitude, fresnel], -1).astype(np.float32), dtype=wp.vec2,
                        device=device)
@@ -276,7 +286,8 @@ def load_iso_table(device: str | None = None, path: Path | None = None) -> IsoTa
 def load_aniso_table(device: str | None = None, path: Path | None = None) -> AnisoTable:
     d = read_table("aniso", path)
     assert d["m"].shape == (ANISO_N,) * 4 + (3, 3)
-    return aniso_table(d["m"], d["magnitude"], d["fresnel"], device, float(d["meta"].get("alpha_power", 0.5)))
+    return aniso_table(d["m"], d["magnitude"], d["fresnel"], device, float(d["meta"].get("alpha_power", 0.5)),
+                       float(d["meta"].get("lambda_power", 0.5)))
 
 
 def _run(kernel, tab, wo: np.ndarray, alphas: list[np.ndarray], device):

@@ -17,7 +17,7 @@ PARAM = {
            "max(roughness^2, 1e-4), cos theta_v >= 1e-3. minv = (a, b, c, d) of "
            "Minv = [[a, 0, b], [0, 1, 0], [c, 0, d]], view in the xz-plane towards +x.",
     "aniso": "[i, j, k, l]: alpha_x = max((i/7)^(1/alpha_power), 1e-4) (alpha_power 0.5: roughness axis), lambda = "
-             "j/7, alpha_y = max(alpha_x lambda^2, 1e-4), sqrt(1 - cos theta_v) = k/7 "
+             "j/7, alpha_y = max(alpha_x lambda^(1/lambda_power), 1e-4) (lambda_power 0.5: lambda^2), sqrt(1 - cos theta_v) = k/7 "
              "(cos >= 1e-3), phi_v = l/7 pi/2, alpha_x along +x. m: forward LTC matrix in the view "
              "frame, local M = R(phi_v) m R(-phi_v) (the k = 0 row is local), refitted jointly "
              "through the quadrilinear lookup (warp_ltc.fit.anisotropic); stage1_minv: the "
@@ -39,6 +39,8 @@ def main(argv: list[str] | None = None) -> None:
                          "written before stage 2 existed) of this .npz and run stage 2 only")
     ap.add_argument("--alpha-power", type=float, default=None,
                     help=f"aniso: the alpha_x axis, alpha_x^p = i/7 (default {grid.ANISO_POWER}; 0.5: roughness)")
+    ap.add_argument("--lambda-power", type=float, default=None,
+                    help=f"aniso: the ratio axis, (alpha_y/alpha_x)^q = j/7 (default {grid.LAMBDA_POWER}; 1: linear)")
     ap.add_argument("--fresh-samples", action="store_true",
                     help="aniso stage 1: new lobe and cosine samples every iteration (default: one fixed set, as v1.4)")
     ap.add_argument("--directions", type=int, default=8, help="aniso stage 1: SW projection directions per iteration")
@@ -53,6 +55,10 @@ def main(argv: list[str] | None = None) -> None:
         if not 0.0 < args.alpha_power <= 1.0:
             ap.error(f"--alpha-power must be in (0, 1], got {args.alpha_power}")
         grid.ANISO_POWER = args.alpha_power  # read by every grid function at call time
+    if args.lambda_power is not None:
+        if not 0.0 < args.lambda_power <= 1.0:
+            ap.error(f"--lambda-power must be in (0, 1], got {args.lambda_power}")
+        grid.LAMBDA_POWER = args.lambda_power
 
     import torch
     import warp as wp
@@ -83,6 +89,7 @@ def main(argv: list[str] | None = None) -> None:
             "grid_alpha_min": grid.ALPHA_MIN, "grid_cos_min": grid.COS_MIN}
     if args.table == "aniso":
         meta["alpha_power"] = grid.ANISO_POWER
+        meta["lambda_power"] = grid.LAMBDA_POWER
     out = args.out or DATA / f"ltc_{args.table}.npz"
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, meta=np.array(json.dumps(meta)), **tab)

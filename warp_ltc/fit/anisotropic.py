@@ -339,7 +339,7 @@ def table_coords(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
     last = 1.0 - u1
     t = np.where(t > last, last + (t - last) / (np.sqrt(1 - grid.COS_MIN) - last) * u1, t)
     return np.stack([first_node(ax ** grid.ANISO_POWER, grid.ALPHA_MIN ** grid.ANISO_POWER),
-                     first_node(np.sqrt(ay / ax), np.minimum(np.sqrt(grid.ALPHA_MIN / ax), 1.0)),
+                     first_node((ay / ax) ** grid.LAMBDA_POWER, np.minimum((grid.ALPHA_MIN / ax) ** grid.LAMBDA_POWER, 1.0)),
                      t, np.arctan2(wo[:, 1], wo[:, 0]) / (np.pi / 2)], -1)
 
 

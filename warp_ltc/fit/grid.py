@@ -3,10 +3,12 @@
 Isotropic (Heitz 2016): row t, column r of an N x N table,
     sqrt(1 - cos theta_v) = t / (N - 1),   roughness = r / (N - 1),   alpha = roughness^2.
 Anisotropic (8^4): index (i, j, k, l),
-    alpha_x^ANISO_POWER = i / 7, lambda = j / 7 = sqrt(alpha_y / alpha_x),
+    alpha_x^ANISO_POWER = i / 7, lambda = j / 7 = (alpha_y / alpha_x)^LAMBDA_POWER,
     sqrt(1 - cos theta_v) = k / 7, phi_v = l / 7 * pi / 2.
-ANISO_POWER 0.5 (up to v1.4) is a roughness axis, as the iso table's; a table stores its power
-in its metadata ("alpha_power"), and the lookup reads it from there.
+ANISO_POWER 0.5 (up to v1.4) is a roughness axis, as the iso table's, and LAMBDA_POWER 0.5 the
+square root of the alpha ratio; 1 makes either axis linear in alpha (KT 2022's axes), along
+which M's widths grow about linearly. A table stores both in its metadata ("alpha_power",
+"lambda_power"), and the lookup reads them from there.
 The benchmark and the fit draw their random lobes from one fixed distribution
 (`benchmark_alphas`: roughness_x and lambda uniform), whatever the table's axes.
 """
@@ -19,6 +21,7 @@ COS_MIN = 1.0e-3
 ISO_N = 64
 ANISO_N = 8
 ANISO_POWER = 0.5  # alpha_x axis of the tables fitted now: alpha_x^ANISO_POWER = i / 7
+LAMBDA_POWER = 0.5  # their ratio axis: (alpha_y / alpha_x)^LAMBDA_POWER = j / 7
 
 
 def cos_from_t(t: np.ndarray) -> np.ndarray:
@@ -40,16 +43,19 @@ def iso_grid(n: int = ISO_N) -> tuple[np.ndarray, np.ndarray]:
     return view_dir(cos_from_t(t)), np.maximum(r * r, ALPHA_MIN)
 
 
-def aniso_alphas(rx: np.ndarray, lam: np.ndarray, power: float = None) -> tuple[np.ndarray, np.ndarray]:
-    """(alpha_x, alpha_y) at table coordinates (rx, lambda) of an axis alpha_x^power = rx."""
+def aniso_alphas(rx: np.ndarray, lam: np.ndarray, power: float = None,
+                 lambda_power: float = None) -> tuple[np.ndarray, np.ndarray]:
+    """(alpha_x, alpha_y) at table coordinates (rx, lambda) of the axes alpha_x^power = rx and
+    (alpha_y / alpha_x)^lambda_power = lambda (defaults: ANISO_POWER, LAMBDA_POWER)."""
     power = ANISO_POWER if power is None else power
+    lambda_power = LAMBDA_POWER if lambda_power is None else lambda_power
     ax = np.maximum(np.asarray(rx, np.float64) ** (1.0 / power), ALPHA_MIN)
-    return ax, np.maximum(ax * lam * lam, ALPHA_MIN)
+    return ax, np.maximum(ax * np.asarray(lam, np.float64) ** (1.0 / lambda_power), ALPHA_MIN)
 
 
 def benchmark_alphas(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The random lobes of the benchmark and of the fit: roughness_x = u, lambda = v."""
-    return aniso_alphas(u, v, power=0.5)
+    """The random lobes of the benchmark and of the fit: roughness_x = u, sqrt(alpha_y / alpha_x) = v."""
+    return aniso_alphas(u, v, power=0.5, lambda_power=0.5)
 
 
 def aniso_grid(n: int = ANISO_N) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
