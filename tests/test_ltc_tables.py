@@ -273,44 +273,33 @@ def test_13_vectorised_polygon_integral_matches_benchmark():
     assert np.median(rel) < 0.01 and np.percentile(rel, 90) < 0.05
 
 
-def test_13_alpha_power_axis_maps_nodes_onto_themselves():
-    """A table on an alpha-uniform axis (alpha_power 1, KT 2022's) returns its node values at
-    its nodes; read on the roughness axis (0.5) the same alphas fall between nodes."""
+@pytest.mark.parametrize("axis", ["alpha_power", "lambda_power"])
+def test_13_linear_axes_map_nodes_onto_themselves(axis):
+    """A table on an alpha-uniform axis (alpha_power 1) or a ratio-uniform one (lambda_power 1,
+    alpha_y / alpha_x = j / 7; both KT 2022's) returns its node values at its nodes; read on
+    v1.4's axes (0.5: roughness, sqrt of the ratio) the same alphas fall between nodes; powers
+    outside (0, 1] raise."""
     n = grid.ANISO_N
-    i = np.arange(n).reshape(n, 1, 1, 1) * np.ones((1, n, n, n))
+    shape = [1, 1, 1, 1]
+    shape[0 if axis == "alpha_power" else 1] = n
     m = np.zeros((n,) * 4 + (3, 3))
-    m[..., 0, 0] = m[..., 1, 1] = 1.0 + i  # isotropic about z: the view-frame turn leaves it alone
+    m[..., 0, 0] = m[..., 1, 1] = 1.0 + np.arange(n).reshape(shape)  # isotropic about z: the view-frame turn leaves it alone
     m[..., 2, 2] = 1.0
     ones = np.ones((n,) * 4)
-    ax = grid.aniso_alphas(np.arange(1, n) / (n - 1), 1.0, power=1.0)[0]
+    nodes = np.arange(1, n) / (n - 1)
+    if axis == "alpha_power":
+        ax = ay = grid.aniso_alphas(nodes, 1.0, power=1.0)[0]
+    else:
+        ax, ay = grid.aniso_alphas(np.full(n - 1, 0.7), nodes, power=0.5, lambda_power=1.0)
     wo = np.tile([[0.3, 0.2, np.sqrt(1 - 0.13)]], (n - 1, 1))
     expect = 1.0 / (2.0 + np.arange(n - 1))
     for power, exact in ((1.0, True), (0.5, False)):
-        minv = tables.lookup_aniso(tables.aniso_table(m, ones, ones, "cpu", alpha_power=power), wo, ax, ax)[0]
+        minv = tables.lookup_aniso(tables.aniso_table(m, ones, ones, "cpu", **{axis: power}), wo, ax, ay)[0]
         got = minv[:, 0, 0] / minv[:, 2, 2]
         assert np.allclose(got, expect, rtol=1e-5) == exact, (power, got)
-    with pytest.raises(ValueError, match="alpha_power"):
-        tables.aniso_table(m, ones, ones, "cpu", alpha_power=0.0)
-
-
-def test_13b_lambda_power_axis_maps_nodes_onto_themselves():
-    """The same for the ratio axis: lambda_power 1 (alpha_y / alpha_x = j / 7, KT 2022's) returns
-    node values at its nodes, the sqrt axis of v1.4 (0.5) does not; out-of-range powers raise."""
-    n = grid.ANISO_N
-    j = np.arange(n).reshape(1, n, 1, 1) * np.ones((n, 1, n, n))
-    m = np.zeros((n,) * 4 + (3, 3))
-    m[..., 0, 0] = m[..., 1, 1] = 1.0 + j
-    m[..., 2, 2] = 1.0
-    ones = np.ones((n,) * 4)
-    ax, ay = grid.aniso_alphas(np.full(n - 1, 0.7), np.arange(1, n) / (n - 1), power=0.5, lambda_power=1.0)
-    wo = np.tile([[0.3, 0.2, np.sqrt(1 - 0.13)]], (n - 1, 1))
-    expect = 1.0 / (2.0 + np.arange(n - 1))
-    for power, exact in ((1.0, True), (0.5, False)):
-        minv = tables.lookup_aniso(tables.aniso_table(m, ones, ones, "cpu", lambda_power=power), wo, ax, ay)[0]
-        got = minv[:, 0, 0] / minv[:, 2, 2]
-        assert np.allclose(got, expect, rtol=1e-5) == exact, (power, got)
-    with pytest.raises(ValueError, match="lambda_power"):
-        tables.aniso_table(m, ones, ones, "cpu", lambda_power=1.5)
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match=axis):
+            tables.aniso_table(m, ones, ones, "cpu", **{axis: bad})
 
 
 def test_14_fresh_sample_fit_generalises_better_than_a_fixed_set():
