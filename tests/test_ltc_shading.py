@@ -198,9 +198,8 @@ def test_04_ggx_aniso_matches_pt_within_table_error(ax_ay):
 ])
 def test_04b_ratio_correction_brings_ggx_close_to_pt(ax, ay, f0, bound):
     """With warp_ltc.ltc_ratio (the default) the GGX floor of tests 02/04 is within a few percent
-    of the PT, energy-weighted and in its mean, where the plain LTC (also checked) is not."""
-    if ax != ay and not shade.aniso_table_available():
-        pytest.skip("the anisotropic LTC table is not fitted yet")
+    of the PT, energy-weighted and in its mean, where the plain LTC (also checked) is not. The
+    anisotropic table ships, so no skip: a missing one fails here."""
     scene = glossy_scene(ax, ay, (f0,) * 3)
     ref, _ = render_with_stats(scene, "pt", RenderOptions(spp=1024, max_depth=1, device="cpu"))
     err = {}

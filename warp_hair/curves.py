@@ -135,6 +135,14 @@ def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
 
 
 @wp.func
+def leaving_strand(g: CurveGeometry, start_seg: int) -> int:
+    """The strand of the segment a ray leaves (-1: none), whose near hits the traversals skip."""
+    if start_seg >= 0:
+        return g.strand[start_seg]
+    return -1
+
+
+@wp.func
 def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
     """(first node, the node climbed from, its parent) for a ray leaving start_seg (-1: none)."""
     if start_seg >= 0 and g.from_leaf != 0:
@@ -175,7 +183,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     stack = NodeStack()
     entry = EntryStack()
     sp = int(0)
-    ignore_strand = wp.where(start_seg >= 0, g.strand[wp.max(start_seg, 0)], -1)
+    ignore_strand = leaving_strand(g, start_seg)
     at = traversal_start(g, start_seg)
     node = at[0]
     while node != EMPTY:
@@ -233,7 +241,7 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
     inv_d = safe_inverse(d)
     stack = NodeStack()
     sp = int(0)
-    ignore_strand = wp.where(start_seg >= 0, g.strand[wp.max(start_seg, 0)], -1)
+    ignore_strand = leaving_strand(g, start_seg)
     at = traversal_start(g, start_seg)
     node = at[0]
     while node != EMPTY:

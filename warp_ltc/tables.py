@@ -71,6 +71,18 @@ def _first_node(v: float, v0: float, u1: float) -> float:
 
 
 @wp.func
+def _power_axis(x: float, x0: float, power: float, u1: float) -> float:
+    """Table coordinate x^power on an axis whose first node was fitted at x0^power (_first_node).
+    power 0.5 takes wp.sqrt, as every table up to v1.4 was looked up."""
+    v = wp.sqrt(x)
+    v0 = wp.sqrt(x0)
+    if power != 0.5:
+        v = wp.pow(x, power)
+        v0 = wp.pow(x0, power)
+    return _first_node(v, wp.min(v0, 1.0), u1)
+
+
+@wp.func
 def _t_of(cos_theta: float, n: int) -> float:
     """sqrt(1 - cos) as a coordinate; the last row was fitted at COS_MIN, so stretch onto it."""
     t = wp.sqrt(1.0 - wp.max(_unit(cos_theta), COS_MIN))
@@ -201,19 +213,8 @@ def ltc_aniso_lookup(tab: AnisoTable, wo: wp.vec3, alpha_x: float, alpha_y: floa
     u_phi = wp.atan2(wc[1], wc[0]) / (0.5 * wp.pi)
     n = tab.m.shape[0]
     u1 = 1.0 / float(n - 1)
-    p = tab.alpha_power
-    rx = wp.sqrt(ax)  # the roughness axis (up to v1.4), exactly as before
-    rx0 = wp.sqrt(ALPHA_MIN)
-    if p != 0.5:
-        rx = wp.pow(ax, p)
-        rx0 = wp.pow(ALPHA_MIN, p)
-    rx = _first_node(rx, rx0, u1)
-    lam = wp.sqrt(ay / ax)  # up to v1.4
-    lam0 = wp.sqrt(ALPHA_MIN / ax)
-    if tab.lambda_power != 0.5:
-        lam = wp.pow(ay / ax, tab.lambda_power)
-        lam0 = wp.pow(ALPHA_MIN / ax, tab.lambda_power)
-    lam = _first_node(lam, wp.min(lam0, 1.0), u1)
+    rx = _power_axis(ax, ALPHA_MIN, tab.alpha_power, u1)
+    lam = _power_axis(ay / ax, ALPHA_MIN / ax, tab.lambda_power, u1)
     out = ltc_aniso_canonical(tab, rx, lam, _t_of(wc[2], n), u_phi)
     out.minv = wp.transpose(s) * out.minv * s
     return out
