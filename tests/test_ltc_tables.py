@@ -318,6 +318,24 @@ def test_14_fresh_sample_fit_generalises_better_than_a_fixed_set():
     assert np.median(held_out[True] / held_out[False]) < 0.8, held_out
 
 
+def test_14b_w1_fit_matches_the_lobe_as_the_w2_fit_does():
+    """fit_cells(sw_power=1), KT 2022's L1 of sorted projections: on held-out samples its W2
+    distance is within 1.5x of the W2 fit's at every cell and 3x below one barely fitted step's
+    (the moment guess), so the loss really trains the matrices; other powers are refused."""
+    from warp_ltc.fit.anisotropic import fit_cells, sw_distance
+
+    idx = tuple(np.array([[6, 4, 3, 2], [6, 6, 5, 5], [5, 3, 2, 7], [3, 1, 5, 3]]).T)
+    wo, ax, ay = (a[idx] for a in grid.aniso_grid())
+    held_out = {}
+    for power, iters in ((2, 150), (1, 150), (1, 1)):
+        m, _ = fit_cells(wo, ax, ay, samples=64, iters=iters, seed=3, progress=False, fresh=True, sw_power=power)
+        held_out[power, iters] = sw_distance(m, wo, ax, ay, samples=4096, seed=99)
+    assert np.all(held_out[1, 150] < 1.5 * held_out[2, 150]), held_out
+    assert np.all(held_out[1, 150] < 0.35 * held_out[1, 1]), held_out
+    with pytest.raises(ValueError, match="sw_power"):
+        fit_cells(wo, ax, ay, samples=16, iters=1, progress=False, sw_power=3)
+
+
 def test_15_stage1_only_writes_what_stage1_reads(tmp_path):
     """`--stage1-only` (stage 1 on one machine, stage 2 on another) refuses a run that would
     overwrite the shipped table or has nothing to split, and writes the keys `--stage1` loads:
@@ -335,3 +353,5 @@ def test_15_stage1_only_writes_what_stage1_reads(tmp_path):
     assert minv.shape == (2,) * 4 + (3, 3) and np.all(np.linalg.det(minv) > 0)
     np.testing.assert_allclose(minv[:, 0, 0, 1], minv[:, 0, 0, 0], atol=1e-6)  # theta_v = 0: no phi
     assert tab["settings"]["objective"] == "sliced-W2" and tab["settings"]["fresh_samples"]
+    tab = fit_table(samples=16, iters=2, n=2, polish_iters=0, progress=False, stage1_only=True, sw_power=1)
+    assert tab["settings"]["objective"] == "sliced-W1"

@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fresh-samples", action="store_true",
                     help="aniso stage 1: new lobe and cosine samples every iteration (default: one fixed set, as v1.4)")
     ap.add_argument("--directions", type=int, default=8, help="aniso stage 1: SW projection directions per iteration")
+    ap.add_argument("--sw-power", type=int, choices=[1, 2], default=2,
+                    help="aniso stage 1: the SW loss, 2 (squared W2, as v1.4) or 1 (W1, KT 2022's L1)")
     ap.add_argument("--polish-iters", type=int, default=300,
                     help="aniso stage 1: triangular-discrimination polish steps (0: none; it hurts fresh-sample fits)")
     ap.add_argument("--stage1-only", action="store_true",
@@ -79,7 +81,8 @@ def main(argv: list[str] | None = None) -> None:
                 stage1 = (f[key].astype(np.float64), f["objective"].astype(np.float64))
         tab = fit_table(samples=args.samples or 576, iters=args.iters or 400, seed=args.seed,
                         device=args.device, stage1=stage1, fresh=args.fresh_samples, n_dirs=args.directions,
-                        polish_iters=args.polish_iters, stage1_only=args.stage1_only)
+                        polish_iters=args.polish_iters, stage1_only=args.stage1_only,
+                        sw_power=args.sw_power)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
             "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),

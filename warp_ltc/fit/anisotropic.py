@@ -75,11 +75,12 @@ REFINE_LR = 1e-2
 POLYGON_SEED_OFFSET = 1000  # their seed: stage 2's + this, far from the benchmark's 3 and 4
 
 
-def sliced_wasserstein(x: torch.Tensor, y: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
-    """Per-cell mean squared 1D Wasserstein-2 between sample sets x and y (B, N, 3) over
-    directions d (K, 3)."""
-    xs = torch.sort(x @ d.T, dim=1).values
-    return ((xs - torch.sort(y @ d.T, dim=1).values) ** 2).mean(dim=(1, 2))
+def sliced_wasserstein(x: torch.Tensor, y: torch.Tensor, d: torch.Tensor, power: int = 2) -> torch.Tensor:
+    """Per-cell sliced Wasserstein distance between sample sets x and y (B, N, 3) over
+    directions d (K, 3): the mean of |sorted projections' difference|^power, so 2 gives the
+    squared W2 and 1 the W1 (KT 2022's public fit uses the L1 of the sorted projections)."""
+    diff = torch.sort(x @ d.T, dim=1).values - torch.sort(y @ d.T, dim=1).values
+    return (diff * diff if power == 2 else diff.abs()).mean(dim=(1, 2))
 
 
 def ltc_samples(m: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
@@ -88,10 +89,13 @@ def ltc_samples(m: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
 
 
 def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, device="cpu",
-              progress=True, fresh=False):
+              progress=True, fresh=False, sw_power=2):
     """Fit M for flattened cells; returns (Minv (B, 3, 3) float64 numpy, final SW (B,)).
     fresh: new lobe and cosine samples every iteration (else one fixed set, which a fit of 576
-    samples overfits: per-node polygon error 5.3 -> 4.3 % at roughness 6/7, RESULTS.md)."""
+    samples overfits: per-node polygon error 5.3 -> 4.3 % at roughness 6/7, RESULTS.md).
+    sw_power: the fit's loss, 2 (squared W2) or 1 (W1); the returned SW is W2 either way."""
+    if sw_power not in (1, 2):
+        raise ValueError(f"fit_cells: sw_power must be 1 or 2, got {sw_power!r}")
     gen = torch.Generator().manual_seed(seed)
     side = math.isqrt(samples)
     samples = side * side  # stratified cosine samples: a square count, matched by the targets
@@ -109,7 +113,7 @@ def fit_cells(wo, ax, ay, samples=512, iters=400, lr=0.01, n_dirs=8, seed=1, dev
         d = torch.nn.functional.normalize(torch.randn(n_dirs, 3, generator=gen), dim=-1).to(y.device)
         x = ltc_samples(m0 @ (eye + delta), c)
         opt.zero_grad()
-        sliced_wasserstein(x, y, d).sum().backward()
+        sliced_wasserstein(x, y, d, sw_power).sum().backward()
         opt.step()
         sched.step()
     with torch.no_grad():
@@ -171,7 +175,7 @@ def sw_distance(minv: np.ndarray, wo, ax, ay, samples=1024, n_dirs=64, seed=7, d
 
 
 def stage1_cells(wo, ax, ay, samples=576, iters=400, polish_side=32, polish_iters=300, seed=1,
-                 device="cpu", progress=True, fresh=False, n_dirs=8):
+                 device="cpu", progress=True, fresh=False, n_dirs=8, sw_power=2):
     """Stage 1 for flattened cells: the SW fit, then the polish where it keeps the lobe's mass
     in place. For very thin lobes (alpha_y / alpha_x < 0.05) the polish's 1024 stratified
     samples misjudge the lobe: it lowers their estimated discrimination while moving the LTC
@@ -181,7 +185,7 @@ def stage1_cells(wo, ax, ay, samples=576, iters=400, polish_side=32, polish_iter
     discrimination is well estimated (it is the iso table's objective) and SW the cruder fit.
     Returns (Minv (B, 3, 3), discrimination objective (B,), polished (B,) bool)."""
     m_sw, _ = fit_cells(wo, ax, ay, samples, iters, n_dirs=n_dirs, seed=seed, device=device, progress=progress,
-                        fresh=fresh)
+                        fresh=fresh, sw_power=sw_power)
     m_pol, t_sw, t_pol = polish(wo, ax, ay, m_sw, side=polish_side, iters=polish_iters, seed=seed + 2,
                                 device=device, progress=progress)
     sw = sw_distance(np.stack([m_sw, m_pol]).reshape(-1, 3, 3), np.concatenate([wo, wo]),
@@ -215,14 +219,15 @@ def impose_symmetries(minv: np.ndarray) -> np.ndarray:
 def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str = "cpu",
               n: int = grid.ANISO_N, mag_side: int = 128, polish_iters: int = 300,
               refine_iters: int = 400, refine_points: int = 16000, stage1=None,
-              progress: bool = True, fresh: bool = False, n_dirs: int = 8, stage1_only: bool = False) -> dict:
+              progress: bool = True, fresh: bool = False, n_dirs: int = 8, stage1_only: bool = False,
+              sw_power: int = 2) -> dict:
     """The table as stored in ltc_aniso.npz: 'm' (view-frame forward M, stage 2), 'stage1_minv'
     (the per-node fits, local aligned Minv), magnitude, fresnel, and 'objective' (stage 1's
     triangular discrimination after polishing; 0 for derived cells). `stage1` (an earlier
     file's stage1_minv) skips stage 1; `stage1_only` stops after it (stage1_minv, objective:
     what `stage1` takes, so that stage 1 can run on a GPU and stage 2 elsewhere)."""
     wo, ax, ay = grid.aniso_grid(n)
-    objective = "sliced-W2" + (", then triangular polish" if polish_iters else "")
+    objective = f"sliced-W{sw_power}" + (", then triangular polish" if polish_iters else "")
     settings = dict(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, seed=seed, directions_per_iter=n_dirs,
                     fresh_samples=fresh, objective=objective, polish_iters=polish_iters, polish_samples=1024)
     loss = np.zeros((n,) * 4)
@@ -233,7 +238,8 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
         fit[:, -1, :, 1:] = False
         minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
         m, t, polished = stage1_cells(wo[fit], ax[fit], ay[fit], samples, iters, polish_iters=polish_iters,
-                                      seed=seed, device=device, progress=progress, fresh=fresh, n_dirs=n_dirs)
+                                      seed=seed, device=device, progress=progress, fresh=fresh, n_dirs=n_dirs,
+                                      sw_power=sw_power)
         minv[fit] = align(torch.from_numpy(m)).numpy()
         loss[fit] = t
         minv = impose_symmetries(minv)
