@@ -1,3 +1,3 @@
-# #7: rays leaving a fibre traversed from their segment's leaf (1) or the root (0), alternating in one call; 100k strands, 1024^2, 256 spp, megakernel (~2.5 min).
+# #7: rays leaving a fibre traversed from their segment's leaf (1) or the root (0), alternating in one call; 100k strands, 1024^2, 256 spp, megakernel and wavefront (~4 min).
 source benchmarks/gpu/jobs/site.sh
-bash benchmarks/gpu/job.sh "timeout 300 python -m benchmarks.hair_pt --device cuda:0 --sections secondary frame --reps 2 --from-leaf 1 0 1 0 --tag from_leaf"
+bash benchmarks/gpu/job.sh "timeout 420 python -m benchmarks.hair_pt --device cuda:0 --sections secondary frame --reps 2 --from-leaf 1 0 1 0 --tracers megakernel wavefront --tag from_leaf"
