@@ -12,8 +12,6 @@ from warp_ltc.fit import grid
 from warp_ltc.fit import groundtruth as gt
 
 wp.config.log_level = wp.LOG_WARNING
-HAS_ANISO = (tables.DATA / "ltc_aniso.npz").exists()
-needs_aniso = pytest.mark.skipif(not HAS_ANISO, reason="ltc_aniso.npz not fitted yet")
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +110,6 @@ def test_05_iso_never_singular(iso):
     assert np.isfinite(mag).all() and np.isfinite(fres).all()
 
 
-@needs_aniso
 def test_06_aniso_never_singular(aniso):
     wo, alpha = _wild_inputs()
     m, mag, fres = tables.lookup_aniso(aniso, wo, alpha[0], alpha[1])
@@ -120,7 +117,6 @@ def test_06_aniso_never_singular(aniso):
     assert np.isfinite(mag).all() and np.isfinite(fres).all()
 
 
-@needs_aniso
 @pytest.mark.parametrize("fold", ["x_mirror", "y_mirror", "swap", "normal"])
 def test_07_aniso_continuous_across_folds(aniso, fold):
     # Pairs of inputs 2e-5 apart on either side of each fold give (nearly) the same matrix.
@@ -149,7 +145,6 @@ def test_07_aniso_continuous_across_folds(aniso, fold):
     assert np.abs(m0 - m1).max() < 1e-3 * np.abs(m0).max()
 
 
-@needs_aniso
 def test_08_aniso_isotropic_limit_matches_iso(aniso, iso):
     # With alpha_x = alpha_y the 4D table must describe the iso table's lobe. Compared at the
     # aniso nodes (where neither table interpolates in alpha, theta) for L1 < 0.1: both fits
@@ -163,7 +158,6 @@ def test_08_aniso_isotropic_limit_matches_iso(aniso, iso):
     assert np.median(ltc_l1(ma, mi)) < 0.05 and ltc_l1(ma, mi).max() < 0.1
 
 
-@needs_aniso
 def test_09_aniso_magnitude_matches_float64(aniso):
     wo, ax, ay = grid.aniso_grid()
     idx = tuple(np.random.default_rng(9).integers(0, 8, (4, 24)))
@@ -173,7 +167,6 @@ def test_09_aniso_magnitude_matches_float64(aniso):
     np.testing.assert_allclose(fres, fres64, atol=2e-3)
 
 
-@needs_aniso
 def test_10_aniso_refit_matches_shipped(aniso):
     # As test_01 for three interior 4D cells of stage 1 (the per-node fits that stage 2 starts
     # from, shipped as stage1_minv): SW fit with 400 instead of 576 samples, then the polish with
@@ -189,7 +182,6 @@ def test_10_aniso_refit_matches_shipped(aniso):
     assert (ltc_l1(m, shipped) < 0.5 * fit_error).all()
 
 
-@needs_aniso
 def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     # Stage 2 (the joint refit through the quadrilinear lookup) rerun from the shipped stage-1
     # nodes on one interior 4D cell: its 16 nodes and 640 random points inside it. The full
