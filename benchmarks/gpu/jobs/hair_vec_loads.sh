@@ -1,6 +1,6 @@
-# #7, ~6 min (at most 520 s): vectorised node / segment loads (this tree) against the scalar loads before them
+# #7, ~4.5 min (at most 540 s): vectorised node / segment loads (this tree) against the scalar loads before them
 # (.gpuab/curves.py, carried: the previous commit's warp_hair/curves.py), each with rays leaving a
-# fibre started from the leaf (1) and the root (0); new, base, new, base in turn, each process
+# fibre started from the leaf (1) and the root (0); new, base, new in turn, each process
 # alone on the GPU. 100k strands, 1024^2, 256 spp. Records are tagged vec_new* / vec_base*.
 source benchmarks/gpu/jobs/site.sh
 cp warp_hair/curves.py /tmp/new_curves.py
@@ -8,8 +8,6 @@ hp="python -m benchmarks.hair_pt --device cuda:0"
 new="cp /tmp/new_curves.py warp_hair/curves.py"
 base="cp .gpuab/curves.py warp_hair/curves.py"
 bash benchmarks/gpu/job.sh \
-  "$new && timeout 170 $hp --sections secondary frame --reps 2 --from-leaf 1 0 --tracers megakernel wavefront --tag vec_new" \
-  "$base && timeout 170 $hp --sections secondary frame --reps 2 --from-leaf 1 0 --tracers megakernel wavefront --tag vec_base" \
-  "$new && timeout 90 $hp --sections frame --reps 2 --from-leaf 1 --tag vec_new2" \
-  "$base && timeout 90 $hp --sections frame --reps 2 --from-leaf 1 --tag vec_base2" \
-  "$new"
+  "$new && timeout 180 $hp --sections secondary frame --reps 2 --from-leaf 1 0 --tag vec_new" \
+  "$base && timeout 180 $hp --sections secondary frame --reps 2 --from-leaf 1 0 --tag vec_base" \
+  "$new && timeout 180 $hp --sections secondary frame --reps 2 --from-leaf 1 0 --tag vec_new2"
