@@ -13,6 +13,9 @@ from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.tessellate import tessellate_curves
 
 DEVICE = "cpu"
+# Tests that also run on CUDA where a GPU exists (the native 16-byte loads of curves.load_vec4
+# take another code path there).
+DEVICES = ["cpu", pytest.param("cuda:0", marks=[pytest.mark.cuda, pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")])]
 # Independent reference: each basis in its textbook power form, weights of P[i..i+3] at t.
 BASIS = {
     "bezier": lambda t: np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t * t * (1 - t), t**3], 1),
@@ -266,11 +269,13 @@ def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.a
     shadow[i] = wp.vec2(float(blocked), float(best < t_max))
 
 
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("from_leaf", [1, 0])
-def test05b_exit_rays_in_dense_hair_match_brute_force(from_leaf):
+def test05b_exit_rays_in_dense_hair_match_brute_force(from_leaf, device):
     """Dense hair: exit rays traversed from their segment's leaf upwards (from_leaf 1) or from
     the root (0) find the same closest fibre as brute force, whether it is near (within 8
     diameters), farther or absent; and the same any-hit answers for shadow rays from there."""
+    DEVICE = device
     c = hair_on_sphere(400, style="curly", width_root=0.01, width_tip=0.01, seed=8)
     seg = curves_to_segments([c])
     bvh = CurveBVH(seg, DEVICE, split_aspect=8.0)
