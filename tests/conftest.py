@@ -9,8 +9,12 @@ import warnings
 import numpy as np
 
 import pytest
+import warp as wp
 
 _counter = itertools.count()
+
+# Device parameter of tests that also run on CUDA where a GPU exists; elsewhere those cases skip.
+DEVICES = ["cpu", pytest.param("cuda:0", marks=[pytest.mark.cuda, pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")])]
 
 
 @pytest.fixture

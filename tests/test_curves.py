@@ -12,10 +12,9 @@ from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit,
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.tessellate import tessellate_curves
 
+from conftest import DEVICES  # the native 16-byte loads of curves.load_vec4 take another path on CUDA
+
 DEVICE = "cpu"
-# Tests that also run on CUDA where a GPU exists (the native 16-byte loads of curves.load_vec4
-# take another code path there).
-DEVICES = ["cpu", pytest.param("cuda:0", marks=[pytest.mark.cuda, pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")])]
 # Independent reference: each basis in its textbook power form, weights of P[i..i+3] at t.
 BASIS = {
     "bezier": lambda t: np.stack([(1 - t) ** 3, 3 * t * (1 - t) ** 2, 3 * t * t * (1 - t), t**3], 1),
@@ -275,20 +274,19 @@ def test05b_exit_rays_in_dense_hair_match_brute_force(from_leaf, device):
     """Dense hair: exit rays traversed from their segment's leaf upwards (from_leaf 1) or from
     the root (0) find the same closest fibre as brute force, whether it is near (within 8
     diameters), farther or absent; and the same any-hit answers for shadow rays from there."""
-    DEVICE = device
     c = hair_on_sphere(400, style="curly", width_root=0.01, width_tip=0.01, seed=8)
     seg = curves_to_segments([c])
-    bvh = CurveBVH(seg, DEVICE, split_aspect=8.0)
+    bvh = CurveBVH(seg, device, split_aspect=8.0)
     bvh.from_leaf = from_leaf
     rng = np.random.default_rng(9)
     o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.0, 1.0, (3000, 3)) * [1, 1, 0]
     d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (3000, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     g = bvh.geometry
-    out = wp.empty(len(o), dtype=wp.vec4, device=DEVICE)
-    sh = wp.empty(len(o), dtype=wp.vec2, device=DEVICE)
-    wp.launch(exit_vs_brute_kernel, len(o), [g, len(bvh.segments.p0), wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE),
-                                             wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE), out, sh], device=DEVICE)
+    out = wp.empty(len(o), dtype=wp.vec4, device=device)
+    sh = wp.empty(len(o), dtype=wp.vec2, device=device)
+    wp.launch(exit_vs_brute_kernel, len(o), [g, len(bvh.segments.p0), wp.array(o.astype(np.float32), dtype=wp.vec3, device=device),
+                                             wp.array(d.astype(np.float32), dtype=wp.vec3, device=device), out, sh], device=device)
     t, s, ref, valid = out.numpy().T
     v = valid > 0
     hit_ref = ref < 1e30

@@ -5,13 +5,10 @@ import pytest
 
 import usd_scenes
 from closed_forms import disk_polygon, pixel_floor_points, polygon_irradiance, sphere_irradiance
+from conftest import DEVICES
 from usd_scenes.render import RenderOptions, render_with_stats
 from warp_ltc.camera import camera_data
 
-import warp as wp
-
-# CUDA runs the same closed-form checks where a GPU exists; elsewhere those cases skip.
-DEVICES = ["cpu", pytest.param("cuda:0", marks=[pytest.mark.cuda, pytest.mark.skipif(not wp.is_cuda_available(), reason="no CUDA device")])]
 RES = (20, 20)
 SPP = 256
 ALBEDO = 0.5
