@@ -198,7 +198,7 @@ def main():
     ap.add_argument("--tag", default="", help="appended to the record's name (keeps earlier records)")
     ap.add_argument("--from-leaf", type=int, nargs="+", default=[1], choices=[0, 1],
                     help="secondary and frame sections: one row per traversal start of rays leaving a fibre "
-                         "(1: from its leaf upwards, 0: from the root)")
+                         "(1: from its leaf upwards, 0: from the root; CPU only, CUDA kernels start at the root)")
     ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
                     help="frame section: one row per tracer (the depth and e_share sections use the first)")
     args = ap.parse_args()

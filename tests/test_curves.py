@@ -12,7 +12,7 @@ from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit,
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.tessellate import tessellate_curves
 
-from conftest import DEVICES  # the native 16-byte loads of curves.load_vec4 take another path on CUDA
+from conftest import DEVICES  # CUDA builds the traversal without the leaf climb (curves.from_leaf_compiled)
 
 DEVICE = "cpu"
 # Independent reference: each basis in its textbook power form, weights of P[i..i+3] at t.

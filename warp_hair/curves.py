@@ -1,6 +1,6 @@
 """USD BasisCurves -> linear segments -> our BVH (radix_bvh's layout, built by ploc_bvh, packed
-on the device as three vec4 of child boxes and a vec2i of children per internal node and two
-vec4 per segment, each read in one load: `load_vec4`), and ray-fibre hits that return h.
+on the device as one CurveNode per internal node and two vec4 per segment), and ray-fibre hits
+that return h.
 
 Each segment is a capsule: a cylinder around p0-p1 whose radius is r0..r1 interpolated at the
 ray's closest approach, closed by spheres of radius r0 and r1 at the ends. A hit
@@ -16,6 +16,13 @@ once, nearest fibres first, so inside dense hair the best hit (closest hit) or a
 hit) is found before the far subtrees, which the shrunken interval then culls at their root.
 A search from the root instead meets many boxes that all contain the origin (entry 0) and
 cannot tell which holds the near fibre. `CurveGeometry.from_leaf = 0` turns this off (A/B runs).
+The climb is compiled in on the CPU only (`from_leaf_compiled`): there it made frames 1.3x
+faster, while on an H100 the megakernel was slower with it, even switched off (RESULTS.md), so
+CUDA kernels always start at the root.
+
+Nodes and segments are read element by element, as Warp reads struct and vector elements: one
+16-byte load per node box through `__ldg` (a float4 layout) made the H100 megakernel 1.14x
+slower, although the traversal kernels alone gained 3-6 % (RESULTS.md).
 """
 
 import time
@@ -31,8 +38,8 @@ from .tessellate import tessellate_curves
 
 @wp.struct
 class CurveNode:
-    """An internal node of the fibres' tree as a traversal step holds it: both child boxes and
-    the child ids (`fetch_node` reads it from CurveGeometry.boxes / .child)."""
+    """An internal node of the fibres' tree, packed: both child boxes and the child ids in one
+    record, so that a traversal step reads one contiguous 56 bytes instead of three arrays."""
     lo_l: wp.vec3
     hi_l: wp.vec3
     lo_r: wp.vec3
@@ -42,59 +49,15 @@ class CurveNode:
 
 @wp.struct
 class CurveGeometry:
-    root: int  # the tree (warp_hair.radix_bvh layout) over the segments, in its leaf order
-    boxes: wp.array[wp.vec4]  # 3 per internal node: lo_l, hi_l, lo_r, hi_r packed in 12 floats
-    child: wp.array[wp.vec2i]  # the node's children (radix_bvh encoding)
+    root: int  # the tree (warp_hair.radix_bvh layout, packed as CurveNode) over the segments, in its leaf order
+    nodes: wp.array[CurveNode]
     a: wp.array[wp.vec4]  # segment start (xyz) and its radius (w), in leaf order
     b: wp.array[wp.vec4]  # segment end and its radius
     prim: wp.array[int]  # index of the Curves prim (material lookup)
     strand: wp.array[int]  # global strand index
     parent: wp.array[int]  # parent of each internal node (EMPTY at the root) ...
     leaf_parent: wp.array[int]  # ... and of each segment's leaf
-    from_leaf: int  # 1: rays leaving a segment are traversed from its leaf upwards (module doc)
-
-
-# Warp reads a vec4 or vec2i element as scalar loads (its vector types are 4-byte aligned); the
-# traversal is bound by L1 requests, so on CUDA these read an element in one 16- or 8-byte
-# load through the read-only cache. Warp arrays are allocated 256-byte aligned and these are
-# contiguous, so every element is aligned. The CPU reads the element as Warp would.
-@wp.func_native("""
-#if defined(__CUDA_ARCH__)
-const float4 v = __ldg(reinterpret_cast<const float4*>(wp::address(arr, i)));
-return wp::vec4(v.x, v.y, v.z, v.w);
-#else
-return *wp::address(arr, i);
-#endif
-""")
-def load_vec4(arr: wp.array[wp.vec4], i: int) -> wp.vec4:
-    ...
-
-
-@wp.func_native("""
-#if defined(__CUDA_ARCH__)
-const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)));
-return wp::vec2i(v.x, v.y);
-#else
-return *wp::address(arr, i);
-#endif
-""")
-def load_vec2i(arr: wp.array[wp.vec2i], i: int) -> wp.vec2i:
-    ...
-
-
-@wp.func
-def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
-    """Internal node k: three 16-byte loads of its boxes and one 8-byte load of its children."""
-    q0 = load_vec4(g.boxes, 3 * k)
-    q1 = load_vec4(g.boxes, 3 * k + 1)
-    q2 = load_vec4(g.boxes, 3 * k + 2)
-    nd = CurveNode()
-    nd.lo_l = wp.vec3(q0[0], q0[1], q0[2])
-    nd.hi_l = wp.vec3(q0[3], q1[0], q1[1])
-    nd.lo_r = wp.vec3(q1[2], q1[3], q2[0])
-    nd.hi_r = wp.vec3(q2[1], q2[2], q2[3])
-    nd.child = load_vec2i(g.child, k)
-    return nd
+    from_leaf: int  # 1: rays leaving a segment climb from its leaf (CPU only, module doc)
 
 
 @wp.struct
@@ -173,8 +136,8 @@ def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1:
 @wp.func
 def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
     """ray_segment against segment s of the geometry (two 16-byte loads)."""
-    a = load_vec4(g.a, s)
-    b = load_vec4(g.b, s)
+    a = g.a[s]
+    b = g.b[s]
     return ray_segment(o, d, wp.vec3(a[0], a[1], a[2]), wp.vec3(b[0], b[1], b[2]), a[3], b[3])
 
 
@@ -186,10 +149,24 @@ def leaving_strand(g: CurveGeometry, start_seg: int) -> int:
     return -1
 
 
+# 1 where the leaf-upwards climb is compiled in (the CPU), 0 on CUDA (module doc). A compile-time
+# constant, not a runtime flag: with the climb compiled in and switched off (from_leaf = 0) the
+# H100 megakernel stayed about 1.09x slower than without it (estimated across two calls).
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+return 0;
+#else
+return 1;
+#endif
+""")
+def from_leaf_compiled() -> int:
+    ...
+
+
 @wp.func
 def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
     """(first node, the node climbed from, its parent) for a ray leaving start_seg (-1: none)."""
-    if start_seg >= 0 and g.from_leaf != 0:
+    if start_seg >= 0 and g.from_leaf != 0 and from_leaf_compiled() != 0:
         return wp.vec3i(-start_seg - 1, -start_seg - 1, g.leaf_parent[start_seg])
     return wp.vec3i(g.root, EMPTY, EMPTY)
 
@@ -198,7 +175,7 @@ def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
 def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
     """One step up from at = (_, node climbed from, its parent): the parent's other child if the
     ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
-    nd = fetch_node(g, at[2])
+    nd = g.nodes[at[2]]
     c = nd.child
     lo = nd.lo_l
     hi = nd.hi_l
@@ -240,7 +217,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
                 best = r
             node = EMPTY
         else:
-            nd = fetch_node(g, node)
+            nd = g.nodes[node]
             c = nd.child
             tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
             tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
@@ -265,8 +242,8 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     if hit.seg < 0:
         hit.t = t_max
     else:
-        sa = load_vec4(g.a, hit.seg)
-        sb = load_vec4(g.b, hit.seg)
+        sa = g.a[hit.seg]
+        sb = g.b[hit.seg]
         p0 = wp.vec3(sa[0], sa[1], sa[2])
         a = wp.vec3(sb[0], sb[1], sb[2]) - p0
         hit.h = best[1]
@@ -296,7 +273,7 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
                 return True
             node = EMPTY
         else:
-            nd = fetch_node(g, node)
+            nd = g.nodes[node]
             c = nd.child
             tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
             tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
@@ -324,13 +301,15 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
 
 
 @wp.kernel
-def pack_boxes(lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], boxes: wp.array[wp.vec4]):
-    """Node k's child boxes (lo, hi at 2k and 2k + 1) as fetch_node reads them."""
+def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], nodes: wp.array[CurveNode]):
     k = wp.tid()
-    ll, hl, lr, hr = lo[2 * k], hi[2 * k], lo[2 * k + 1], hi[2 * k + 1]
-    boxes[3 * k] = wp.vec4(ll[0], ll[1], ll[2], hl[0])
-    boxes[3 * k + 1] = wp.vec4(hl[1], hl[2], lr[0], lr[1])
-    boxes[3 * k + 2] = wp.vec4(lr[2], hr[0], hr[1], hr[2])
+    nd = CurveNode()
+    nd.lo_l = lo[2 * k]
+    nd.hi_l = hi[2 * k]
+    nd.lo_r = lo[2 * k + 1]
+    nd.hi_r = hi[2 * k + 1]
+    nd.child = child[k]
+    nodes[k] = nd
 
 
 @wp.kernel
@@ -418,10 +397,9 @@ class CurveBVH:
         self.root = tree.root
         arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
         pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
-        self.boxes = wp.empty(3 * max(len(tree.child), 1), dtype=wp.vec4, device=self.device)
-        wp.launch(pack_boxes, len(tree.child), [arr(pad(tree.lo), wp.vec3), arr(pad(tree.hi), wp.vec3), self.boxes],
-                  device=self.device)
-        self.child = arr(pad(tree.child), wp.vec2i)
+        self.nodes = wp.empty(max(len(tree.child), 1), dtype=CurveNode, device=self.device)
+        wp.launch(pack_nodes, len(tree.child), [arr(pad(tree.child), wp.vec2i), arr(pad(tree.lo), wp.vec3),
+                                                arr(pad(tree.hi), wp.vec3), self.nodes], device=self.device)
         self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
         self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
@@ -436,8 +414,7 @@ class CurveBVH:
     @property
     def geometry(self) -> CurveGeometry:
         g = CurveGeometry()
-        g.root, g.boxes, g.child, g.a, g.b = self.root, self.boxes, self.child, self.a, self.b
-        g.prim, g.strand = self.prim, self.strand
+        g.root, g.nodes, g.a, g.b, g.prim, g.strand = self.root, self.nodes, self.a, self.b, self.prim, self.strand
         g.parent, g.leaf_parent, g.from_leaf = self.parent, self.leaf_parent, self.from_leaf
         return g
 

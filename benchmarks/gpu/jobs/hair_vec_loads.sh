@@ -1,3 +1,4 @@
+# Ran on 2026-12-22 at 9124440 (RESULTS.md); the vector loads were reverted after it, so on a later tree both sides are scalar.
 # #7, ~4.5 min (at most 540 s): vectorised node / segment loads (this tree) against the scalar loads before them
 # (.gpuab/curves.py, carried: the previous commit's warp_hair/curves.py), each with rays leaving a
 # fibre started from the leaf (1) and the root (0); new, base, new in turn ($RUNS), each process
