@@ -339,11 +339,51 @@ def test_15_stage1_only_writes_what_stage1_reads(tmp_path):
                  ["aniso", "--stage1-only", "--out", str(tmp_path / "x.npz"), "--stage1", str(tmp_path / "y.npz")]):
         with pytest.raises(SystemExit):
             main(argv)
-    tab = fit_table(samples=16, iters=2, n=2, polish_iters=0, progress=False, fresh=True, stage1_only=True)
+    tab = fit_table(samples=16, iters=2, n=2, progress=False, stage1_only=True, from_iso=False)
     assert set(tab) == {"stage1_minv", "objective", "settings"}
     minv = tab["stage1_minv"].astype(np.float64)
     assert minv.shape == (2,) * 4 + (3, 3) and np.all(np.linalg.det(minv) > 0)
     np.testing.assert_allclose(minv[:, 0, 0, 1], minv[:, 0, 0, 0], atol=1e-6)  # theta_v = 0: no phi
-    assert tab["settings"]["objective"] == "sliced-W2" and tab["settings"]["fresh_samples"]
-    tab = fit_table(samples=16, iters=2, n=2, polish_iters=0, progress=False, stage1_only=True, sw_power=1)
-    assert tab["settings"]["objective"] == "sliced-W1"
+    s = tab["settings"]
+    assert s["objective"] == "sliced-W1" and s["fresh_samples"] and s["isotropic_slice"] == "fitted"
+    tab = fit_table(samples=16, iters=2, n=2, polish_iters=0, progress=False, stage1_only=True, sw_power=2)
+    assert tab["settings"]["objective"] == "sliced-W2"
+    assert tab["settings"]["isotropic_slice"].startswith("iso table") and np.all(np.linalg.det(tab["stage1_minv"]) > 0)
+
+
+@pytest.mark.parametrize("blend", ["view", "local"])
+def test_16_fit_blend_is_the_renderer_lookup(aniso, blend):
+    """Stage 2 optimises what the renderer looks up: the fit's torch blend (anisotropic.interpolate)
+    of a table stored for either blend equals warp_ltc.tables' lookup at random canonical-quadrant
+    inputs (float32 lookup against float64 torch; alpha_y >= 0.008, as below that M is nearly
+    singular and float32 inversion, or the lookup's degenerate-cell fallback, dominates)."""
+    import torch
+
+    from warp_ltc.fit.anisotropic import canonical_forward, interpolate, table_coords, view_to_local
+
+    f = tables.read_table("aniso")
+    power = dict(alpha_power=float(f["meta"].get("alpha_power", 0.5)), lambda_power=float(f["meta"].get("lambda_power", 0.5)))
+    view = canonical_forward(f["stage1_minv"].astype(np.float64))
+    stored = view_to_local(torch.from_numpy(view)).numpy() if blend == "local" else view
+    ones = np.ones((grid.ANISO_N,) * 4)
+    tab = tables.aniso_table(stored, ones, ones, "cpu", blend=blend, **power)
+    rng = np.random.default_rng(16)
+    n = 500
+    ax = rng.uniform(0.04, 1.0, n)
+    ay = ax * rng.uniform(0.2, 1.0, n)
+    wo = grid.view_dir(rng.uniform(0.05, 1.0, n), rng.uniform(0.0, np.pi / 2, n))
+    old = grid.ANISO_POWER, grid.LAMBDA_POWER
+    grid.ANISO_POWER, grid.LAMBDA_POWER = power["alpha_power"], power["lambda_power"]
+    try:
+        u = torch.from_numpy(table_coords(wo, ax, ay))
+    finally:
+        grid.ANISO_POWER, grid.LAMBDA_POWER = old
+    phi = torch.from_numpy(np.arctan2(wo[:, 1], wo[:, 0]))
+    m = interpolate(torch.from_numpy(stored), u, phi, blend).numpy()
+    minv = np.linalg.inv(m)
+    got = tables.lookup_aniso(tab, wo, ax, ay)[0].astype(np.float64)
+    scale = np.abs(minv).max(axis=(1, 2))
+    err = np.abs(got - minv).max(axis=(1, 2)) / scale
+    assert np.median(err) < 1e-5 and np.percentile(err, 99) < 1e-3, (np.median(err), err.max())
+    with pytest.raises(ValueError, match="blend"):
+        tables.aniso_table(stored, ones, ones, "cpu", blend="sideways")

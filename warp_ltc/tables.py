@@ -36,6 +36,7 @@ class AnisoTable:
     amp: wp.array4d(dtype=wp.vec2)
     alpha_power: float  # the alpha_x axis: alpha_x^alpha_power = i / (n - 1) (fit/grid.py)
     lambda_power: float  # the ratio axis: (alpha_y / alpha_x)^lambda_power = j / (n - 1)
+    local_blend: int  # 1: m holds local-frame M, blended as stored (metadata "blend": "local")
 
 
 @wp.func
@@ -159,7 +160,8 @@ def ltc_aniso_canonical(tab: AnisoTable, rx: float, lam: float, t: float, u_phi:
     """Quadrilinear lookup at table coordinates in [0, 1]: roughness_x, lambda = sqrt(ay/ax),
     sqrt(1 - cos theta_v), phi_v / (pi/2). The table holds forward matrices M in the view frame
     (local M = R(phi_v) M_view R(-phi_v); the left R is an LTC ambiguity), so the blend follows
-    the lobe as it turns with the view; minv = M^-1 in the local frame."""
+    the lobe as it turns with the view; minv = M^-1 in the local frame. A local-blend table
+    (`local_blend`, KT 2022's way) holds local M and blends it as stored: the same code with R = I."""
     n = tab.m.shape[0]
     i, fi = _cell(rx, n)
     j, fj = _cell(lam, n)
@@ -168,6 +170,8 @@ def ltc_aniso_canonical(tab: AnisoTable, rx: float, lam: float, t: float, u_phi:
     f = wp.vec4(fi, fj, fk, fl)
     phi = _unit(u_phi) * (0.5 * wp.pi)
     r = _rot_z(wp.cos(phi), wp.sin(phi))
+    if tab.local_blend != 0:
+        r = wp.identity(n=3, dtype=float)
     m = wp.lerp(wp.lerp(_aniso_corner(tab, i, j, k, l, f, r), _aniso_corner(tab, i, j + 1, k, l, f, r), fj),
                 wp.lerp(_aniso_corner(tab, i + 1, j, k, l, f, r), _aniso_corner(tab, i + 1, j + 1, k, l, f, r), fj), fi)
     a = wp.lerp(wp.lerp(_amp_corner(tab, i, j, k, l, f), _amp_corner(tab, i, j + 1, k, l, f), fj),
@@ -259,17 +263,22 @@ def iso_table(minv4: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
 
 
 def aniso_table(m: np.ndarray, magnitude: np.ndarray, fresnel: np.ndarray,
-                device: str | None = None, alpha_power: float = 0.5, lambda_power: float = 0.5) -> AnisoTable:
-    """m: the view-frame forward matrices (n, n, n, n, 3, 3) stored as ltc_aniso.npz['m'];
-    alpha_power, lambda_power: its alpha_x and ratio axes (the metadata's "alpha_power" and
-    "lambda_power"; 0.5, roughness and sqrt(alpha_y / alpha_x), up to v1.4)."""
+                device: str | None = None, alpha_power: float = 0.5, lambda_power: float = 0.5,
+                blend: str = "view") -> AnisoTable:
+    """m: the forward matrices (n, n, n, n, 3, 3) stored as ltc_aniso.npz['m'], in the view frame
+    (blend "view", up to v1.4) or the local frame (blend "local"); alpha_power, lambda_power: its
+    alpha_x and ratio axes (the metadata's "alpha_power" and "lambda_power"; 0.5, roughness and
+    sqrt(alpha_y / alpha_x), up to v1.4)."""
     if not (np.isfinite(m).all() and (np.linalg.det(m) > 0).all()):
         raise ValueError("aniso LTC table has non-finite or non-positive-determinant cells")
     if not 0.0 < alpha_power <= 1.0:
         raise ValueError(f"aniso LTC table: alpha_power must be in (0, 1], got {alpha_power!r}")
     if not 0.0 < lambda_power <= 1.0:
         raise ValueError(f"aniso LTC table: lambda_power must be in (0, 1], got {lambda_power!r}")
+    if blend not in ("view", "local"):
+        raise ValueError(f"aniso LTC table: blend must be 'view' or 'local', got {blend!r}")
     tab = AnisoTable()
+    tab.local_blend = int(blend == "local")
     tab.alpha_power = float(alpha_power)
     tab.lambda_power = float(lambda_power)
     tab.m = wp.array(np.asarray(m, np.float32), dtype=wp.mat33, device=device)
@@ -287,8 +296,9 @@ def load_iso_table(device: str | None = None, path: Path | None = None) -> IsoTa
 def load_aniso_table(device: str | None = None, path: Path | None = None) -> AnisoTable:
     d = read_table("aniso", path)
     assert d["m"].shape == (ANISO_N,) * 4 + (3, 3)
-    return aniso_table(d["m"], d["magnitude"], d["fresnel"], device, float(d["meta"].get("alpha_power", 0.5)),
-                       float(d["meta"].get("lambda_power", 0.5)))
+    meta = d["meta"]
+    return aniso_table(d["m"], d["magnitude"], d["fresnel"], device, float(meta.get("alpha_power", 0.5)),
+                       float(meta.get("lambda_power", 0.5)), meta.get("blend", "view"))
 
 
 def _run(kernel, tab, wo: np.ndarray, alphas: list[np.ndarray], device):

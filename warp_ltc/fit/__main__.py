@@ -18,10 +18,11 @@ PARAM = {
            "Minv = [[a, 0, b], [0, 1, 0], [c, 0, d]], view in the xz-plane towards +x.",
     "aniso": "[i, j, k, l]: alpha_x = max((i/7)^(1/alpha_power), 1e-4) (alpha_power 0.5: roughness axis), lambda = "
              "j/7, alpha_y = max(alpha_x lambda^(1/lambda_power), 1e-4) (lambda_power 0.5: lambda^2), sqrt(1 - cos theta_v) = k/7 "
-             "(cos >= 1e-3), phi_v = l/7 pi/2, alpha_x along +x. m: forward LTC matrix in the view "
-             "frame, local M = R(phi_v) m R(-phi_v) (the k = 0 row is local), refitted jointly "
-             "through the quadrilinear lookup (warp_ltc.fit.anisotropic); stage1_minv: the "
-             "per-node fits (aligned local Minv, unit Frobenius norm).",
+             "(cos >= 1e-3), phi_v = l/7 pi/2, alpha_x along +x. m: forward LTC matrix, in the local frame "
+             "(blend 'local': blended as stored) or the view frame (blend 'view': local M = R(phi_v) m "
+             "R(-phi_v), the k = 0 row local), refitted jointly through the quadrilinear lookup "
+             "(warp_ltc.fit.anisotropic); stage1_minv: the per-node fits (aligned local Minv, unit "
+             "Frobenius norm).",
 }
 
 
@@ -30,9 +31,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("table", choices=["iso", "aniso"])
     ap.add_argument("--device", default="cpu", help="torch/Warp device: cpu or cuda[:N]")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--iters", type=int, default=None)
+    ap.add_argument("--iters", type=int, default=None,
+                    help="iso: 300; aniso stage 1: 6000 on CUDA, 400 on the CPU (the shipped table: 6000 on an H100)")
     ap.add_argument("--samples", type=int, default=None,
-                    help="lobe samples per cell (iso: rounded to a square)")
+                    help="lobe samples per cell, rounded to a square (iso: 1024; aniso stage 1: 1024 on CUDA, 576 on the CPU)")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--stage1", type=Path, default=None,
                     help="aniso: reuse the per-node fits (stage1_minv, or minv of a table "
@@ -41,13 +43,22 @@ def main(argv: list[str] | None = None) -> None:
                     help=f"aniso: the alpha_x axis, alpha_x^p = i/7 (default {grid.ANISO_POWER}; 0.5: roughness)")
     ap.add_argument("--lambda-power", type=float, default=None,
                     help=f"aniso: the ratio axis, (alpha_y/alpha_x)^q = j/7 (default {grid.LAMBDA_POWER}; 1: linear)")
-    ap.add_argument("--fresh-samples", action="store_true",
-                    help="aniso stage 1: new lobe and cosine samples every iteration (default: one fixed set, as v1.4)")
-    ap.add_argument("--directions", type=int, default=8, help="aniso stage 1: SW projection directions per iteration")
-    ap.add_argument("--sw-power", type=int, choices=[1, 2], default=2,
-                    help="aniso stage 1: the SW loss, 2 (squared W2, as v1.4) or 1 (W1, KT 2022's L1)")
-    ap.add_argument("--polish-iters", type=int, default=300,
-                    help="aniso stage 1: triangular-discrimination polish steps (0: none; it hurts fresh-sample fits)")
+    ap.add_argument("--fresh-samples", action=argparse.BooleanOptionalAction, default=True,
+                    help="aniso stage 1: new lobe and cosine samples every iteration (v1.4: one fixed set)")
+    ap.add_argument("--directions", type=int, default=None,
+                    help="aniso stage 1: SW projection directions per iteration (64 on CUDA, 8 on the CPU)")
+    ap.add_argument("--sw-power", type=int, choices=[1, 2], default=1,
+                    help="aniso stage 1: the SW loss, 1 (W1, KT 2022's L1) or 2 (squared W2, as v1.4)")
+    ap.add_argument("--polish-iters", type=int, default=0,
+                    help="aniso stage 1: triangular-discrimination polish steps (v1.4: 300; it hurts fresh-sample fits)")
+    ap.add_argument("--blend", choices=["view", "local"], default="local",
+                    help="aniso: store and blend M in the local frame (as KT 2022) or the view frame (as v1.4)")
+    ap.add_argument("--iso-slice", action=argparse.BooleanOptionalAction, default=True,
+                    help="aniso: take the lambda = 1 nodes from our iso table (ltc_iso.npz) instead of fitting them")
+    ap.add_argument("--refine-iters", type=int, default=None, help="aniso stage 2: Adam steps (default 100; v1.4: 400)")
+    ap.add_argument("--refine-lr", type=float, default=None, help="aniso stage 2: Adam learning rate (default 2e-3; v1.4: 1e-2)")
+    ap.add_argument("--refine-loss", choices=["count_sqrt_over", "sqrt_over"], default=None,
+                    help="aniso stage 2: per-light loss (polygon_torch.irradiance_error; v1.4: sqrt_over)")
     ap.add_argument("--stage1-only", action="store_true",
                     help="aniso: stop after stage 1 and write its per-node fits to --out (for a later --stage1)")
     args = ap.parse_args(argv)
@@ -79,10 +90,14 @@ def main(argv: list[str] | None = None) -> None:
             with np.load(args.stage1) as f:
                 key = "stage1_minv" if "stage1_minv" in f.files else "minv"
                 stage1 = (f[key].astype(np.float64), f["objective"].astype(np.float64))
-        tab = fit_table(samples=args.samples or 576, iters=args.iters or 400, seed=args.seed,
-                        device=args.device, stage1=stage1, fresh=args.fresh_samples, n_dirs=args.directions,
-                        polish_iters=args.polish_iters, stage1_only=args.stage1_only,
-                        sw_power=args.sw_power)
+        from .anisotropic import REFINE_ITERS
+        gpu = args.device.startswith("cuda")  # stage 1's size: the shipped fit on an H100, or what a CPU does in ~15 min
+        tab = fit_table(samples=args.samples or (1024 if gpu else 576), iters=args.iters or (6000 if gpu else 400),
+                        seed=args.seed, device=args.device, stage1=stage1, fresh=args.fresh_samples,
+                        n_dirs=args.directions or (64 if gpu else 8), polish_iters=args.polish_iters,
+                        stage1_only=args.stage1_only, sw_power=args.sw_power, blend=args.blend,
+                        from_iso=args.iso_slice, refine_iters=args.refine_iters or REFINE_ITERS,
+                        refine_lr=args.refine_lr, refine_loss=args.refine_loss)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
             "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),
@@ -93,6 +108,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.table == "aniso":
         meta["alpha_power"] = grid.ANISO_POWER
         meta["lambda_power"] = grid.LAMBDA_POWER
+        meta["blend"] = args.blend
     out = args.out or DATA / f"ltc_{args.table}.npz"
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, meta=np.array(json.dumps(meta)), **tab)

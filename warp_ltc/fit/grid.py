@@ -20,8 +20,8 @@ ALPHA_MIN = 1.0e-4  # same clamp as warp_ltc.ggx and the materials
 COS_MIN = 1.0e-3
 ISO_N = 64
 ANISO_N = 8
-ANISO_POWER = 0.5  # alpha_x axis of the tables fitted now: alpha_x^ANISO_POWER = i / 7
-LAMBDA_POWER = 0.5  # their ratio axis: (alpha_y / alpha_x)^LAMBDA_POWER = j / 7
+ANISO_POWER = 1.0  # alpha_x axis of the tables fitted now (v1.5; v1.4: 0.5): alpha_x^ANISO_POWER = i / 7
+LAMBDA_POWER = 1.0  # their ratio axis (v1.5; v1.4: 0.5): (alpha_y / alpha_x)^LAMBDA_POWER = j / 7
 
 
 def cos_from_t(t: np.ndarray) -> np.ndarray:

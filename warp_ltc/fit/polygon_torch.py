@@ -14,6 +14,8 @@ import math
 import torch
 
 _EPS = 1e-12
+COUNT_TAU = 0.055  # 'count_sqrt_over': soft count of lights whose relative error exceeds this ...
+COUNT_WIDTH = 0.01  # ... through a sigmoid this wide
 
 
 def clip_horizon(v: torch.Tensor) -> torch.Tensor:
@@ -62,9 +64,14 @@ def irradiance_error(e_ltc: torch.Tensor, e: torch.Tensor, kind: str = "sqrt_ove
     unbounded above). 'sqrt': |d|^(1/2), which weighs the typical polygon more than the worst
     (on the benchmark: median 7.3 -> 6.7 %). 'sqrt_over': that plus max(d, 0), as the worst
     errors are the LTC's overestimates of the lobe's tails (p99 292 -> 220 %). 'relative': the
-    benchmark's |E_ltc - E| / E, for reference."""
+    benchmark's |E_ltc - E| / E, for reference. 'count_sqrt_over': 'sqrt_over' plus a soft count
+    of the lights whose relative error exceeds COUNT_TAU (sigmoid of width COUNT_WIDTH): the
+    median error is what that count lowers, which 'sqrt_over' alone trades for the tails."""
     if kind == "relative":
         return (e_ltc - e).abs() / e
+    if kind == "count_sqrt_over":
+        count = torch.sigmoid(((e_ltc - e).abs() / e - COUNT_TAU) / COUNT_WIDTH)
+        return count + irradiance_error(e_ltc, e, "sqrt_over", floor)
     d = torch.log(e_ltc + floor) - torch.log(e + floor)
     if kind == "log":
         return d.abs()

@@ -124,20 +124,34 @@ def lobe_integral(wo, ax, ay, poly, n_log2: int = 10, seed: int = 0, chunk: int 
     return out
 
 
+# Extra MIS samples (log2) for the training lights of narrow lobes, by sqrt(alpha_x alpha_y):
+# their 2 x 2^8-sample targets were noisy enough to mislead stage 2 (RESULTS.md, v1.5).
+LOW_ALPHA_EXTRA_LOG2 = ((0.01, 4), (0.05, 3), (0.2, 2))
+
+
 def polygon_targets(wo, ax, ay, per_point: int, seed: int, n_log2: int = 10,
-                    min_share: float = 1e-3, device: str = "cpu"):
+                    min_share: float = 1e-3, device: str = "cpu", low_alpha_extra=LOW_ALPHA_EXTRA_LOG2):
     """Training lights for stage 2 of the anisotropic fit: `per_point` random polygons for each
     point (canonical-quadrant wo, ax >= ay), their shape-only integrals E / magnitude (float64
-    MIS, `lobe_integral`), and the kept ones: those receiving >= min_share of the lobe, as the
-    benchmark keeps. Drawn with numpy's default_rng(seed); the fit passes seeds far from the
-    benchmark's (3 for iso, 4 for aniso), so the benchmark's polygons stay held out.
-    Returns (point index (K,), polygons (K, 4, 3), E / magnitude (K,))."""
+    MIS, `lobe_integral`, with 2^extra times the samples where sqrt(ax ay) < a bound of
+    `low_alpha_extra`, the first bound that holds), and the kept ones: those receiving
+    >= min_share of the lobe, as the benchmark keeps. Drawn with numpy's default_rng(seed); the
+    fit passes seeds far from the benchmark's (3 for iso, 4 for aniso), so the benchmark's
+    polygons stay held out. Returns (point index (K,), polygons (K, 4, 3), E / magnitude (K,))."""
     from .targets import magnitude_fresnel
 
     rng = np.random.default_rng(seed)
     idx = np.repeat(np.arange(len(wo)), per_point)
     poly = random_polygons(len(idx), rng)
-    e = lobe_integral(wo[idx], ax[idx], ay[idx], poly, n_log2, seed)
+    extra = np.zeros(len(idx), int)
+    alpha = np.sqrt(ax[idx] * ay[idx])
+    for bound, more in sorted(low_alpha_extra, reverse=True):  # the tightest bound last, so it wins
+        extra[alpha < bound] = more
+    e = np.zeros(len(idx))
+    for more in np.unique(extra):
+        sel = extra == more
+        e[sel] = lobe_integral(wo[idx][sel], ax[idx][sel], ay[idx][sel], poly[sel], n_log2 + more, seed,
+                               chunk=max(16, 256 >> more))
     mag, _ = magnitude_fresnel(wo, ax, ay, 64, seed + 1, device)
     share = e / mag[idx]
     keep = share >= min_share
