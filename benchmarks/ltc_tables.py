@@ -2,7 +2,8 @@
 
 Metrics (float64 ground truth; the LTC side goes through warp_ltc.tables' Warp lookups):
   lobe L1   int |LTC - normalised GGX lobe| over the sphere (groundtruth.lobe_l1), at grid
-            nodes and off grid (cell centres, random points);
+            nodes and off grid (cell centres, random points; each random point also against the
+            blend of its cell's node errors, the on-grid reference for the same lobes);
   irradiance  for random triangles/quads (some partly below the horizon), |E_ltc - E| / E with
             E = int_P lobe by MIS of polygon-area and VNDF sampling (Sobol points), and
             E_ltc = magnitude * |form factor of Minv P clipped to z > 0| (Heitz 2016).
@@ -88,18 +89,28 @@ def kt_minv(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
     s[:, 0] *= np.where(w[:, :1] < 0, -1, 1)
     s[:, 1] *= np.where(w[:, 1:2] < 0, -1, 1)
     wc = np.abs(w)
-    theta, phi = np.arccos(np.clip(wc[:, 2], 0, 1)), np.arctan2(wc[:, 1], wc[:, 0])
-    u = np.stack([ax, ay / ax, theta / (0.9999 * np.pi / 2), phi / (np.pi / 2)], -1)
-    f = np.clip(u, 0, 1) * 7
-    i0 = np.minimum(f.astype(int), 6)
+    return np.linalg.inv(quadrilinear(m, kt_coords(wc, ax, ay))) @ s
+
+
+def kt_coords(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
+    """KT 2022's table coordinates in [0, 1]^4 (alpha, lambda, theta, phi linear) of
+    canonical-quadrant inputs."""
+    theta, phi = np.arccos(np.clip(wo[:, 2], 0, 1)), np.arctan2(wo[:, 1], wo[:, 0])
+    return np.stack([ax, ay / ax, theta / (0.9999 * np.pi / 2), phi / (np.pi / 2)], -1)
+
+
+def quadrilinear(table: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Blend of an (n, n, n, n, ...) node table at coordinates u (B, 4) in [0, 1]."""
+    n = table.shape[0]
+    f = np.clip(u, 0, 1) * (n - 1)
+    i0 = np.minimum(f.astype(int), n - 2)
     f -= i0
-    out = np.zeros((len(wo), 3, 3))
+    out = 0.0
     for corner in np.ndindex(2, 2, 2, 2):
         c = np.array(corner)
-        wgt = np.prod(np.where(c, f, 1 - f), -1)
-        idx = tuple((i0 + c).T)
-        out += wgt[:, None, None] * m[idx]
-    return np.linalg.inv(out) @ s
+        wgt = np.prod(np.where(c, f, 1 - f), -1).reshape((-1,) + (1,) * (table.ndim - 4))
+        out = out + wgt * table[tuple((i0 + c).T)]
+    return out
 
 
 # ---- polygons and ground truth -------------------------------------------------------------
@@ -282,7 +293,14 @@ def iso_lobe_maps(tabs: dict) -> dict:
 
 
 def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
-    """Our L1 at nodes, cell centres and random points; KT's at its own nodes and random points."""
+    """Our L1 at nodes, cell centres and random points; KT's at its own nodes and random points.
+    The random points follow the benchmark's lobe distribution, not the nodes' (since v1.5 our
+    axes are linear in alpha and ratio, which puts most nodes on wide lobes, where any LTC fits
+    well): their on-grid reference, 'random_nodes', is each point's blend of the node errors at
+    its cell's corners, in each table's own coordinates. Off-grid / on-grid is then
+    random / random_nodes for the same lobes (and centres / nodes for the nodes' distribution)."""
+    from warp_ltc.fit.anisotropic import table_coords
+
     rng = np.random.default_rng(seed)
     u = np.arange(8) / 7
     c = (u[:-1] + u[1:]) / 2
@@ -306,6 +324,10 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
                 wo = grid.view_dir(np.maximum(np.cos(t * 0.9999 * np.pi / 2), grid.COS_MIN), ph * np.pi / 2)
                 mag = lobe_mag(wo, ax, ay)
             out[("kt2022", where)] = lobe_l1_chunked(kt_minv(wo, ax, ay), wo, ax, ay, mag)
+        if where == "random":
+            u = table_coords(wo, ax, ay, tab.alpha_power, tab.lambda_power)
+            out[("ours", "random_nodes")] = quadrilinear(out[("ours", "nodes")].reshape((8,) * 4), u)
+            out[("kt2022", "random_nodes")] = quadrilinear(out[("kt2022", "nodes")].reshape((8,) * 4), kt_coords(wo, ax, ay))
     return out
 
 

@@ -169,14 +169,17 @@ def test_09_aniso_magnitude_matches_float64(aniso):
 
 def test_10_aniso_refit_matches_shipped(aniso):
     # As test_01 for three interior 4D cells of stage 1 (the per-node fits that stage 2 starts
-    # from, shipped as stage1_minv): SW fit with 400 instead of 576 samples, then the polish with
-    # 576 instead of 1024 (kept where it keeps the SW distance); closer to the shipped LTC than
-    # half its L1 to GGX.
+    # from, shipped as stage1_minv; since v1.5 W1 on fresh samples, 1024 samples, 64 directions,
+    # 6000 steps on an H100): refitted on the CPU with 256 samples, 16 directions, 600 steps and
+    # another seed, closer to the shipped LTC than half its L1 to GGX.
     from warp_ltc.fit.anisotropic import stage1_cells
 
+    meta = tables.read_table("aniso")["meta"]
+    assert tuple(map(int, meta["code_version"].split("."))) >= (1, 5) and float(meta["alpha_power"]) == grid.ANISO_POWER
     idx = tuple(np.array([[4, 4, 3, 3], [6, 5, 2, 5], [3, 6, 4, 2]]).T)
     wo, ax, ay = (a[idx] for a in grid.aniso_grid())
-    m, _, _ = stage1_cells(wo, ax, ay, samples=400, polish_side=24, polish_iters=200, progress=False)
+    m, _, _ = stage1_cells(wo, ax, ay, samples=256, iters=600, polish_iters=0, fresh=True, n_dirs=16,
+                           sw_power=1, seed=5, progress=False)
     shipped = tables.read_table("aniso")["stage1_minv"][idx].astype(np.float64)
     fit_error = gt.lobe_l1(shipped, wo, ax, ay)
     assert (ltc_l1(m, shipped) < 0.5 * fit_error).all()
@@ -184,20 +187,19 @@ def test_10_aniso_refit_matches_shipped(aniso):
 
 def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     # Stage 2 (the joint refit through the quadrilinear lookup) rerun from the shipped stage-1
-    # nodes on one interior 4D cell: its 16 nodes and 640 random points inside it. The full
-    # stage 2 is not bitwise reproducible on CPU torch (its objective agrees to 4e-4, but flat
-    # directions drift), so lobes are compared, not matrices: inside the cell the refit's LTC
-    # is nearer the shipped one than stage 1 was, and its distance to it is a fraction of the
-    # table's own error against GGX, which the refit does not make worse. Since v1.4 (polygon
-    # irradiance objective, its 64 polygons per point drawn afresh for these points, while the
-    # shipped nodes also answer to the 15 neighbouring cells) a one-cell refit lands less close
-    # than v1.3's did (median 0.043 vs 0.017, stage 1 0.072): the bounds were relaxed from
-    # 0.6x / 0.2x / 0.5x to 0.75x / 0.35x / 1.5x, and points and iterations doubled.
+    # nodes on one interior 4D cell: its 16 nodes and 640 random points inside it, with the
+    # shipped blend. The full stage 2 is not bitwise reproducible on CPU torch (flat directions
+    # drift), so lobes are compared, not matrices: inside the cell the refit's LTC is nearer
+    # the shipped one than stage 1 was, and its distance to it is a fraction of the table's own
+    # error against GGX, which the refit does not make worse. The refit's 64 polygons per point
+    # are drawn afresh for these points, while the shipped nodes also answer to the 15
+    # neighbouring cells, so the bounds are loose (0.75x / 0.35x / 1.5x since v1.4).
     import torch
 
-    from warp_ltc.fit.anisotropic import canonical_forward, interpolate, refine_table, table_coords, table_symmetries
+    from warp_ltc.fit.anisotropic import canonical_forward, interpolate, refine_table, table_coords, view_to_local
 
     f = tables.read_table("aniso")
+    blend = f["meta"].get("blend", "view")
     s1 = canonical_forward(f["stage1_minv"].astype(np.float64))
     lo = np.array([3, 3, 2, 2]) / 7.0
     corners = np.array(np.meshgrid(*[[0, 1]] * 4, indexing="ij")).reshape(4, -1).T / 7.0 + lo
@@ -207,15 +209,16 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
         ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
         return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
 
-    refit, _, _ = refine_table(s1, iters=400, progress=False, points=points(np.concatenate([corners, inside])))
+    refit, _, _ = refine_table(s1, progress=False, points=points(np.concatenate([corners, inside])), blend=blend)
 
-    def minv_at(tab, wo, ax, ay):
+    def minv_at(stored, wo, ax, ay):  # tables as stored (symmetrised) for `blend`
         u = torch.from_numpy(table_coords(wo, ax, ay)).float()
         phi = torch.from_numpy(np.arctan2(wo[:, 1], wo[:, 0])).float()
-        return torch.linalg.inv(interpolate(table_symmetries(torch.from_numpy(tab).float()), u, phi)).double().numpy()
+        return torch.linalg.inv(interpolate(torch.from_numpy(stored).float(), u, phi, blend)).double().numpy()
 
+    s1_stored = view_to_local(torch.from_numpy(s1)).numpy() if blend == "local" else s1
     q = points(inside)
-    m_refit, m_shipped, m_stage1 = (minv_at(t, *q) for t in (refit, f["m"].astype(np.float64), s1))
+    m_refit, m_shipped, m_stage1 = (minv_at(t, *q) for t in (refit, f["m"].astype(np.float64), s1_stored))
     d_refit, d_stage1 = ltc_l1(m_refit, m_shipped), ltc_l1(m_stage1, m_shipped)
     e_shipped, e_refit = gt.lobe_l1(m_shipped, *q), gt.lobe_l1(m_refit, *q)
     print(f"L1 to shipped: refit median {np.median(d_refit):.4f} max {d_refit.max():.4f}, stage 1 median "
@@ -372,12 +375,7 @@ def test_16_fit_blend_is_the_renderer_lookup(aniso, blend):
     ax = rng.uniform(0.04, 1.0, n)
     ay = ax * rng.uniform(0.2, 1.0, n)
     wo = grid.view_dir(rng.uniform(0.05, 1.0, n), rng.uniform(0.0, np.pi / 2, n))
-    old = grid.ANISO_POWER, grid.LAMBDA_POWER
-    grid.ANISO_POWER, grid.LAMBDA_POWER = power["alpha_power"], power["lambda_power"]
-    try:
-        u = torch.from_numpy(table_coords(wo, ax, ay))
-    finally:
-        grid.ANISO_POWER, grid.LAMBDA_POWER = old
+    u = torch.from_numpy(table_coords(wo, ax, ay, **power))
     phi = torch.from_numpy(np.arctan2(wo[:, 1], wo[:, 0]))
     m = interpolate(torch.from_numpy(stored), u, phi, blend).numpy()
     minv = np.linalg.inv(m)
@@ -387,3 +385,24 @@ def test_16_fit_blend_is_the_renderer_lookup(aniso, blend):
     assert np.median(err) < 1e-5 and np.percentile(err, 99) < 1e-3, (np.median(err), err.max())
     with pytest.raises(ValueError, match="blend"):
         tables.aniso_table(stored, ones, ones, "cpu", blend="sideways")
+
+
+def test_17_training_targets_parallel_and_narrow_lobe_samples():
+    """Stage 2's training targets: lobe_integral spread over processes returns the serial
+    result bit for bit, and polygon_targets integrates the lights of narrow lobes with the
+    extra samples LOW_ALPHA_EXTRA_LOG2 names (a point below 0.01 with 2^4 x the samples)."""
+    from warp_ltc.fit.polygons import lobe_integral, polygon_targets, random_configs
+
+    wo, ax, ay, poly = random_configs(400, np.random.default_rng(17), True)
+    serial = lobe_integral(wo, ax, ay, poly, n_log2=6, seed=2, chunk=32)
+    np.testing.assert_array_equal(lobe_integral(wo, ax, ay, poly, n_log2=6, seed=2, chunk=32, workers=2), serial)
+    wo = grid.view_dir(np.array([0.7, 0.6]), np.array([0.3, 1.0]))
+    ax, ay = np.array([0.008, 0.5]), np.array([0.006, 0.3])
+    idx, p, share = polygon_targets(wo, ax, ay, 8, seed=5, n_log2=4, min_share=0.0, workers=1)
+    from warp_ltc.fit.targets import magnitude_fresnel
+
+    mag = magnitude_fresnel(wo, ax, ay, 64, 6, "cpu")[0]
+    for i, extra in ((0, 4), (1, 0)):
+        sel = idx == i
+        e = lobe_integral(wo[idx][sel], ax[idx][sel], ay[idx][sel], p[sel], 4 + extra, 5, chunk=max(16, 256 >> extra))
+        np.testing.assert_allclose(share[sel], e / mag[i], rtol=1e-12)

@@ -85,11 +85,16 @@ def main(argv: list[str] | None = None) -> None:
         tab = fit_table(side=side, iters=args.iters or 300, seed=args.seed, device=args.device)
     else:
         from .anisotropic import fit_table
-        stage1 = None
+        stage1, stage1_run = None, None
         if args.stage1 is not None:
             with np.load(args.stage1) as f:
                 key = "stage1_minv" if "stage1_minv" in f.files else "minv"
                 stage1 = (f[key].astype(np.float64), f["objective"].astype(np.float64))
+                stage1_run = json.loads(str(f["meta"])) if "meta" in f.files else None
+            for name, now in (("alpha_power", grid.ANISO_POWER), ("lambda_power", grid.LAMBDA_POWER)):
+                was = (stage1_run or {}).get(name, 0.5)  # files without metadata predate the axes' choice
+                if float(was) != now:
+                    ap.error(f"--stage1 {args.stage1}: its {name} is {was}, this fit's {now}")
         from .anisotropic import REFINE_ITERS
         gpu = args.device.startswith("cuda")  # stage 1's size: the shipped fit on an H100, or what a CPU does in ~15 min
         tab = fit_table(samples=args.samples or (1024 if gpu else 576), iters=args.iters or (6000 if gpu else 400),
@@ -105,10 +110,15 @@ def main(argv: list[str] | None = None) -> None:
             "machine": platform.processor() or platform.machine(),
             "date": time.strftime("%Y-%m-%d %H:%M"), "settings": tab.pop("settings"),
             "grid_alpha_min": grid.ALPHA_MIN, "grid_cos_min": grid.COS_MIN}
+    if args.device.startswith("cuda"):
+        meta["gpu"] = torch.cuda.get_device_name(torch.device(args.device))
     if args.table == "aniso":
         meta["alpha_power"] = grid.ANISO_POWER
         meta["lambda_power"] = grid.LAMBDA_POWER
         meta["blend"] = args.blend
+        if stage1_run is not None:  # where and how stage 1 ran, when another run did it
+            meta["stage1_run"] = {k: stage1_run.get(k) for k in ("device", "gpu", "fit_seconds", "date", "machine",
+                                                                 "code_version", "seed", "settings")}
     out = args.out or DATA / f"ltc_{args.table}.npz"
     out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out, meta=np.array(json.dumps(meta)), **tab)

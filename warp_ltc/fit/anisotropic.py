@@ -1,49 +1,39 @@
-"""Anisotropic GGX LTC table, 8^4 over (roughness_x, lambda, theta_v, phi_v) (see grid.py).
+"""Anisotropic GGX LTC table, 8^4 over (alpha_x, alpha_y / alpha_x, theta_v, phi_v) (grid.py;
+since v1.5 both alpha axes linear, as KT 2022's).
 
 Fit (KT et al. 2022): per cell, the sliced-Wasserstein distance between samples of the LTC,
-normalize(M c) for fixed stratified cosine samples c, and exact samples of the GGX lobe
-(VNDF proposals accepted with probability G2/G1). All cells are fitted at once with Adam on
+normalize(M c) for stratified cosine samples c, and exact samples of the GGX lobe (VNDF
+proposals accepted with probability G2/G1). All cells are fitted at once with Adam on
 M = M0 (I + Delta), M0 from the lobe's mean and spread, so that Delta is in cosine-space units.
 
-Stage 1 (per node, `stage1_cells`): the SW fit, a triangular-discrimination polish (see
-`polish`) kept only where it does not move the lobe's mass (the SW distance, v1.3), then
-Minv = M^-1 aligned (ltc_torch.align) with the symmetries imposed (impose_symmetries).
+Stage 1 (per node, `stage1_cells`): the SW fit, then Minv = M^-1 aligned (ltc_torch.align)
+with the symmetries imposed (impose_symmetries). v1.5: W1 (KT's L1 of sorted projections) on
+fresh lobe and cosine samples every step (a fixed set of 576 is overfitted), 1024 samples,
+64 directions, 6000 steps (3.5 min on an H100); the triangular-discrimination `polish` of
+v1.4 is off (polish_iters=0: it hurts fresh-sample fits). The lambda = 1 nodes are not fitted:
+`iso_slice` takes them from our iso table, so the isotropic limit is that table's lobe.
 
 Stage 2 (the whole table, `refine_table`): what ships is what the lookup interpolates, so the
-table is refitted *through the quadrilinear lookup*. The stored quantity is the forward matrix
-M in the view frame, M_view = R(-phi_v) M R(phi_v) (the theta_v = 0 row stays local), in a
-canonical form (`canonical_forward`: third column of unit length, the first two turned so that
-their components in the minimal-rotation frame of that column form a symmetric positive
-matrix; unique, and equivariant under the fold mirrors). Measured on the stage-1 nodes, this
-alone takes the random-point median lobe L1 from 0.32 (blending aligned Minv in the local
-frame) to 0.24: the peak direction (M's third column) blends linearly, the widths blend in
-alpha rather than 1/alpha, and for isotropic lobes the view-frame M does not depend on phi at
-all. Then all node values are optimised jointly, M_view = M0 (I + Delta) per node, by Adam on
-an objective evaluated *through that lookup* at the nodes and at random points (uniform in the
-table's coordinates), with the symmetries built into the parameterisation (`table_symmetries`):
-phi_v = 0 and pi/2 nodes mirror-symmetric about the view plane, lambda = 1 nodes the same for
-every phi_v (isotropy in the view frame), theta_v = 0 nodes diagonal and phi-independent.
-The objective (v1.4) is mainly what users see, the polygon irradiance error: 64 random
-triangles/quads per point, drawn like the benchmark's lights but with other seeds (polygons.py;
-the benchmark's stay held out), their float64 lobe integrals precomputed once, and the exact
-LTC integral over them written differentiably (polygon_torch.py); per polygon the error is
-sqrt|log(E_ltc / E)| + max(log(E_ltc / E), 0) (`IRRADIANCE_LOSS`): the square root weighs the
-typical polygon (the median) more than |log| does, and the linear term the LTC's overestimates
-at the lobe's tails (the p99). Up to v1.3 the objective was the mean triangular
-discrimination alone; it stays in with weight 0.3 (`LOBE_WEIGHT`) as a regulariser of the
-lobe between the polygons. Fewer polygons overfit: with 4 per point (27 000 kept for 37 000
-free values) the training error fell 40 % and the benchmark's median error not at all.
-The lambda = 1 slice itself is held at its stage-1 values (since v1.2): refitted with the
-rest, its grazing nodes drifted from the isotropic lobe (L1 0.12 against the iso table at
-alpha 0.18), while holding it costs 2-3 % in off-grid L1 and p99 irradiance error. Points with
-alpha_y / alpha_x < THIN_RATIO are left out of the lobe term (the discrimination estimated
-from 256 samples misjudges such lobes); v1.3 also held the thin-lobe nodes (lambda < 2/7) at
-stage 1, which the polygon term made unnecessary (v1.4 frees them: THIN_NODES = 0).
-Options (off by default, RESULTS.md has their scores): `blend="local"` stores local M and blends
-it without the view-frame turn, as KT 2022's table is looked up (tables.AnisoTable.local_blend;
-stage 2 then optimises that blend); `from_iso` takes the lambda = 1 nodes from our iso table
-(`iso_slice`) instead of fitting them, which makes the isotropic limit exact by construction.
-Magnitude and Fresnel are 4D tables as in isotropic.py.
+node values are optimised jointly *through the quadrilinear lookup*, M = M0 (I + Delta) per
+node, at the nodes and at random points, with the symmetries built into the parameterisation
+(`table_symmetries`, on the view-frame form M_view = R(-phi_v) M R(phi_v) of `canonical_forward`:
+phi_v = 0 and pi/2 nodes mirror-symmetric, lambda = 1 nodes phi-independent, theta_v = 0 nodes
+diagonal). The table stores M and the lookup blends it either as stored, in the local frame
+(blend "local", KT's lookup, v1.5) or in the view frame (blend "view", v1.2-1.4, which on
+v1.4's stage 1 took the random-point lobe L1 from 0.32 to 0.24 but on v1.5's loses the median
+irradiance error, RESULTS.md). The objective is mainly what users see, the polygon irradiance
+error: 64 random triangles/quads per point drawn like the benchmark's lights with other seeds
+(polygons.py; the benchmark's stay held out), their float64 lobe integrals precomputed (with
+2^2-2^4 x the MIS samples for narrow lobes, whose noisy targets misled the fit), and the exact
+LTC integral written differentiably (polygon_torch.py). Per polygon (`IRRADIANCE_LOSS`, v1.5)
+the error is a soft count of lights above 5.5 % relative error, which lowers the median, plus
+sqrt|log(E_ltc / E)| + max(log(E_ltc / E), 0) for the tails. The triangular discrimination
+stays in with weight 0.3 (`LOBE_WEIGHT`) as a regulariser between the polygons, without the
+thinnest lobes (alpha_y / alpha_x < THIN_RATIO, misjudged by 256 samples). 100 Adam steps at
+lr 2e-3 (v1.4: 400 at 1e-2; on v1.5's stage 1, lr 1e-2 or the sqrt/log loss alone lowered
+p90/p99 further but raised the median above KT's).
+The lambda = 1 slice is held (HOLD_ISOTROPIC): refitted, its grazing nodes left the isotropic
+lobe. Magnitude and Fresnel are 4D tables as in isotropic.py.
 """
 
 import math
@@ -373,9 +363,12 @@ def interpolate(tab: torch.Tensor, u: torch.Tensor, phi: torch.Tensor, blend: st
     return r @ out @ rt
 
 
-def table_coords(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
+def table_coords(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray, alpha_power: float | None = None,
+                 lambda_power: float | None = None) -> np.ndarray:
     """Canonical-quadrant inputs (ax >= ay, wo_x, wo_y >= 0) -> the lookup's table coordinates
-    (B, 4), as warp_ltc.tables.ltc_aniso_lookup computes them."""
+    (B, 4), as warp_ltc.tables.ltc_aniso_lookup computes them, on the axes of grid.py or given."""
+    pa = grid.ANISO_POWER if alpha_power is None else alpha_power
+    pl = grid.LAMBDA_POWER if lambda_power is None else lambda_power
     u1 = 1.0 / (grid.ANISO_N - 1)
 
     def first_node(v, v0):
@@ -384,8 +377,8 @@ def table_coords(wo: np.ndarray, ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
     t = np.sqrt(1 - np.maximum(np.clip(wo[:, 2], 0, 1), grid.COS_MIN))
     last = 1.0 - u1
     t = np.where(t > last, last + (t - last) / (np.sqrt(1 - grid.COS_MIN) - last) * u1, t)
-    return np.stack([first_node(ax ** grid.ANISO_POWER, grid.ALPHA_MIN ** grid.ANISO_POWER),
-                     first_node((ay / ax) ** grid.LAMBDA_POWER, np.minimum((grid.ALPHA_MIN / ax) ** grid.LAMBDA_POWER, 1.0)),
+    return np.stack([first_node(ax ** pa, grid.ALPHA_MIN ** pa),
+                     first_node((ay / ax) ** pl, np.minimum((grid.ALPHA_MIN / ax) ** pl, 1.0)),
                      t, np.arctan2(wo[:, 1], wo[:, 0]) / (np.pi / 2)], -1)
 
 

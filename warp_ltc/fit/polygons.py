@@ -90,19 +90,41 @@ def _area_samples(p: np.ndarray, u: np.ndarray):
     return x, area, nhat
 
 
-def lobe_integral(wo, ax, ay, poly, n_log2: int = 10, seed: int = 0, chunk: int = 256) -> np.ndarray:
+def lobe_integral(wo, ax, ay, poly, n_log2: int = 10, seed: int = 0, chunk: int = 256,
+                  workers: int = 1) -> np.ndarray:
     """int over each polygon (above the horizon) of the GGX lobe D G2 / (4 cos_o): float64 MIS of
-    2^n_log2 polygon-area and as many VNDF samples (Sobol points, a random shift per polygon)."""
+    2^n_log2 polygon-area and as many VNDF samples (Sobol points, a random shift per polygon).
+    `workers` > 1 spreads the polygons over that many processes; the result does not change."""
     pa = qmc.Sobol(3, seed=seed).random_base2(n_log2)
     pb = qmc.Sobol(2, seed=seed + 1).random_base2(n_log2)
     rng = np.random.default_rng(seed + 2)
+    shift = np.zeros((len(wo), 5))
+    for s in range(0, len(wo), chunk):  # drawn in chunk order, whoever integrates them
+        b = len(shift[s:s + chunk])
+        shift[s:s + chunk, :3], shift[s:s + chunk, 3:] = rng.random((b, 3)), rng.random((b, 2))
+    args = (wo, ax, ay, poly, shift)
+    if workers <= 1 or len(wo) <= chunk:
+        return _range_integral(*args, pa, pb, chunk)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    step = -(-len(wo) // (4 * workers * chunk)) * chunk
+    parts = [[a[s:s + step] for a in args] for s in range(0, len(wo), step)]
+    # spawn, not fork: the caller may hold torch's or OpenMP's threads
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        out = pool.map(_range_integral, *zip(*parts), *[[v] * len(parts) for v in (pa, pb, chunk)])
+        return np.concatenate(list(out))
+
+
+def _range_integral(wo, ax, ay, poly, shift, pa, pb, chunk) -> np.ndarray:
+    """lobe_integral over consecutive polygons, with their Sobol shifts (B, 5) given."""
     out = np.zeros(len(wo))
     for s in range(0, len(wo), chunk):
         sl = slice(s, s + chunk)
         p = clip_below(poly[sl])
         b = len(p)
-        ua = (pa[None] + rng.random((b, 1, 3))) % 1.0
-        ub = (pb[None] + rng.random((b, 1, 2))) % 1.0
+        ua = (pa[None] + shift[sl, None, :3]) % 1.0
+        ub = (pb[None] + shift[sl, None, 3:]) % 1.0
         x, area, nhat = _area_samples(p, ua)
         w_o, a_x, a_y = wo[sl, None], ax[sl, None], ay[sl, None]
         wi, _, _ = gt.sample_lobe(w_o, a_x, a_y, ub[..., 0], ub[..., 1])
@@ -130,14 +152,18 @@ LOW_ALPHA_EXTRA_LOG2 = ((0.01, 4), (0.05, 3), (0.2, 2))
 
 
 def polygon_targets(wo, ax, ay, per_point: int, seed: int, n_log2: int = 10,
-                    min_share: float = 1e-3, device: str = "cpu", low_alpha_extra=LOW_ALPHA_EXTRA_LOG2):
+                    min_share: float = 1e-3, device: str = "cpu", low_alpha_extra=LOW_ALPHA_EXTRA_LOG2,
+                    workers: int | None = None):
     """Training lights for stage 2 of the anisotropic fit: `per_point` random polygons for each
     point (canonical-quadrant wo, ax >= ay), their shape-only integrals E / magnitude (float64
     MIS, `lobe_integral`, with 2^extra times the samples where sqrt(ax ay) < a bound of
     `low_alpha_extra`, the first bound that holds), and the kept ones: those receiving
     >= min_share of the lobe, as the benchmark keeps. Drawn with numpy's default_rng(seed); the
     fit passes seeds far from the benchmark's (3 for iso, 4 for aniso), so the benchmark's
-    polygons stay held out. Returns (point index (K,), polygons (K, 4, 3), E / magnitude (K,))."""
+    polygons stay held out. The integrals run in `workers` processes (default: one per core).
+    Returns (point index (K,), polygons (K, 4, 3), E / magnitude (K,))."""
+    import os
+
     from .targets import magnitude_fresnel
 
     rng = np.random.default_rng(seed)
@@ -151,7 +177,7 @@ def polygon_targets(wo, ax, ay, per_point: int, seed: int, n_log2: int = 10,
     for more in np.unique(extra):
         sel = extra == more
         e[sel] = lobe_integral(wo[idx][sel], ax[idx][sel], ay[idx][sel], poly[sel], n_log2 + more, seed,
-                               chunk=max(16, 256 >> more))
+                               chunk=max(16, 256 >> more), workers=workers or os.cpu_count() or 1)
     mag, _ = magnitude_fresnel(wo, ax, ay, 64, seed + 1, device)
     share = e / mag[idx]
     keep = share >= min_share
