@@ -138,10 +138,12 @@ def test_07_aniso_continuous_across_folds(aniso, fold):
     else:
         a = [np.stack([eps * np.cos(ph), eps * np.sin(ph), np.ones(n)], -1),
              np.stack([eps * np.cos(ph + 2), eps * np.sin(ph + 2), np.ones(n)], -1)]
-    m0 = tables.lookup_aniso(aniso, a[0], b[0], c[0])[0]
-    m1 = tables.lookup_aniso(aniso, a[1], b[1], c[1])[0]
-    # The lookup's largest slope is ~1 per unit of table coordinate over ~1/7-wide cells; allow
-    # 1e-3 of the matrix norm, 20x above the worst slope times 2e-5, far below a real jump.
+    # Compared as forward M, the matrix the table blends: the lookup's largest slope is ~1 per
+    # unit of table coordinate over ~1/7-wide cells; allow 1e-3 of the matrix norm, 20x above the
+    # worst slope times 2e-5, far below a real jump. (Its inverse, the Minv returned, has
+    # condition numbers ~7000 at alpha = 1e-4, which multiply any slope: 1.5e-3 there for v1.5.)
+    m0 = np.linalg.inv(tables.lookup_aniso(aniso, a[0], b[0], c[0])[0].astype(np.float64))
+    m1 = np.linalg.inv(tables.lookup_aniso(aniso, a[1], b[1], c[1])[0].astype(np.float64))
     assert np.abs(m0 - m1).max() < 1e-3 * np.abs(m0).max()
 
 
@@ -188,12 +190,13 @@ def test_10_aniso_refit_matches_shipped(aniso):
 def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     # Stage 2 (the joint refit through the quadrilinear lookup) rerun from the shipped stage-1
     # nodes on one interior 4D cell: its 16 nodes and 640 random points inside it, with the
-    # shipped blend. The full stage 2 is not bitwise reproducible on CPU torch (flat directions
-    # drift), so lobes are compared, not matrices: inside the cell the refit's LTC is nearer
-    # the shipped one than stage 1 was, and its distance to it is a fraction of the table's own
-    # error against GGX, which the refit does not make worse. The refit's 64 polygons per point
-    # are drawn afresh for these points, while the shipped nodes also answer to the 15
-    # neighbouring cells, so the bounds are loose (0.75x / 0.35x / 1.5x since v1.4).
+    # shipped blend and lights drawn afresh for these points. Since v1.5 the shipped stage 2 is a
+    # short step from stage 1 (100 steps at lr 2e-3: median lobe L1 0.023 from stage 1 in this
+    # cell, against 0.085 to GGX), and a one-cell refit does not take the same step (the shipped
+    # nodes also answer to the 15 neighbouring cells), so v1.4's check, nearer the shipped table
+    # than stage 1, no longer applies. Checked instead: the refit lowers its irradiance objective
+    # by >= 1 %, lands as near the shipped LTC as stage 1 is (within 1.25x) and at a fraction of
+    # the table's own error against GGX, and does not make that error worse.
     import torch
 
     from warp_ltc.fit.anisotropic import canonical_forward, interpolate, refine_table, table_coords, view_to_local
@@ -209,7 +212,7 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
         ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
         return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
 
-    refit, _, _ = refine_table(s1, progress=False, points=points(np.concatenate([corners, inside])), blend=blend)
+    refit, before, after = refine_table(s1, progress=False, points=points(np.concatenate([corners, inside])), blend=blend)
 
     def minv_at(stored, wo, ax, ay):  # tables as stored (symmetrised) for `blend`
         u = torch.from_numpy(table_coords(wo, ax, ay)).float()
@@ -221,9 +224,11 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     m_refit, m_shipped, m_stage1 = (minv_at(t, *q) for t in (refit, f["m"].astype(np.float64), s1_stored))
     d_refit, d_stage1 = ltc_l1(m_refit, m_shipped), ltc_l1(m_stage1, m_shipped)
     e_shipped, e_refit = gt.lobe_l1(m_shipped, *q), gt.lobe_l1(m_refit, *q)
-    print(f"L1 to shipped: refit median {np.median(d_refit):.4f} max {d_refit.max():.4f}, stage 1 median "
-          f"{np.median(d_stage1):.4f}; L1 to GGX: shipped {np.median(e_shipped):.4f}, refit {np.median(e_refit):.4f}")
-    assert np.median(d_refit) < 0.75 * np.median(d_stage1)
+    print(f"irradiance objective {before['irradiance']:.4f} -> {after['irradiance']:.4f}; L1 to shipped: refit "
+          f"median {np.median(d_refit):.4f} max {d_refit.max():.4f}, stage 1 median {np.median(d_stage1):.4f}; "
+          f"L1 to GGX: shipped {np.median(e_shipped):.4f}, refit {np.median(e_refit):.4f}")
+    assert after["irradiance"] < 0.99 * before["irradiance"]
+    assert np.median(d_refit) < 1.25 * np.median(d_stage1)
     assert np.median(d_refit) < 0.35 * np.median(e_shipped) and d_refit.max() < 1.5 * np.median(e_shipped)
     assert np.median(e_refit) < 1.05 * np.median(e_shipped)
 
@@ -388,7 +393,7 @@ def test_16_fit_blend_is_the_renderer_lookup(aniso, blend):
 
 
 def test_17_training_targets_parallel_and_narrow_lobe_samples():
-    """Stage 2's training targets: lobe_integral spread over processes returns the serial
+    """Stage 2's training targets: lobe_integral spread over threads returns the serial
     result bit for bit, and polygon_targets integrates the lights of narrow lobes with the
     extra samples LOW_ALPHA_EXTRA_LOG2 names (a point below 0.01 with 2^4 x the samples)."""
     from warp_ltc.fit.polygons import lobe_integral, polygon_targets, random_configs

@@ -240,9 +240,10 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
     what `stage1` takes, so that stage 1 can run on a GPU and stage 2 elsewhere)."""
     wo, ax, ay = grid.aniso_grid(n)
     objective = f"sliced-W{sw_power}" + (", then triangular polish" if polish_iters else "")
-    settings = dict(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, seed=seed, directions_per_iter=n_dirs,
-                    isotropic_slice="iso table (ltc_iso.npz)" if from_iso else "fitted",
-                    fresh_samples=fresh, objective=objective, polish_iters=polish_iters, polish_samples=1024)
+    settings = dict(seed=seed, isotropic_slice="iso table (ltc_iso.npz)" if from_iso else "fitted")
+    if stage1 is None:  # else the file's own metadata tells (the CLI keeps it as meta["stage1_run"])
+        settings.update(samples_per_cell=math.isqrt(samples) ** 2, iters=iters, directions_per_iter=n_dirs,
+                        fresh_samples=fresh, objective=objective, polish_iters=polish_iters, polish_samples=1024)
     loss = np.zeros((n,) * 4)
     if stage1 is None:
         # Cells that impose_symmetries derives from others are not fitted.

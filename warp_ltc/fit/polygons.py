@@ -94,7 +94,7 @@ def lobe_integral(wo, ax, ay, poly, n_log2: int = 10, seed: int = 0, chunk: int 
                   workers: int = 1) -> np.ndarray:
     """int over each polygon (above the horizon) of the GGX lobe D G2 / (4 cos_o): float64 MIS of
     2^n_log2 polygon-area and as many VNDF samples (Sobol points, a random shift per polygon).
-    `workers` > 1 spreads the polygons over that many processes; the result does not change."""
+    `workers` > 1 spreads the polygons over that many threads; the result does not change."""
     pa = qmc.Sobol(3, seed=seed).random_base2(n_log2)
     pb = qmc.Sobol(2, seed=seed + 1).random_base2(n_log2)
     rng = np.random.default_rng(seed + 2)
@@ -105,15 +105,14 @@ def lobe_integral(wo, ax, ay, poly, n_log2: int = 10, seed: int = 0, chunk: int 
     args = (wo, ax, ay, poly, shift)
     if workers <= 1 or len(wo) <= chunk:
         return _range_integral(*args, pa, pb, chunk)
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ThreadPoolExecutor
 
+    # Threads, not processes: numpy's array operations release the GIL, and a thread pool needs
+    # no `if __name__ == "__main__"` guard in the caller's script nor a fork beside torch's threads.
     step = -(-len(wo) // (4 * workers * chunk)) * chunk
     parts = [[a[s:s + step] for a in args] for s in range(0, len(wo), step)]
-    # spawn, not fork: the caller may hold torch's or OpenMP's threads
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        out = pool.map(_range_integral, *zip(*parts), *[[v] * len(parts) for v in (pa, pb, chunk)])
-        return np.concatenate(list(out))
+    with ThreadPoolExecutor(workers) as pool:
+        return np.concatenate(list(pool.map(lambda part: _range_integral(*part, pa, pb, chunk), parts)))
 
 
 def _range_integral(wo, ax, ay, poly, shift, pa, pb, chunk) -> np.ndarray:
@@ -160,7 +159,7 @@ def polygon_targets(wo, ax, ay, per_point: int, seed: int, n_log2: int = 10,
     `low_alpha_extra`, the first bound that holds), and the kept ones: those receiving
     >= min_share of the lobe, as the benchmark keeps. Drawn with numpy's default_rng(seed); the
     fit passes seeds far from the benchmark's (3 for iso, 4 for aniso), so the benchmark's
-    polygons stay held out. The integrals run in `workers` processes (default: one per core).
+    polygons stay held out. The integrals run on `workers` threads (default: one per core).
     Returns (point index (K,), polygons (K, 4, 3), E / magnitude (K,))."""
     import os
 
