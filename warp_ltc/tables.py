@@ -32,7 +32,7 @@ class IsoTable:
 
 @wp.struct
 class AnisoTable:
-    m: wp.array4d(dtype=wp.mat33)  # [i, j, k, l]: forward M, view frame (warp_ltc.fit.anisotropic)
+    m: wp.array4d(dtype=wp.mat33)  # [i, j, k, l]: forward M, local or view frame (warp_ltc.fit.anisotropic)
     amp: wp.array4d(dtype=wp.vec2)
     alpha_power: float  # the alpha_x axis: alpha_x^alpha_power = i / (n - 1) (fit/grid.py)
     lambda_power: float  # the ratio axis: (alpha_y / alpha_x)^lambda_power = j / (n - 1)
@@ -139,8 +139,9 @@ def ltc_iso_lookup(tab: IsoTable, wo: wp.vec3, alpha: float) -> LtcLobe:
 
 @wp.func
 def _aniso_corner(tab: AnisoTable, i: int, j: int, k: int, l: int, f: wp.vec4, r: wp.mat33) -> wp.mat33:
-    """Bilinear over (k, l) at fixed (i, j), in the view frame. The theta_v = 0 row is stored in
-    the local frame (phi-independent, diagonal), so it is turned to the query azimuth exactly."""
+    """Bilinear over (k, l) at fixed (i, j), in the blend's frame (r: local to view, I for a local
+    blend). The theta_v = 0 row is stored in the local frame (phi-independent, diagonal), so it
+    is turned to the query azimuth exactly."""
     b = wp.lerp(tab.m[i, j, k + 1, l], tab.m[i, j, k + 1, l + 1], f[3])
     a = wp.transpose(r) * tab.m[i, j, 0, 0] * r
     if k > 0:
@@ -157,11 +158,12 @@ def _amp_corner(tab: AnisoTable, i: int, j: int, k: int, l: int, f: wp.vec4) -> 
 
 @wp.func
 def ltc_aniso_canonical(tab: AnisoTable, rx: float, lam: float, t: float, u_phi: float) -> LtcLobe:
-    """Quadrilinear lookup at table coordinates in [0, 1]: roughness_x, lambda = sqrt(ay/ax),
-    sqrt(1 - cos theta_v), phi_v / (pi/2). The table holds forward matrices M in the view frame
+    """Quadrilinear lookup at table coordinates in [0, 1]: alpha_x^alpha_power, (ay/ax)^lambda_power,
+    sqrt(1 - cos theta_v), phi_v / (pi/2). A view-blend table (up to v1.4) holds forward M in the view frame
     (local M = R(phi_v) M_view R(-phi_v); the left R is an LTC ambiguity), so the blend follows
     the lobe as it turns with the view; minv = M^-1 in the local frame. A local-blend table
-    (`local_blend`, KT 2022's way) holds local M and blends it as stored: the same code with R = I."""
+    (`local_blend`, KT 2022's way, shipped since v1.5) holds local M and blends it as stored: the
+    same code with R = I."""
     n = tab.m.shape[0]
     i, fi = _cell(rx, n)
     j, fj = _cell(lam, n)
