@@ -411,3 +411,23 @@ def test_17_training_targets_parallel_and_narrow_lobe_samples():
         sel = idx == i
         e = lobe_integral(wo[idx][sel], ax[idx][sel], ay[idx][sel], p[sel], 4 + extra, 5, chunk=max(16, 256 >> extra))
         np.testing.assert_allclose(share[sel], e / mag[i], rtol=1e-12)
+
+
+def test_18_stage2_targets_cache(tmp_path):
+    """--targets-cache: stage 2 writes its training lights once and reads them back (the same
+    objective), and refuses a cache drawn for other points."""
+    from warp_ltc.fit.anisotropic import canonical_forward, refine_table
+
+    f = tables.read_table("aniso")
+    s1 = canonical_forward(f["stage1_minv"].astype(np.float64))
+    u = np.random.default_rng(18).random((12, 4))
+
+    def points(u):
+        ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
+        return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
+
+    cache = tmp_path / "lights.npz"
+    runs = [refine_table(s1, iters=1, progress=False, points=points(u), targets_cache=cache)[1] for _ in range(2)]
+    assert cache.exists() and runs[0] == runs[1] and runs[0]["irradiance"] > 0
+    with pytest.raises(ValueError, match="other points"):
+        refine_table(s1, iters=1, progress=False, points=points(u[::-1]), targets_cache=cache)

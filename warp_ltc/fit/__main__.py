@@ -59,6 +59,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--refine-lr", type=float, default=None, help="aniso stage 2: Adam learning rate (default 2e-3; v1.4: 1e-2)")
     ap.add_argument("--refine-loss", choices=["count_sqrt_over", "sqrt_over"], default=None,
                     help="aniso stage 2: per-light loss (polygon_torch.irradiance_error; v1.4: sqrt_over)")
+    ap.add_argument("--refine-tail-weight", type=float, default=None,
+                    help="aniso stage 2: weight of count_sqrt_over's sqrt_over part (default 1)")
+    ap.add_argument("--targets-cache", type=Path, default=None,
+                    help="aniso stage 2: read the training lights' integrals from this .npz, or write them there")
     ap.add_argument("--stage1-only", action="store_true",
                     help="aniso: stop after stage 1 and write its per-node fits to --out (for a later --stage1)")
     args = ap.parse_args(argv)
@@ -102,7 +106,8 @@ def main(argv: list[str] | None = None) -> None:
                         n_dirs=args.directions or (64 if gpu else 8), polish_iters=args.polish_iters,
                         stage1_only=args.stage1_only, sw_power=args.sw_power, blend=args.blend,
                         from_iso=args.iso_slice, refine_iters=args.refine_iters or REFINE_ITERS,
-                        refine_lr=args.refine_lr, refine_loss=args.refine_loss)
+                        refine_lr=args.refine_lr, refine_loss=args.refine_loss,
+                        refine_tail_weight=args.refine_tail_weight, targets_cache=args.targets_cache)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
             "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),

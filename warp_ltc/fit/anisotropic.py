@@ -36,7 +36,9 @@ The lambda = 1 slice is held (HOLD_ISOTROPIC): refitted, its grazing nodes left 
 lobe. Magnitude and Fresnel are 4D tables as in isotropic.py.
 """
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -61,6 +63,7 @@ HOLD_ISOTROPIC = True  # stage 2 holds the lambda = 1 nodes at stage 1
 LOBE_WEIGHT = 0.3  # stage 2: weight of the triangular-discrimination lobe term ...
 IRRADIANCE_WEIGHT = 1.0  # ... and of the polygon-irradiance term (0: none, as up to v1.3)
 IRRADIANCE_LOSS = "count_sqrt_over"  # polygon_torch.irradiance_error kind (v1.4: "sqrt_over")
+TAIL_WEIGHT = 1.0  # ... and the weight of its sqrt_over part
 SHARE_POWER = 0.0  # per-polygon weight (1 - SHARE_MIX) + SHARE_MIX share^SHARE_POWER / mean
 SHARE_MIX = 1.0
 POLYGONS_PER_POINT = 64  # training lights drawn per stage-2 point (about 1/3 are kept) ...
@@ -231,7 +234,8 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
               refine_iters: int = REFINE_ITERS, refine_points: int = 16000, stage1=None,
               progress: bool = True, fresh: bool = True, n_dirs: int = 8, stage1_only: bool = False,
               sw_power: int = 1, blend: str = "local", from_iso: bool = True,
-              refine_lr: float | None = None, refine_loss: str | None = None) -> dict:
+              refine_lr: float | None = None, refine_loss: str | None = None,
+              refine_tail_weight: float | None = None, targets_cache=None) -> dict:
     """The table as stored in ltc_aniso.npz: 'm' (forward M after stage 2, in the view frame, or
     the local one for blend "local"), 'stage1_minv'
     (the per-node fits, local aligned Minv), magnitude, fresnel, and 'objective' (stage 1's
@@ -271,11 +275,14 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
     view, before, after = refine_table(canonical_forward(minv.astype(np.float64)), refine_points,
                                        iters=refine_iters, seed=seed + 10, device=device,
                                        progress=progress, blend=blend, lr=refine_lr or REFINE_LR,
-                                       loss=refine_loss)
+                                       loss=refine_loss, tail_weight=refine_tail_weight,
+                                       targets_cache=targets_cache)
     settings.update(stage2="joint refit through the quadrilinear lookup", blend=blend, refine_iters=refine_iters,
                     refine_points=refine_points + n ** 4, refine_samples=16 * 16, refine_lr=refine_lr or REFINE_LR,
                     refine_lobe_weight=LOBE_WEIGHT, refine_irradiance_weight=IRRADIANCE_WEIGHT,
-                    refine_irradiance_loss=refine_loss or IRRADIANCE_LOSS, refine_polygons_per_point=POLYGONS_PER_POINT,
+                    refine_irradiance_loss=refine_loss or IRRADIANCE_LOSS,
+                    refine_tail_weight=TAIL_WEIGHT if refine_tail_weight is None else refine_tail_weight,
+                    refine_polygons_per_point=POLYGONS_PER_POINT,
                     refine_polygon_samples=2 << POLYGON_SAMPLES_LOG2,
                     refine_polygon_extra_log2_below_alpha=[list(b) for b in LOW_ALPHA_EXTRA_LOG2],
                     refine_polygon_seed=seed + 10 + POLYGON_SEED_OFFSET,
@@ -395,10 +402,25 @@ def refinement_points(n_random: int, seed: int, n: int = grid.ANISO_N):
     return grid.view_dir(grid.cos_from_t(t), ph * np.pi / 2), ax, ay
 
 
-def _polygon_term(wo, ax, ay, seed: int, device: str, polygons=None):
-    """The training lights of the irradiance term, as float32 torch tensors (polygons.py)."""
-    idx, poly, share = polygons if polygons is not None else polygon_targets(
-        wo, ax, ay, POLYGONS_PER_POINT, seed + POLYGON_SEED_OFFSET, POLYGON_SAMPLES_LOG2, device=device)
+def _polygon_term(wo, ax, ay, seed: int, device: str, polygons=None, cache=None):
+    """The training lights of the irradiance term, as float32 torch tensors (polygons.py). With
+    `cache` (a .npz path) they are read from it if it holds the lights of these points and
+    settings, else computed and written there: stage-2 experiments then skip their integrals."""
+    if polygons is None:
+        key = hashlib.sha1(b"".join(np.ascontiguousarray(a, np.float64).tobytes() for a in (wo, ax, ay)) + repr(
+            (POLYGONS_PER_POINT, seed + POLYGON_SEED_OFFSET, POLYGON_SAMPLES_LOG2, LOW_ALPHA_EXTRA_LOG2)).encode()).hexdigest()
+        if cache is not None and Path(cache).exists():
+            with np.load(cache) as f:
+                if str(f["key"]) != key:
+                    raise ValueError(f"targets cache {cache}: its lights are for other points or settings "
+                                     f"(key {str(f['key'])[:12]}, these {key[:12]})")
+                polygons = f["idx"], f["poly"], f["share"]
+        else:
+            polygons = polygon_targets(wo, ax, ay, POLYGONS_PER_POINT, seed + POLYGON_SEED_OFFSET,
+                                       POLYGON_SAMPLES_LOG2, device=device)
+            if cache is not None:
+                np.savez(cache, key=np.array(key), idx=polygons[0], poly=polygons[1], share=polygons[2])
+    idx, poly, share = polygons
     return (torch.from_numpy(idx).long().to(device), torch.from_numpy(poly).float().to(device),
             torch.from_numpy(share).float().to(device))
 
@@ -407,11 +429,13 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
                  lr: float = REFINE_LR, seed: int = 11, device: str = "cpu", progress: bool = True,
                  points=None, polygons=None, irradiance_weight: float = IRRADIANCE_WEIGHT,
                  lobe_weight: float = LOBE_WEIGHT, loss: str | None = None,
-                 share_power: float | None = None, share_mix: float | None = None, blend: str = "local"):
+                 share_power: float | None = None, share_mix: float | None = None, blend: str = "local",
+                 tail_weight: float | None = None, targets_cache=None):
     """Stage 2 (module doc). Returns (the M table as stored: view frame, or local frame for
     blend "local"; objective before, after), objectives as dicts of the lobe and irradiance
     terms. `points` = (wo, ax, ay) replaces refinement_points (tests refit a neighbourhood);
-    `polygons` = polygon_targets' output for those points replaces drawing them."""
+    `polygons` = polygon_targets' output for those points replaces drawing them; `targets_cache`
+    (see _polygon_term) keeps them between runs."""
     if blend not in ("view", "local"):
         raise ValueError(f"stage 2: blend must be 'view' or 'local', got {blend!r}")
     wo, ax, ay = points if points is not None else refinement_points(n_random, seed, view0.shape[0])
@@ -427,12 +451,13 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     ok &= torch.from_numpy(ay / ax >= THIN_RATIO).to(device)
     idx, poly, share = (None,) * 3
     if irradiance_weight > 0:
-        idx, poly, share = _polygon_term(wo, ax, ay, seed, device, polygons)
+        idx, poly, share = _polygon_term(wo, ax, ay, seed, device, polygons, targets_cache)
         pw = SHARE_POWER if share_power is None else share_power
         pweight = share ** pw
         mix = SHARE_MIX if share_mix is None else share_mix
         pweight = (1 - mix) + mix * pweight / pweight.mean()
     loss = IRRADIANCE_LOSS if loss is None else loss
+    tw = TAIL_WEIGHT if tail_weight is None else tail_weight
     m0 = torch.from_numpy(view0).float().to(device)
     delta = torch.zeros_like(m0, requires_grad=True)
     eye = torch.eye(3, device=device)
@@ -452,7 +477,8 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
         lobe = triangular_discrimination(ltc_density(minv, dirs), weight, p)
         out = {"lobe": torch.where(torch.linalg.det(m) > 0, lobe, torch.full_like(lobe, 2.0))[ok].mean()}
         if idx is not None:
-            out["irradiance"] = (pweight * irradiance_error(ltc_polygon(minv[idx], poly), share, loss)).mean()
+            out["irradiance"] = (pweight * irradiance_error(ltc_polygon(minv[idx], poly), share, loss,
+                                                            tail_weight=tw)).mean()
         return out
 
     def total(terms):

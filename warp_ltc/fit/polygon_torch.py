@@ -57,7 +57,7 @@ def ltc_polygon(minv: torch.Tensor, poly: torch.Tensor) -> torch.Tensor:
 
 
 def irradiance_error(e_ltc: torch.Tensor, e: torch.Tensor, kind: str = "sqrt_over",
-                     floor: float = 1e-4) -> torch.Tensor:
+                     floor: float = 1e-4, tail_weight: float = 1.0) -> torch.Tensor:
     """Per-polygon error of LTC integrals against targets e (> 0), from d = log((E_ltc + floor)
     / (E + floor)), which stays differentiable where the LTC misses the polygon (E_ltc = 0).
     'log': |d|, over- and underestimates alike (a relative error is bounded by 1 below and
@@ -66,12 +66,13 @@ def irradiance_error(e_ltc: torch.Tensor, e: torch.Tensor, kind: str = "sqrt_ove
     errors are the LTC's overestimates of the lobe's tails (p99 292 -> 220 %). 'relative': the
     benchmark's |E_ltc - E| / E, for reference. 'count_sqrt_over': 'sqrt_over' plus a soft count
     of the lights whose relative error exceeds COUNT_TAU (sigmoid of width COUNT_WIDTH): the
-    median error is what that count lowers, which 'sqrt_over' alone trades for the tails."""
+    median error is what that count lowers, which 'sqrt_over' alone trades for the tails
+    (`tail_weight` scales the 'sqrt_over' part)."""
     if kind == "relative":
         return (e_ltc - e).abs() / e
     if kind == "count_sqrt_over":
         count = torch.sigmoid(((e_ltc - e).abs() / e - COUNT_TAU) / COUNT_WIDTH)
-        return count + irradiance_error(e_ltc, e, "sqrt_over", floor)
+        return count + tail_weight * irradiance_error(e_ltc, e, "sqrt_over", floor)
     d = torch.log(e_ltc + floor) - torch.log(e + floor)
     if kind == "log":
         return d.abs()
