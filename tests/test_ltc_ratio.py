@@ -24,8 +24,10 @@ def run(wo, ax, ay, poly, aniso):
 
 @pytest.mark.parametrize("aniso, p50_max", [(False, 0.015), (True, 0.04)])
 def test_01_random_lights_closer_to_the_exact_lobe(aniso, p50_max):
-    """Measured (2000 polygons, benchmark distribution): iso p50 4.1 -> 0.7 %, aniso 6.7 -> 2.5 %."""
-    wo, ax, ay, poly = random_configs(600, np.random.default_rng(21), aniso)
+    """2000 lights of the benchmark's distribution (aniso: 678 kept; with 600, 218 kept, p90
+    rested on ~20 lights, and for the v1.5 table it read 51.5 -> 54.5 %). Measured, v1.5
+    table: aniso p50 5.6 -> 2.3 %, p90 53.9 -> 39.0 %; iso p50 4.0 -> 0.7 %, p90 27.2 -> 7.6 %."""
+    wo, ax, ay, poly = random_configs(2000, np.random.default_rng(21), aniso)
     ref = lobe_integral(wo, ax, ay, poly, n_log2=10, seed=5)
     mag = np.concatenate([gt.magnitude(wo[s:s + 200], ax[s:s + 200], ay[s:s + 200], 1 << 13, s)[0]
                           for s in range(0, len(wo), 200)])

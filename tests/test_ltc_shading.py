@@ -193,7 +193,7 @@ def test_04_ggx_aniso_matches_pt_within_table_error(ax_ay):
 
 @pytest.mark.parametrize("ax, ay, f0, bound", [
     (0.3, 0.3, 1.0, 0.03),  # measured 1.3 % (plain LTC 9.7 %)
-    (0.4, 0.1, 1.0, 0.06),  # 3.5 % (14.4 %)
+    (0.4, 0.1, 1.0, 0.06),  # 3.7 % (10.8 %; v1.4's table: 3.5 %, 14.4 %)
     (0.3, 0.3, 0.04, 0.05),  # 2.5 % (20.0 %: the tables' whole-lobe Fresnel)
 ])
 def test_04b_ratio_correction_brings_ggx_close_to_pt(ax, ay, f0, bound):
@@ -209,7 +209,9 @@ def test_04b_ratio_correction_brings_ggx_close_to_pt(ax, ay, f0, bound):
         err[on] = (l1, abs(img[..., 0].sum() / ref[..., 0].sum() - 1.0))
     print(f"alpha {ax}/{ay}, F0 {f0}: energy-weighted error {err[False][0]:.3f} -> {err[True][0]:.3f}")
     assert err[True][0] <= bound and err[True][1] <= bound
-    assert err[False][0] > 2.0 * bound  # the plain LTC's error, which the bound would not pass
+    # The plain LTC's error, which the bound would not pass: 1.5x (since v1.5's aniso table, whose
+    # plain error here is 10.8 %; 2x before) keeps that margin above the estimate's noise.
+    assert err[False][0] > 1.5 * bound
 
 
 @pytest.mark.skipif(shade.aniso_table_available(), reason="the anisotropic LTC table exists")
