@@ -299,7 +299,7 @@ def aniso_lobe_errors(tab, n_random: int, seed: int) -> dict:
     well): their on-grid reference, 'random_nodes', is each point's blend of the node errors at
     its cell's corners, in each table's own coordinates. Off-grid / on-grid is then
     random / random_nodes for the same lobes (and centres / nodes for the nodes' distribution)."""
-    from warp_ltc.fit.anisotropic import table_coords
+    from warp_ltc.fit.refine import table_coords
 
     rng = np.random.default_rng(seed)
     u = np.arange(8) / 7

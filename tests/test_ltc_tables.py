@@ -199,7 +199,7 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     # the table's own error against GGX, and does not make that error worse.
     import torch
 
-    from warp_ltc.fit.anisotropic import canonical_forward, interpolate, refine_table, table_coords, view_to_local
+    from warp_ltc.fit.refine import canonical_forward, interpolate, refine_table, table_coords, view_to_local
 
     f = tables.read_table("aniso")
     blend = f["meta"].get("blend", "view")
@@ -361,13 +361,13 @@ def test_15_stage1_only_writes_what_stage1_reads(tmp_path):
 
 @pytest.mark.parametrize("blend", ["view", "local"])
 def test_16_fit_blend_is_the_renderer_lookup(aniso, blend):
-    """Stage 2 optimises what the renderer looks up: the fit's torch blend (anisotropic.interpolate)
+    """Stage 2 optimises what the renderer looks up: the fit's torch blend (refine.interpolate)
     of a table stored for either blend equals warp_ltc.tables' lookup at random canonical-quadrant
     inputs (float32 lookup against float64 torch; alpha_y >= 0.008, as below that M is nearly
     singular and float32 inversion, or the lookup's degenerate-cell fallback, dominates)."""
     import torch
 
-    from warp_ltc.fit.anisotropic import canonical_forward, interpolate, table_coords, view_to_local
+    from warp_ltc.fit.refine import canonical_forward, interpolate, table_coords, view_to_local
 
     f = tables.read_table("aniso")
     power = dict(alpha_power=float(f["meta"].get("alpha_power", 0.5)), lambda_power=float(f["meta"].get("lambda_power", 0.5)))
@@ -416,7 +416,7 @@ def test_17_training_targets_parallel_and_narrow_lobe_samples():
 def test_18_stage2_targets_cache(tmp_path):
     """--targets-cache: stage 2 writes its training lights once and reads them back (the same
     objective), and refuses a cache drawn for other points."""
-    from warp_ltc.fit.anisotropic import canonical_forward, refine_table
+    from warp_ltc.fit.refine import canonical_forward, refine_table
 
     f = tables.read_table("aniso")
     s1 = canonical_forward(f["stage1_minv"].astype(np.float64))

@@ -32,7 +32,7 @@ class IsoTable:
 
 @wp.struct
 class AnisoTable:
-    m: wp.array4d(dtype=wp.mat33)  # [i, j, k, l]: forward M, local or view frame (warp_ltc.fit.anisotropic)
+    m: wp.array4d(dtype=wp.mat33)  # [i, j, k, l]: forward M, local or view frame (warp_ltc.fit.refine)
     amp: wp.array4d(dtype=wp.vec2)
     alpha_power: float  # the alpha_x axis: alpha_x^alpha_power = i / (n - 1) (fit/grid.py)
     lambda_power: float  # the ratio axis: (alpha_y / alpha_x)^lambda_power = j / (n - 1)

@@ -21,7 +21,7 @@ PARAM = {
              "(cos >= 1e-3), phi_v = l/7 pi/2, alpha_x along +x. m: forward LTC matrix, in the local frame "
              "(blend 'local': blended as stored) or the view frame (blend 'view': local M = R(phi_v) m "
              "R(-phi_v), the k = 0 row local), refitted jointly through the quadrilinear lookup "
-             "(warp_ltc.fit.anisotropic); stage1_minv: the per-node fits (aligned local Minv, unit "
+             "(warp_ltc.fit.refine); stage1_minv: the per-node fits (aligned local Minv, unit "
              "Frobenius norm).",
 }
 
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> None:
                 was = (stage1_run or {}).get(name, 0.5)  # files without metadata predate the axes' choice
                 if float(was) != now:
                     ap.error(f"--stage1 {args.stage1}: its {name} is {was}, this fit's {now}")
-        from .anisotropic import REFINE_ITERS
+        from .refine import REFINE_ITERS
         gpu = args.device.startswith("cuda")  # stage 1's size: the shipped fit on an H100, or what a CPU does in ~15 min
         tab = fit_table(samples=args.samples or (1024 if gpu else 576), iters=args.iters or (6000 if gpu else 400),
                         seed=args.seed, device=args.device, stage1=stage1, fresh=args.fresh_samples,
