@@ -8,7 +8,7 @@ export PYTHONPATH=/tmp/site:$PWD WARP_CACHE_PATH=/tmp/warpcache
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$OUT/gpu.txt"
 fit="python -m warp_ltc.fit aniso --device cuda:0 --stage1 warp_ltc/data/ltc_aniso.npz --no-iso-slice --targets-cache /tmp/lights.npz"
 date -u +%T
-timeout 320 $fit --out "$OUT/t_v15.npz" > "$OUT/log_v15.txt" 2>&1; tail -c 300 "$OUT/log_v15.txt"; date -u +%T
+timeout 255 $fit --out "$OUT/t_v15.npz" > "$OUT/log_v15.txt" 2>&1; tail -c 300 "$OUT/log_v15.txt"; date -u +%T
 for w in 2; do
-  timeout 60 $fit --refine-tail-weight $w --out "$OUT/t_tw$w.npz" > "$OUT/log_tw$w.txt" 2>&1; tail -c 200 "$OUT/log_tw$w.txt"; date -u +%T
+  timeout 40 $fit --refine-tail-weight $w --out "$OUT/t_tw$w.npz" > "$OUT/log_tw$w.txt" 2>&1; tail -c 200 "$OUT/log_tw$w.txt"; date -u +%T
 done
