@@ -1,4 +1,4 @@
-# #3: v1.5's stage 2 on the H100 machine from the shipped stage-1 nodes (its stage1_minv, iso
+# #3 (not run yet: no machine could be started, 2026-12-22): v1.5's stage 2 on the H100 machine from the shipped stage-1 nodes (its stage1_minv, iso
 # slice already in: --no-iso-slice, whose CPU Warp lookup the bundle cannot compile), timed, the
 # training lights' integrals on its 16 cores (threads); then stage-2 variants reusing those
 # lights (--targets-cache). Tables and logs land in $OUT; scored on the CPU by
