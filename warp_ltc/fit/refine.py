@@ -46,7 +46,7 @@ HOLD_ISOTROPIC = True  # stage 2 holds the lambda = 1 nodes at stage 1
 LOBE_WEIGHT = 0.3  # stage 2: weight of the triangular-discrimination lobe term ...
 IRRADIANCE_WEIGHT = 1.0  # ... and of the polygon-irradiance term (0: none, as up to v1.3)
 IRRADIANCE_LOSS = "count_sqrt_over"  # polygon_torch.irradiance_error kind (v1.4: "sqrt_over")
-TAIL_WEIGHT = 1.0  # ... and the weight of its sqrt_over part
+TAIL_WEIGHT = 2.0  # ... and the weight of its sqrt_over part (v1.6; v1.5: 1)
 SHARE_POWER = 0.0  # per-polygon weight (1 - SHARE_MIX) + SHARE_MIX share^SHARE_POWER / mean
 SHARE_MIX = 1.0
 POLYGONS_PER_POINT = 64  # training lights drawn per stage-2 point (about 1/3 are kept) ...
