@@ -187,6 +187,12 @@ def test_10_aniso_refit_matches_shipped(aniso):
     assert (ltc_l1(m, shipped) < 0.5 * fit_error).all()
 
 
+def table_points(u: np.ndarray):
+    """(wo, alpha_x, alpha_y) at aniso table coordinates u (N, 4) in [0, 1]."""
+    ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
+    return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
+
+
 def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     # Stage 2 (the joint refit through the quadrilinear lookup) rerun from the shipped stage-1
     # nodes on one interior 4D cell: its 16 nodes and 640 random points inside it, with the
@@ -208,11 +214,8 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
     corners = np.array(np.meshgrid(*[[0, 1]] * 4, indexing="ij")).reshape(4, -1).T / 7.0 + lo
     inside = lo + np.random.default_rng(5).random((640, 4)) / 7.0
 
-    def points(u):
-        ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
-        return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
-
-    refit, before, after = refine_table(s1, progress=False, points=points(np.concatenate([corners, inside])), blend=blend)
+    u = np.concatenate([corners, inside])
+    refit, before, after = refine_table(s1, progress=False, points=table_points(u), blend=blend)
 
     def minv_at(stored, wo, ax, ay):  # tables as stored (symmetrised) for `blend`
         u = torch.from_numpy(table_coords(wo, ax, ay)).float()
@@ -220,7 +223,7 @@ def test_11_aniso_stage2_refit_reproduces_shipped(aniso):
         return torch.linalg.inv(interpolate(torch.from_numpy(stored).float(), u, phi, blend)).double().numpy()
 
     s1_stored = view_to_local(torch.from_numpy(s1)).numpy() if blend == "local" else s1
-    q = points(inside)
+    q = table_points(inside)
     m_refit, m_shipped, m_stage1 = (minv_at(t, *q) for t in (refit, f["m"].astype(np.float64), s1_stored))
     d_refit, d_stage1 = ltc_l1(m_refit, m_shipped), ltc_l1(m_stage1, m_shipped)
     e_shipped, e_refit = gt.lobe_l1(m_shipped, *q), gt.lobe_l1(m_refit, *q)
@@ -422,12 +425,28 @@ def test_18_stage2_targets_cache(tmp_path):
     s1 = canonical_forward(f["stage1_minv"].astype(np.float64))
     u = np.random.default_rng(18).random((12, 4))
 
-    def points(u):
-        ax, ay = grid.aniso_alphas(u[:, 0], u[:, 1])
-        return grid.view_dir(grid.cos_from_t(u[:, 2]), u[:, 3] * np.pi / 2), ax, ay
-
     cache = tmp_path / "lights.npz"
-    runs = [refine_table(s1, iters=1, progress=False, points=points(u), targets_cache=cache)[1] for _ in range(2)]
+    runs = [refine_table(s1, iters=1, progress=False, points=table_points(u), targets_cache=cache)[1] for _ in range(2)]
     assert cache.exists() and runs[0] == runs[1] and runs[0]["irradiance"] > 0
     with pytest.raises(ValueError, match="other points"):
-        refine_table(s1, iters=1, progress=False, points=points(u[::-1]), targets_cache=cache)
+        refine_table(s1, iters=1, progress=False, points=table_points(u[::-1]), targets_cache=cache)
+
+
+def test_19_training_lights_beside_stage1(tmp_path):
+    """The child process that draws stage 2's lights during a GPU stage 1 writes exactly what the
+    fit would compute in-process, and a failing child raises with its log."""
+    from warp_ltc.fit.training_lights import (finish_training_lights, refinement_points, start_training_lights,
+                                              training_lights)
+
+    cache = tmp_path / "lights.npz"
+    assert finish_training_lights(start_training_lights(cache, 4, 21, 2, "cpu"), cache) > 0
+    with np.load(cache) as f:
+        child = f["idx"], f["poly"], f["share"]
+    here = training_lights(*refinement_points(4, 21, 2), 21, "cpu", workers=1)
+    assert len(here[0]) > 0
+    for a, b in zip(child, here):
+        np.testing.assert_array_equal(a, b)
+    blocked = tmp_path / "blocked.npz"
+    blocked.mkdir()  # the child cannot write its cache here
+    with pytest.raises(RuntimeError, match="training lights"):
+        finish_training_lights(start_training_lights(blocked, 4, 21, 2, "cpu"), blocked)

@@ -1,6 +1,6 @@
 """Fitting of the LTC tables shipped in warp_ltc/data (run with `python -m warp_ltc.fit iso|aniso`).
 
-Modules: grid.py (table parameterisations), targets.py (exact GGX lobe samples and
+Modules: grid.py (table parameterisations), progress.py (optional tqdm), targets.py (exact GGX lobe samples and
 magnitude/Fresnel quadrature, as Warp kernels built from warp_ltc.ggx), ltc_torch.py (LTC
 density, sampling and alignment in torch), isotropic.py, anisotropic.py, polygons.py (random
 polygonal lights and float64 lobe integrals over them, shared with benchmarks/ltc_tables.py),

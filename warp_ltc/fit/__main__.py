@@ -63,6 +63,8 @@ def main(argv: list[str] | None = None) -> None:
                     help="aniso stage 2: weight of count_sqrt_over's sqrt_over part (default 1)")
     ap.add_argument("--targets-cache", type=Path, default=None,
                     help="aniso stage 2: read the training lights' integrals from this .npz, or write them there")
+    ap.add_argument("--lights-beside", action=argparse.BooleanOptionalAction, default=None,
+                    help="aniso: compute stage 2's training lights in a child process during stage 1 (default: on CUDA)")
     ap.add_argument("--stage1-only", action="store_true",
                     help="aniso: stop after stage 1 and write its per-node fits to --out (for a later --stage1)")
     args = ap.parse_args(argv)
@@ -107,7 +109,8 @@ def main(argv: list[str] | None = None) -> None:
                         stage1_only=args.stage1_only, sw_power=args.sw_power, blend=args.blend,
                         from_iso=args.iso_slice, refine_iters=args.refine_iters or REFINE_ITERS,
                         refine_lr=args.refine_lr, refine_loss=args.refine_loss,
-                        refine_tail_weight=args.refine_tail_weight, targets_cache=args.targets_cache)
+                        refine_tail_weight=args.refine_tail_weight, targets_cache=args.targets_cache,
+                        lights_beside=args.lights_beside)
     seconds = time.perf_counter() - start
     meta = {"table": args.table, "parameterisation": PARAM[args.table], "code_version": FIT_VERSION,
             "seed": args.seed, "device": args.device, "fit_seconds": round(seconds, 1),

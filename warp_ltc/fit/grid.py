@@ -58,6 +58,14 @@ def benchmark_alphas(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return aniso_alphas(u, v, power=0.5, lambda_power=0.5)
 
 
+def rot_z(phi: np.ndarray) -> np.ndarray:
+    """Rotations (..., 3, 3) by phi about z: what turns the canonical phi_v = 0 view to phi_v."""
+    c, s = np.cos(phi), np.sin(phi)
+    r = np.zeros(np.shape(phi) + (3, 3))
+    r[..., 0, 0], r[..., 0, 1], r[..., 1, 0], r[..., 1, 1], r[..., 2, 2] = c, -s, s, c, 1.0
+    return r
+
+
 def aniso_grid(n: int = ANISO_N) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(wo (n,n,n,n,3), alpha_x, alpha_y (n,n,n,n)) indexed [i, j, k, l]."""
     u = np.arange(n) / (n - 1)

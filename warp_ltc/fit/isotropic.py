@@ -16,10 +16,10 @@ specular = F0 magnitude + (1 - F0) fresnel.
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from . import grid
 from .ltc_torch import COS_MEDIAN_SLOPE, triangular_discrimination
+from .progress import tqdm
 from .targets import magnitude_fresnel, stratified_lobe
 
 

@@ -168,14 +168,14 @@ def polygon_targets(wo, ax, ay, per_point: int, seed: int, n_log2: int = 10,
     rng = np.random.default_rng(seed)
     idx = np.repeat(np.arange(len(wo)), per_point)
     poly = random_polygons(len(idx), rng)
+    w_o, a_x, a_y = wo[idx], ax[idx], ay[idx]
     extra = np.zeros(len(idx), int)
-    alpha = np.sqrt(ax[idx] * ay[idx])
     for bound, more in sorted(low_alpha_extra, reverse=True):  # the tightest bound last, so it wins
-        extra[alpha < bound] = more
+        extra[np.sqrt(a_x * a_y) < bound] = more
     e = np.zeros(len(idx))
     for more in np.unique(extra):
         sel = extra == more
-        e[sel] = lobe_integral(wo[idx][sel], ax[idx][sel], ay[idx][sel], poly[sel], n_log2 + more, seed,
+        e[sel] = lobe_integral(w_o[sel], a_x[sel], a_y[sel], poly[sel], n_log2 + more, seed,
                                chunk=max(16, 256 >> more), workers=workers or os.cpu_count() or 1)
     mag, _ = magnitude_fresnel(wo, ax, ay, 64, seed + 1, device)
     share = e / mag[idx]
