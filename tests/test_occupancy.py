@@ -1,4 +1,5 @@
-"""warp_ltc.occupancy: register caps from CAPS and the WARP_PBR_MAX_REGISTERS override."""
+"""warp_ltc.occupancy: register caps from CAPS and the WARP_PBR_MAX_REGISTERS override, module
+options from WARP_PBR_KERNEL_OPTIONS."""
 
 import pytest
 import warp as wp
@@ -18,6 +19,23 @@ def test_caps_and_environment_override(monkeypatch):
     monkeypatch.delenv(occupancy.ENV)
     with pytest.raises(KeyError, match="no register cap"):
         occupancy.register_cap("nonsense")
+
+
+def test_module_options_override(monkeypatch):
+    monkeypatch.delenv(occupancy.ENV, raising=False)
+    monkeypatch.setenv(occupancy.OPTIONS_ENV, "hair_pt:max_unroll=1;hair_pt:fast_math=1;pt:fast_math=0")
+    assert occupancy.module_options("hair_pt") == {"max_unroll": 1, "fast_math": True}
+    assert occupancy.kernel_options("pt") == {"cuda_max_registers": occupancy.CAPS["pt"],
+                                              "module_options": {"fast_math": False}}
+    assert occupancy.module_options("ltc") == {}
+    a = reference.pt_kernel()
+    assert a.module.options["fast_math"] is False
+    monkeypatch.setenv(occupancy.OPTIONS_ENV, "pt:fast_math=1")
+    b = reference.pt_kernel()
+    assert b is not a and b.module.options["fast_math"] is True
+    monkeypatch.setenv(occupancy.OPTIONS_ENV, "pt:unroll=1")
+    with pytest.raises(ValueError, match="pt:unroll=1"):
+        occupancy.module_options("pt")
 
 
 def test_one_kernel_per_cap(monkeypatch):

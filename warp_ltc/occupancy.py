@@ -22,6 +22,10 @@ import warp as wp
 # path regeneration): 188.6 ms against 205.6 at 64 and 201.0 uncapped.
 CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 128}
 ENV = "WARP_PBR_MAX_REGISTERS"  # "pt=128,ltc=80": override CAPS; 0 means no cap
+# Module options (Warp's fast_math, max_unroll) of the same kernels, for benchmarks to sweep:
+# "hair_pt:max_unroll=1;hair_pt:fast_math=1". None are set by default.
+OPTIONS_ENV = "WARP_PBR_KERNEL_OPTIONS"
+_OPTION_TYPES = {"max_unroll": int, "fast_math": lambda v: bool(int(v))}
 
 
 def register_cap(kernel: str) -> int | None:
@@ -37,10 +41,28 @@ def register_cap(kernel: str) -> int | None:
     return CAPS[kernel]
 
 
+def module_options(kernel: str) -> dict:
+    """The module options OPTIONS_ENV sets for `kernel` (empty: Warp's defaults)."""
+    out = {}
+    for item in filter(None, os.environ.get(OPTIONS_ENV, "").split(";")):
+        name, _, setting = item.partition(":")
+        key, _, value = setting.partition("=")
+        if name.strip() != kernel:
+            continue
+        try:
+            out[key.strip()] = _OPTION_TYPES[key.strip()](value.strip())
+        except (KeyError, ValueError):
+            raise ValueError(f"{OPTIONS_ENV}: {item!r} is not KERNEL:OPTION=VALUE with OPTION one of "
+                             f"{sorted(_OPTION_TYPES)} and a whole number") from None
+    return out
+
+
 def kernel_options(kernel: str) -> dict:
-    """Keyword arguments for wp.kernel that apply the cap."""
+    """Keyword arguments for wp.kernel that apply the cap and module_options."""
     cap = register_cap(kernel)
-    return {} if cap is None else {"cuda_max_registers": cap}
+    opts = {} if cap is None else {"cuda_max_registers": cap}
+    mod = module_options(kernel)
+    return opts | ({"module_options": mod} if mod else {})
 
 
 _BUILT: dict[tuple, wp.Kernel] = {}
@@ -49,7 +71,7 @@ _BUILT: dict[tuple, wp.Kernel] = {}
 def capped_kernel(kernel: str, body) -> wp.Kernel:
     """The kernel function `body` compiled under the cap CAPS[kernel] holds now (once per cap)."""
     opts = kernel_options(kernel)
-    key = (kernel, body, tuple(sorted(opts.items())))
+    key = (kernel, body, repr(sorted(opts.items())))
     if key not in _BUILT:
         _BUILT[key] = wp.kernel(body, module="unique", enable_backward=False, **opts)
     return _BUILT[key]
