@@ -17,6 +17,7 @@ Compilation and BVH builds are excluded from every time; times are medians of --
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -28,6 +29,7 @@ from warp_hair import pathtrace
 from warp_hair.curves import TREE_BUILDERS, CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
 from warp_hair.generate import hair_on_sphere
 from warp_hair.hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
+from warp_ltc import occupancy
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 
 from .common import median_time, provenance, save
@@ -172,7 +174,8 @@ def frame(hair, dscene, camera, w, h, spp, reps, **kw):
             "max_path_length": int(np.nonzero(hist)[0].max()), "rr_kills": st["rr_kills"],
             "rejected_samples": st["rejected_samples"], "path_length_histogram": hist.tolist(),
             "e_share": _share(st["_E"], st["img"]), "e_share_hair_pixels": _share(st["_E"][seen], st["img"][seen]),
-            "hair_pixels": int(seen.sum())}
+            "hair_pixels": int(seen.sum()), "image_mean": st["img"].mean(axis=(0, 1)).tolist(),
+            "non_finite_pixels": int((~np.isfinite(st["img"])).any(-1).sum())}
 
 
 def _share(e, l):
@@ -205,7 +208,7 @@ def main():
     device = str(wp.get_device(args.device))
     w, h = args.resolution
     scene = hair_scene(args.strands, args.style, args.melanin)
-    rec = {**provenance(device), "strands": args.strands, "style": args.style, "melanin": args.melanin, "builder": args.builder}
+    rec = {**provenance(device), "kernel_options": os.environ.get(occupancy.OPTIONS_ENV, ""), "strands": args.strands, "style": args.style, "melanin": args.melanin, "builder": args.builder}
     name = f"hair_pt_{device.replace(':', '')}{'' if args.builder == 'ploc' else '_' + args.builder}{'_' + args.tag if args.tag else ''}"
     on = set(args.sections)
     if "primary" in on:
