@@ -23,8 +23,10 @@ def test_caps_and_environment_override(monkeypatch):
 
 def test_module_options_override(monkeypatch):
     monkeypatch.delenv(occupancy.ENV, raising=False)
-    monkeypatch.setenv(occupancy.OPTIONS_ENV, "hair_pt:max_unroll=1;hair_pt:fast_math=1;pt:fast_math=0")
-    assert occupancy.module_options("hair_pt") == {"max_unroll": 1, "fast_math": True}
+    monkeypatch.delenv(occupancy.OPTIONS_ENV, raising=False)
+    assert occupancy.module_options("hair_pt") == occupancy.OPTIONS["hair_pt"]
+    monkeypatch.setenv(occupancy.OPTIONS_ENV, "hair_pt:max_unroll=1;hair_pt:fast_math=0;pt:fast_math=0")
+    assert occupancy.module_options("hair_pt") == {"max_unroll": 1, "fast_math": False}
     assert occupancy.kernel_options("pt") == {"cuda_max_registers": occupancy.CAPS["pt"],
                                               "module_options": {"fast_math": False}}
     assert occupancy.module_options("ltc") == {}

@@ -25,6 +25,7 @@ Nodes and segments are read element by element, as Warp reads struct and vector 
 slower, although the traversal kernels alone gained 3-6 % (RESULTS.md).
 """
 
+import os
 import time
 from dataclasses import dataclass, fields
 
@@ -152,9 +153,13 @@ def leaving_strand(g: CurveGeometry, start_seg: int) -> int:
 # 1 where the leaf-upwards climb is compiled in (the CPU), 0 on CUDA (module doc). A compile-time
 # constant, not a runtime flag: with the climb compiled in and switched off (from_leaf = 0) the
 # H100 megakernel stayed about 1.09x slower than without it (estimated across two calls).
-@wp.func_native("""
+# WARP_PBR_CUDA_LEAF_CLIMB=1 at import compiles it in on CUDA too, for benchmarks to compare.
+CUDA_LEAF_CLIMB = os.environ.get("WARP_PBR_CUDA_LEAF_CLIMB", "0") == "1"
+
+
+@wp.func_native(f"""
 #if defined(__CUDA_ARCH__)
-return 0;
+return {int(CUDA_LEAF_CLIMB)};
 #else
 return 1;
 #endif

@@ -22,9 +22,11 @@ import warp as wp
 # path regeneration): 188.6 ms against 205.6 at 64 and 201.0 uncapped.
 CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 128}
 ENV = "WARP_PBR_MAX_REGISTERS"  # "pt=128,ltc=80": override CAPS; 0 means no cap
-# Module options (Warp's fast_math, max_unroll) of the same kernels, for benchmarks to sweep:
-# "hair_pt:max_unroll=1;hair_pt:fast_math=1". None are set by default.
-OPTIONS_ENV = "WARP_PBR_KERNEL_OPTIONS"
+# Warp module options (fast_math, max_unroll) of the same kernels. hair_pt: fast_math since
+# 2026-12-22 (H100, 094f14a: 1.66x on the 100k-strand frame, half the SASS, the same image to
+# 1e-5 and the CUDA furnace at 1 within its standard error; RESULTS.md, "Hair path tracing").
+OPTIONS: dict[str, dict] = {"hair_pt": {"fast_math": True}}
+OPTIONS_ENV = "WARP_PBR_KERNEL_OPTIONS"  # "hair_pt:max_unroll=1;pt:fast_math=1": override OPTIONS
 _OPTION_TYPES = {"max_unroll": int, "fast_math": lambda v: bool(int(v))}
 
 
@@ -42,8 +44,8 @@ def register_cap(kernel: str) -> int | None:
 
 
 def module_options(kernel: str) -> dict:
-    """The module options OPTIONS_ENV sets for `kernel` (empty: Warp's defaults)."""
-    out = {}
+    """The module options of `kernel`: OPTIONS, then what OPTIONS_ENV sets (empty: Warp's defaults)."""
+    out = dict(OPTIONS.get(kernel, {}))
     for item in filter(None, os.environ.get(OPTIONS_ENV, "").split(";")):
         name, _, setting = item.partition(":")
         key, _, value = setting.partition("=")
