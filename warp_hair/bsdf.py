@@ -137,8 +137,9 @@ def hair_lobe(b: HairBSDF, w: HairView, p: int, wi: wp.vec3) -> float:
 
 
 @wp.func
-def hair_view_eval_pdf(b: HairBSDF, w: HairView, wi: wp.vec3) -> wp.vec4:
-    """(f * |cos| as RGB, pdf) at wi for the view w = hair_view(b, wo): the lobe sum."""
+def hair_bsdf_eval_pdf(b: HairBSDF, wo: wp.vec3, wi: wp.vec3) -> wp.vec4:
+    """(f * |cos| as RGB, pdf) in one pass: what next-event estimation with MIS needs."""
+    w = hair_view(b, wo)
     f = wp.vec3(0.0)
     pdf = float(0.0)
     for p in range(P_MAX + 1):
@@ -146,12 +147,6 @@ def hair_view_eval_pdf(b: HairBSDF, w: HairView, wi: wp.vec3) -> wp.vec4:
         f += w.a[p] * l
         pdf += w.apdf[p] * l
     return wp.vec4(f[0], f[1], f[2], pdf)
-
-
-@wp.func
-def hair_bsdf_eval_pdf(b: HairBSDF, wo: wp.vec3, wi: wp.vec3) -> wp.vec4:
-    """(f * |cos| as RGB, pdf) in one pass: what next-event estimation with MIS needs."""
-    return hair_view_eval_pdf(b, hair_view(b, wo), wi)
 
 
 @wp.func
@@ -175,16 +170,6 @@ def hair_bsdf_pdf(b: HairBSDF, wo: wp.vec3, wi: wp.vec3) -> float:
 def hair_bsdf_sample(b: HairBSDF, wo: wp.vec3, uc: float, u: wp.vec2) -> HairSample:
     """Draw wi: a lobe by A_p luminance (uc, then reused for Np), theta_i from Mp, phi_i from Np."""
     w = hair_view(b, wo)
-    r = hair_view_sample_wi(b, w, uc, u)
-    fp = hair_view_eval_pdf(b, w, r.wi)
-    r.f = wp.vec3(fp[0], fp[1], fp[2])
-    r.pdf = fp[3]
-    return r
-
-
-@wp.func
-def hair_view_sample_wi(b: HairBSDF, w: HairView, uc: float, u: wp.vec2) -> HairSample:
-    """hair_bsdf_sample's wi and lobe for the view w = hair_view(b, wo); f and pdf left 0."""
     c0 = w.apdf[0]
     c1 = c0 + w.apdf[1]
     c2 = c1 + w.apdf[2]
@@ -221,6 +206,14 @@ def hair_view_sample_wi(b: HairBSDF, w: HairView, uc: float, u: wp.vec2) -> Hair
     r = HairSample()
     r.wi = wp.vec3(sin_i, cos_i * wp.cos(phi_i), cos_i * wp.sin(phi_i))
     r.lobe = p
+    f = wp.vec3(0.0)
+    pdf = float(0.0)
+    for q in range(P_MAX + 1):
+        l = hair_lobe(b, w, q, r.wi)
+        f += w.a[q] * l
+        pdf += w.apdf[q] * l
+    r.f = f
+    r.pdf = pdf
     return r
 
 

@@ -10,17 +10,16 @@ are done, instead of idling while the longest of 32 paths finishes each sample.
 
 import warp as wp
 
-from usd_scenes.device import MaterialData, SceneData
+from usd_scenes.device import SceneData
 from warp_ltc.emitters import (
     dome_pdf, dome_radiance, emission_along_ray, light_radiance, light_select_pdf, mesh_light_pdf,
     sample_one_light, upper_bound,
 )
 from warp_ltc.light_sampling import INF
-from warp_ltc.light_sampling_base import LightSample
-from warp_ltc.material import preview_eval, preview_pdf, preview_sample_wi
+from warp_ltc.material import preview_bounce, preview_eval, preview_pdf
 from warp_ltc.sampling import power_heuristic
 from warp_ltc.surface import SurfaceHit, spawn_origin, surface_hit, to_local
-from .bsdf import HairBSDF, HairView, hair_bsdf_setup, hair_frame, hair_view, hair_view_eval_pdf, hair_view_sample_wi
+from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setup, hair_frame
 from .curves import CurveHit, curves_any_hit, curves_closest_hit
 from .hair_device import HairData
 
@@ -80,82 +79,25 @@ class ShadowRay:
     active: int  # 1 where a shadow ray is cast
 
 
-@wp.struct
-class LightPick:
-    """The vertex's light sample for next-event estimation, drawn once whether the vertex is on a
-    mesh or a fibre, so that the light sampling code is compiled into the kernel once (a smaller
-    megakernel waits less on instruction fetch, RESULTS.md)."""
-    ls: LightSample
-    pdf: float  # light selection x solid-angle density (0: no sample)
-    le: wp.vec3  # the light's radiance towards ls.wi
-
-
 @wp.func
-def pick_light(scene: SceneData, p: wp.vec3, u: wp.vec4) -> LightPick:
-    k = LightPick()
-    li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
-    k.ls = sample_one_light(scene, li, p, u[1], u[2], u[3])
-    if k.ls.pdf > 0.0:
-        k.pdf = light_select_pdf(scene, li) * k.ls.pdf
-        k.le = light_radiance(scene, li, k.ls.wi)
-    return k
-
-
-@wp.struct
-class EvalPair:
-    bsdf: wp.vec4  # (f * |cos| as RGB, pdf) at the sampled direction
-    light: wp.vec4  # the same at the light sample's direction (0 without one)
-
-
-@wp.func
-def hair_eval_both(b: HairBSDF, w: HairView, wi_bsdf: wp.vec3, wi_light: wp.vec3, n: int) -> EvalPair:
-    """hair_view_eval_pdf at the sampled direction and, for n = 2, at the light sample's, from
-    one call site in a loop of run-time length: the lobe sum is compiled into the kernel once."""
-    fb = wp.vec4(0.0)
-    fl = wp.vec4(0.0)
-    for j in range(n):
-        fp = hair_view_eval_pdf(b, w, wp.where(j == 0, wi_bsdf, wi_light))
-        fb = wp.where(j == 0, fp, fb)
-        fl = wp.where(j == 0, fl, fp)
-    e = EvalPair()
-    e.bsdf = fb
-    e.light = fl
-    return e
-
-
-@wp.func
-def mesh_eval_both(m: MaterialData, wo: wp.vec3, wi_bsdf: wp.vec3, wi_light: wp.vec3, n: int) -> EvalPair:
-    """(preview_eval, preview_pdf) at the sampled direction and, for n = 2, at the light
-    sample's (local frame), from one call site in a loop of run-time length, as hair_eval_both."""
-    fb = wp.vec4(0.0)
-    fl = wp.vec4(0.0)
-    for j in range(n):
-        wi = wp.where(j == 0, wi_bsdf, wi_light)
-        f = preview_eval(m, wo, wi)
-        fp = wp.vec4(f[0], f[1], f[2], preview_pdf(m, wo, wi))
-        fb = wp.where(j == 0, fp, fb)
-        fl = wp.where(j == 0, fl, fp)
-    e = EvalPair()
-    e.bsdf = fb
-    e.light = fl
-    return e
-
-
-@wp.func
-def nee_mesh(hit: SurfaceHit, wi: wp.vec3, fp: wp.vec4, thr: wp.vec3, depth: int, k: LightPick) -> ShadowRay:
-    """The MIS-weighted light sample k at a mesh vertex, wi its local direction and
-    fp = (f, pdf) there, as a shadow ray to test."""
+def nee_mesh(scene: SceneData, hit: SurfaceHit, m_idx: int, wo: wp.vec3, thr: wp.vec3, depth: int, u: wp.vec4) -> ShadowRay:
+    """One MIS-weighted light sample at a mesh vertex (the caller passes the uniforms)."""
     sh = ShadowRay()
-    if k.pdf <= 0.0 or wp.dot(k.ls.wi, hit.ng) <= 0.0:
+    li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
+    ls = sample_one_light(scene, li, hit.p, u[1], u[2], u[3])
+    if ls.pdf <= 0.0 or wp.dot(ls.wi, hit.ng) <= 0.0:
         return sh
-    f = wp.vec3(fp[0], fp[1], fp[2])
+    m = scene.materials[m_idx]
+    wi = to_local(hit, ls.wi)
+    f = preview_eval(m, wo, wi)
     if f[0] + f[1] + f[2] <= 0.0:
         return sh
-    w = power_heuristic(k.pdf, fp[3])
-    sh.L = wp.cw_mul(thr, wp.cw_mul(f, k.le) * (wi[2] * w / k.pdf))
+    pdf_l = light_select_pdf(scene, li) * ls.pdf
+    w = power_heuristic(pdf_l, preview_pdf(m, wo, wi))
+    sh.L = wp.cw_mul(thr, wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (wi[2] * w / pdf_l))
     sh.o = spawn_origin(hit)
-    sh.d = k.ls.wi
-    sh.dist = k.ls.dist
+    sh.d = ls.wi
+    sh.dist = ls.dist
     sh.seg = -1
     sh.depth = depth
     sh.active = 1
@@ -163,18 +105,23 @@ def nee_mesh(hit: SurfaceHit, wi: wp.vec3, fp: wp.vec4, thr: wp.vec3, depth: int
 
 
 @wp.func
-def nee_hair(ch: CurveHit, fp: wp.vec4, thr: wp.vec3, depth: int, k: LightPick) -> ShadowRay:
-    """The MIS-weighted light sample k at a fibre vertex, fp = (f * |cos|, pdf) there."""
+def nee_hair(scene: SceneData, hair: HairData, ch: CurveHit, b: HairBSDF, frame: wp.mat33, wo: wp.vec3,
+             thr: wp.vec3, depth: int, u: wp.vec4) -> ShadowRay:
+    """One MIS-weighted light sample at a fibre vertex; f already includes the cosine."""
     sh = ShadowRay()
-    if k.pdf <= 0.0:
+    li = upper_bound(scene.light_cdf, 1, scene.num_lights + 1, u[0]) - 1
+    ls = sample_one_light(scene, li, ch.axis, u[1], u[2], u[3])
+    if ls.pdf <= 0.0:
         return sh
+    fp = hair_bsdf_eval_pdf(b, wo, frame * ls.wi)
     f = wp.vec3(fp[0], fp[1], fp[2])
     if f[0] + f[1] + f[2] <= 0.0:
         return sh
-    sh.L = wp.cw_mul(thr, wp.cw_mul(f, k.le) * (power_heuristic(k.pdf, fp[3]) / k.pdf))
+    pdf_l = light_select_pdf(scene, li) * ls.pdf
+    sh.L = wp.cw_mul(thr, wp.cw_mul(f, light_radiance(scene, li, ls.wi)) * (power_heuristic(pdf_l, fp[3]) / pdf_l))
     sh.o = ch.axis
-    sh.d = k.ls.wi
-    sh.dist = k.ls.dist
+    sh.d = ls.wi
+    sh.dist = ls.dist
     sh.seg = ch.seg
     sh.ignore_t = 2.0 * ch.radius
     sh.depth = depth
@@ -296,11 +243,8 @@ def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathStat
     o = st.o
     seg = int(-1)
     ignore_t = float(0.0)
-    hit = SurfaceHit()
-    p = ch.axis  # where next-event estimation samples the lights
     if kind == HIT_MESH:
         hit = surface_hit(scene, o, d, h.t, h.face, h.u, h.v, h.normal)
-        p = hit.p
         if bounce == prm.record:
             r.x1 = hit.p
             r.t1 = hit.ns
@@ -310,39 +254,36 @@ def path_scatter(scene: SceneData, hair: HairData, prm: PathParams, st: PathStat
             if use_mis != 0:
                 w = power_heuristic(pdf_prev, light_select_pdf(scene, li) * mesh_light_pdf(scene.lights[li], d, h.t, hit.ng))
             r = add_at_depth(r, wp.cw_mul(thr, scene.lights[li].radiance) * w, bounce, prm.beta)
-    if bounce == prm.max_depth:
-        return path_end(st, r), sh
-    k = LightPick()
-    if scene.num_lights > 0:
-        k = pick_light(scene, p, wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng)))
-    if kind == HIT_MESH:
-        wo = to_local(hit, -d)
-        m = scene.materials[scene.tri_material[h.face]]
-        wi_s = preview_sample_wi(m, wo, wp.randf(rng), wp.randf(rng), wp.randf(rng))
-        wi_l = to_local(hit, k.ls.wi)
-        ev = mesh_eval_both(m, wo, wi_s, wi_l, wp.where(k.pdf > 0.0, 2, 1))
-        sh = nee_mesh(hit, wi_l, ev.light, thr, bounce + 1, k)
-        r.rays += sh.active
-        # As preview_bounce: the path ends where the sample fails or leaves below the surface.
-        d = wi_s[0] * hit.t + wi_s[1] * hit.b + wi_s[2] * hit.ns
-        if ev.bsdf[3] <= 0.0 or wp.dot(d, hit.ng) <= 0.0:
+        if bounce == prm.max_depth:
             return path_end(st, r), sh
-        thr = wp.cw_mul(thr, wp.vec3(ev.bsdf[0], ev.bsdf[1], ev.bsdf[2]) * (wi_s[2] / ev.bsdf[3]))
-        pdf_prev = ev.bsdf[3]
+        wo = to_local(hit, -d)
+        m_idx = scene.tri_material[h.face]
+        if scene.num_lights > 0:
+            u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
+            sh = nee_mesh(scene, hit, m_idx, wo, thr, bounce + 1, u)
+            r.rays += sh.active
+        bn = preview_bounce(scene.materials[m_idx], wo, hit.t, hit.b, hit.ns, hit.ng, wp.randf(rng), wp.randf(rng), wp.randf(rng))
+        if bn.pdf <= 0.0:
+            return path_end(st, r), sh
+        thr = wp.cw_mul(thr, bn.weight)
+        pdf_prev = bn.pdf
         o = spawn_origin(hit)
+        d = bn.wi
     else:
+        if bounce == prm.max_depth:
+            return path_end(st, r), sh
         frame = hair_frame(ch.tangent, -d)
         wo = frame * (-d)
         b = hair_bsdf_setup(hair.materials[ch.prim], ch.h)
-        view = hair_view(b, wo)
-        hs = hair_view_sample_wi(b, view, wp.randf(rng), wp.vec2(wp.randf(rng), wp.randf(rng)))
-        ev = hair_eval_both(b, view, hs.wi, frame * k.ls.wi, wp.where(k.pdf > 0.0, 2, 1))
-        sh = nee_hair(ch, ev.light, thr, bounce + 1, k)
-        r.rays += sh.active
-        if ev.bsdf[3] <= 0.0:
+        if scene.num_lights > 0:
+            u = wp.vec4(wp.randf(rng), wp.randf(rng), wp.randf(rng), wp.randf(rng))
+            sh = nee_hair(scene, hair, ch, b, frame, wo, thr, bounce + 1, u)
+            r.rays += sh.active
+        hs = hair_bsdf_sample(b, wo, wp.randf(rng), wp.vec2(wp.randf(rng), wp.randf(rng)))
+        if hs.pdf <= 0.0:
             return path_end(st, r), sh
-        thr = wp.cw_mul(thr, wp.vec3(ev.bsdf[0], ev.bsdf[1], ev.bsdf[2])) / ev.bsdf[3]
-        pdf_prev = ev.bsdf[3]
+        thr = wp.cw_mul(thr, hs.f) / hs.pdf
+        pdf_prev = hs.pdf
         o = ch.axis
         d = wp.normalize(wp.transpose(frame) * hs.wi)
         seg = ch.seg

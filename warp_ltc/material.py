@@ -58,17 +58,13 @@ def preview_pdf(m: MaterialData, wo: wp.vec3, wi: wp.vec3) -> float:
 
 
 @wp.func
-def preview_sample_wi(m: MaterialData, wo: wp.vec3, u0: float, u1: float, u2: float) -> wp.vec3:
-    """preview_sample's direction alone (callers that evaluate several directions at once)."""
-    if u0 < specular_probability(m, wo):
-        return ggx_sample(wo, m.alpha_x, m.alpha_y, u1, u2)
-    return lambert_sample(u1, u2)
-
-
-@wp.func
 def preview_sample(m: MaterialData, wo: wp.vec3, u0: float, u1: float, u2: float) -> BSDFSample:
     s = BSDFSample()
-    s.wi = preview_sample_wi(m, wo, u0, u1, u2)
+    ps = specular_probability(m, wo)
+    if u0 < ps:
+        s.wi = ggx_sample(wo, m.alpha_x, m.alpha_y, u1, u2)
+    else:
+        s.wi = lambert_sample(u1, u2)
     s.pdf = preview_pdf(m, wo, s.wi)
     s.f = preview_eval(m, wo, s.wi)
     return s
