@@ -103,7 +103,7 @@ def hair_pt_kernel() -> wp.Kernel:
 
 HAIR_MIN_DEPTH = 100
 RR_START = 8
-SAMPLES_PER_LAUNCH = 16  # paths per pixel per launch: what path regeneration balances across lanes
+SAMPLES_PER_LAUNCH = 64  # paths per pixel per launch (path regeneration); H100, 81f26c5: 4.51 s, 4.62 s at 16
 TRACERS = ("megakernel", "wavefront", "wavefront-fused", "wavefront-sorted")  # the same images; warp_hair.wavefront says how they differ
 
 
