@@ -198,6 +198,8 @@ def main():
                     help="paths per pixel per launch of the frame (1: no path regeneration across samples)")
     ap.add_argument("--builder", choices=sorted(TREE_BUILDERS), default="ploc",
                     help="fibre tree build of the secondary and frame sections (radix: the LBVH, for comparison)")
+    ap.add_argument("--split-aspect", type=float, default=DEFAULT_SPLIT_ASPECT,
+                    help="secondary and frame sections: split segments whose box is longer than this x its width (0: none)")
     ap.add_argument("--tag", default="", help="appended to the record's name (keeps earlier records)")
     ap.add_argument("--from-leaf", type=int, nargs="+", default=[1], choices=[0, 1],
                     help="secondary and frame sections: one row per traversal start of rays leaving a fibre "
@@ -211,16 +213,17 @@ def main():
     rec = {**provenance(device), "kernel_options": os.environ.get(occupancy.OPTIONS_ENV, ""), "strands": args.strands, "style": args.style, "melanin": args.melanin, "builder": args.builder}
     name = f"hair_pt_{device.replace(':', '')}{'' if args.builder == 'ploc' else '_' + args.builder}{'_' + args.tag if args.tag else ''}"
     on = set(args.sections)
+    split = args.split_aspect or None
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     if "secondary" in on:
-        rec["secondary"] = secondary(scene, device, w, h, args.reps, DEFAULT_SPLIT_ASPECT, args.builder, args.from_leaf)
+        rec["secondary"] = secondary(scene, device, w, h, args.reps, split, args.builder, args.from_leaf)
     save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
     t0 = time.perf_counter()
-    hair = upload_hair(scene, device, builder=args.builder)
+    hair = upload_hair(scene, device, split, builder=args.builder)
     wp.synchronize_device(device)
-    rec.update(segments=hair.segments, split_aspect=DEFAULT_SPLIT_ASPECT, curve_bvh_seconds=time.perf_counter() - t0)
+    rec.update(segments=hair.segments, split_aspect=split, curve_bvh_seconds=time.perf_counter() - t0)
     for tr in args.tracers:  # compile + warm-up
         pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1, tracer=tr)
     if "frame" in on:
