@@ -6,6 +6,7 @@ POLYGONS_PER_POINT random polygons per point with their float64 lobe integrals
 them in a child process while stage 1 runs, and `training_lights` caches them in a .npz.
 """
 
+import atexit
 import hashlib
 import os
 import subprocess
@@ -82,7 +83,9 @@ def start_training_lights(cache: Path, n_random: int, seed: int, n: int, device:
     env = dict(os.environ)  # the child imports this package from where the parent did
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(Path(__file__).resolve().parents[2]), env.get("PYTHONPATH")]))
     with open(Path(cache).with_suffix(".log"), "w") as log:  # the child keeps its own handle
-        return subprocess.Popen([sys.executable, "-c", code], stdout=log, stderr=subprocess.STDOUT, env=env)
+        proc = subprocess.Popen([sys.executable, "-c", code], stdout=log, stderr=subprocess.STDOUT, env=env)
+    atexit.register(proc.kill)  # a fit that fails or is interrupted leaves no child running (no-op once done)
+    return proc
 
 
 def finish_training_lights(proc: subprocess.Popen, cache: Path) -> float:
