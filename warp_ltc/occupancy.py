@@ -25,12 +25,12 @@ import warp as wp
 # (64a04c1, 512^2 16 spp): 96.3 ms against 118.6 at 128, 122.1 at 96, 101.3 at 64, 150.6 uncapped.
 CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 80}
 ENV = "WARP_PBR_MAX_REGISTERS"  # "pt=128,ltc=80": override CAPS; 0 means no cap
-# Warp module options (fast_math, max_unroll) of the same kernels. hair_pt: fast_math since
+# Warp module options (fast_math, max_unroll, block_dim: threads per block) of the same kernels. hair_pt: fast_math since
 # 2026-12-22 (H100, 094f14a: 1.66x on the 100k-strand frame, half the SASS, the same image to
 # 1e-5 and the CUDA furnace at 1 within its standard error; RESULTS.md, "Hair path tracing").
 OPTIONS: dict[str, dict] = {"hair_pt": {"fast_math": True}}
 OPTIONS_ENV = "WARP_PBR_KERNEL_OPTIONS"  # "hair_pt:max_unroll=1;pt:fast_math=1": override OPTIONS
-_OPTION_TYPES = {"max_unroll": int, "fast_math": lambda v: bool(int(v))}
+_OPTION_TYPES = {"max_unroll": int, "block_dim": int, "fast_math": lambda v: bool(int(v))}
 
 
 def register_cap(kernel: str) -> int | None:
