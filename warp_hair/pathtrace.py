@@ -152,10 +152,11 @@ def render_hair_pt(
         bar.update(spp)
     else:
         kernel = hair_pt_kernel()
+        block_dim = occupancy.module_options("hair_pt").get("block_dim")  # None: Warp's 256 on CUDA
         done = 0
         while done < spp:
             k = min(samples_per_launch, spp - done)
-            wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, inputs=[
+            wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, block_dim=block_dim, inputs=[
                 dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed, film,
             ])
             done += k
