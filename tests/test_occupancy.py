@@ -26,7 +26,7 @@ def test_module_options_override(monkeypatch):
     monkeypatch.delenv(occupancy.OPTIONS_ENV, raising=False)
     assert occupancy.module_options("hair_pt") == occupancy.OPTIONS["hair_pt"]
     monkeypatch.setenv(occupancy.OPTIONS_ENV, "hair_pt:max_unroll=1;hair_pt:fast_math=0;pt:fast_math=0")
-    assert occupancy.module_options("hair_pt") == {"max_unroll": 1, "fast_math": False}
+    assert occupancy.module_options("hair_pt") == {**occupancy.OPTIONS["hair_pt"], "max_unroll": 1, "fast_math": False}
     assert occupancy.kernel_options("pt") == {"cuda_max_registers": occupancy.CAPS["pt"],
                                               "module_options": {"fast_math": False}}
     assert occupancy.module_options("ltc") == {}

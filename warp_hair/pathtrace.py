@@ -152,7 +152,8 @@ def render_hair_pt(
         bar.update(spp)
     else:
         kernel = hair_pt_kernel()
-        block_dim = occupancy.module_options("hair_pt").get("block_dim")  # None: Warp's 256 on CUDA
+        # Threads per block on CUDA (occupancy.OPTIONS); the CPU keeps Warp's one-thread blocks.
+        block_dim = occupancy.module_options("hair_pt").get("block_dim") if wp.get_device(device).is_cuda else None
         done = 0
         while done < spp:
             k = min(samples_per_launch, spp - done)

@@ -28,7 +28,8 @@ ENV = "WARP_PBR_MAX_REGISTERS"  # "pt=128,ltc=80": override CAPS; 0 means no cap
 # Warp module options (fast_math, max_unroll, block_dim: threads per block) of the same kernels. hair_pt: fast_math since
 # 2026-12-22 (H100, 094f14a: 1.66x on the 100k-strand frame, half the SASS, the same image to
 # 1e-5 and the CUDA furnace at 1 within its standard error; RESULTS.md, "Hair path tracing").
-OPTIONS: dict[str, dict] = {"hair_pt": {"fast_math": True}}
+# block_dim 128 since 9bd6733 (4.42 s against 4.51 at Warp's 256; 64: 4.43 s).
+OPTIONS: dict[str, dict] = {"hair_pt": {"fast_math": True, "block_dim": 128}}
 OPTIONS_ENV = "WARP_PBR_KERNEL_OPTIONS"  # "hair_pt:max_unroll=1;pt:fast_math=1": override OPTIONS
 _OPTION_TYPES = {"max_unroll": int, "block_dim": int, "fast_math": lambda v: bool(int(v))}
 
