@@ -450,3 +450,21 @@ def test_19_training_lights_beside_stage1(tmp_path):
     blocked.mkdir()  # the child cannot write its cache here
     with pytest.raises(RuntimeError, match="training lights"):
         finish_training_lights(start_training_lights(blocked, 4, 21, 2, "cpu"), blocked)
+
+
+def test_20_aniso_alpha_min_row_is_the_isotropic_lobe(aniso):
+    """At alpha_x = ALPHA_MIN, alpha_y = max(alpha_x lambda, ALPHA_MIN) = alpha_x for every lambda:
+    the row's nodes are its lambda = 1 node (v1.7), and every node's LTC keeps >= 0.9 of its mass
+    above the horizon (v1.6's separately fitted row put up to half of it below, at grazing views)."""
+    from benchmarks.ltc_tables import ltc_ratio_energy
+
+    f = tables.read_table("aniso")
+    assert f["meta"]["blend"] == "local"  # m holds each node's local-frame M
+    m = f["m"].astype(np.float64)
+    np.testing.assert_allclose(m[0], np.broadcast_to(m[0, -1:], m[0].shape), atol=1e-6)
+    wo, ax, ay = (a.reshape(-1, *a.shape[4:]) for a in grid.aniso_grid())
+    minv = np.linalg.inv(m).reshape(-1, 3, 3)
+    whole = np.array([[-1e3, -1e3, 1e-2], [1e3, -1e3, 1e-2], [1e3, 1e3, 1e-2], [-1e3, 1e3, 1e-2]])
+    above = ltc_ratio_energy(minv.astype(np.float32), wo, ax, ay, np.ones(len(wo)), np.tile(whole, (len(wo), 1, 1)))[:, 2]
+    print(f"node LTC mass above the horizon: min {above.min():.4f}")
+    assert above.min() >= 0.9

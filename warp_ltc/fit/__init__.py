@@ -9,4 +9,4 @@ references used by tests and benchmarks).
 """
 
 # Bump whenever a change to the fitting code changes the tables' values.
-FIT_VERSION = "1.6"
+FIT_VERSION = "1.7"

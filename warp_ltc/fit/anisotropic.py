@@ -11,7 +11,9 @@ with the symmetries imposed (impose_symmetries). v1.5: W1 (KT's L1 of sorted pro
 fresh lobe and cosine samples every step (a fixed set of 576 is overfitted), 1024 samples,
 64 directions, 6000 steps (3.5 min on an H100); the triangular-discrimination `polish` of
 v1.4 is off (polish_iters=0: it hurts fresh-sample fits). The lambda = 1 nodes are not fitted:
-`iso_slice` takes them from our iso table, so the isotropic limit is that table's lobe.
+`iso_slice` takes them from our iso table, so the isotropic limit is that table's lobe. Nor are
+the alpha_x = ALPHA_MIN nodes (i = 0), where alpha_y clamps to alpha_x whatever lambda: they
+are copies of their lambda = 1 node (`alpha_row_from_slice`, v1.7), held in stage 2 as well.
 
 Stage 2 (the whole table, refine.py): all nodes refitted jointly through the quadrilinear
 lookup, on the polygon irradiance error of random training lights.
@@ -30,8 +32,8 @@ from . import grid
 from .ltc_torch import align, cosine_samples, ltc_density, moment_init, triangular_discrimination
 from .polygons import LOW_ALPHA_EXTRA_LOG2
 from .progress import tqdm
-from .refine import (IRRADIANCE_LOSS, IRRADIANCE_WEIGHT, LOBE_WEIGHT, REFINE_ITERS, REFINE_LR, TAIL_WEIGHT, THIN_NODES,
-                     THIN_RATIO, canonical_forward, refine_table)
+from .refine import (HOLD_ALPHA_MIN, IRRADIANCE_LOSS, IRRADIANCE_WEIGHT, LOBE_WEIGHT, REFINE_ITERS, REFINE_LR, TAIL_WEIGHT,
+                     THIN_NODES, THIN_RATIO, canonical_forward, refine_table)
 from .targets import accepted_lobe, magnitude_fresnel, stratified_lobe
 from .training_lights import (POLYGON_SAMPLES_LOG2, POLYGON_SEED_OFFSET, POLYGONS_PER_POINT,
                               finish_training_lights, start_training_lights)
@@ -191,6 +193,16 @@ def iso_slice(n: int = grid.ANISO_N, device: str = "cpu") -> np.ndarray:
     return r @ m @ np.swapaxes(r, -1, -2)
 
 
+def alpha_row_from_slice(minv: np.ndarray) -> np.ndarray:
+    """minv (n, n, n, n, 3, 3) with its alpha_x = ALPHA_MIN row (i = 0) set to that row's
+    lambda = 1 node: there alpha_y = max(alpha_x lambda, ALPHA_MIN) = alpha_x for every lambda,
+    so the lobe is the isotropic one. Fitted on their own (v1.6), those near-mirror lobes came
+    out with up to half their mass below the horizon at grazing views (tests/test_ltc_ratio::test_03)."""
+    out = minv.copy()
+    out[0] = minv[0, -1:]
+    return out
+
+
 def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str = "cpu",
               n: int = grid.ANISO_N, mag_side: int = 128, polish_iters: int = 0,
               refine_iters: int = REFINE_ITERS, refine_points: int = 16000, stage1=None,
@@ -228,6 +240,7 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
         fit[:, :, 0, 1:] = False
         fit[:, -1, :, 1:] = False
         fit[:, -1] &= not from_iso  # the lambda = 1 slice comes from the iso table
+        fit[0, :-1] = False  # alpha_x = ALPHA_MIN: copies of its lambda = 1 node (alpha_row_from_slice)
         minv = np.tile(np.eye(3), (n,) * 4 + (1, 1))
         m, t, polished = stage1_cells(wo[fit], ax[fit], ay[fit], samples, iters, polish_iters=polish_iters,
                                       seed=seed, device=device, progress=progress, fresh=fresh, n_dirs=n_dirs,
@@ -242,7 +255,7 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
         settings["stage1"] = "taken from an earlier fit's stage1_minv (same stage-1 code)"
     if from_iso:
         minv[:, -1] = iso_slice(n, device)
-        minv = impose_symmetries(minv)  # rounds its theta_v = 0 node
+    minv = impose_symmetries(alpha_row_from_slice(minv))  # (rounds the slice's theta_v = 0 node)
     if stage1 is None:
         settings["stage1_seconds"] = round(time.perf_counter() - start, 1)
     if beside is not None:  # the wait: how much longer the lights took than stage 1
@@ -267,7 +280,7 @@ def fit_table(samples: int = 576, iters: int = 400, seed: int = 1, device: str =
                     refine_polygon_samples=2 << POLYGON_SAMPLES_LOG2,
                     refine_polygon_extra_log2_below_alpha=[list(b) for b in LOW_ALPHA_EXTRA_LOG2],
                     refine_polygon_seed=seed + 10 + POLYGON_SEED_OFFSET,
-                    stage2_thin_ratio=THIN_RATIO, stage2_thin_nodes=THIN_NODES,
+                    stage2_thin_ratio=THIN_RATIO, stage2_thin_nodes=THIN_NODES, stage2_hold_alpha_min=HOLD_ALPHA_MIN,
                     refine_objective_before=before, refine_objective_after=after)
     mag, fres = magnitude_fresnel(wo, ax, ay, mag_side, seed + 1, device)
     settings["magnitude_samples"] = mag_side * mag_side

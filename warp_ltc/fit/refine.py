@@ -20,7 +20,7 @@ thinnest lobes (alpha_y / alpha_x < THIN_RATIO, misjudged by 256 samples). 100 A
 lr 2e-3 (v1.4: 400 at 1e-2; on v1.5's stage 1, lr 1e-2 or the sqrt/log loss alone lowered
 p90/p99 further but raised the median above KT's).
 The lambda = 1 slice is held (HOLD_ISOTROPIC): refitted, its grazing nodes left the isotropic
-lobe.
+lobe. So is the alpha_x = ALPHA_MIN row (HOLD_ALPHA_MIN, v1.7), a copy of that slice's node.
 """
 
 import numpy as np
@@ -35,7 +35,8 @@ from .training_lights import refinement_points, training_lights
 
 THIN_RATIO = 0.05  # stage 2 leaves out points with alpha_y / alpha_x below this ...
 THIN_NODES = 0  # ... and holds the lambda nodes j < THIN_NODES at stage 1 (v1.3: 2; v1.4: none)
-HOLD_ISOTROPIC = True  # stage 2 holds the lambda = 1 nodes at stage 1
+HOLD_ISOTROPIC = True  # stage 2 holds the lambda = 1 nodes at stage 1 ...
+HOLD_ALPHA_MIN = True  # ... and the alpha_x = ALPHA_MIN nodes (i = 0), the isotropic lobe whatever lambda (v1.7)
 LOBE_WEIGHT = 0.3  # stage 2: weight of the triangular-discrimination lobe term ...
 IRRADIANCE_WEIGHT = 1.0  # ... and of the polygon-irradiance term (0: none, as up to v1.3)
 IRRADIANCE_LOSS = "count_sqrt_over"  # polygon_torch.irradiance_error kind (v1.4: "sqrt_over")
@@ -188,6 +189,7 @@ def refine_table(view0: np.ndarray, n_random: int = 16000, side: int = 16, iters
     # alpha 0.18), and its neighbours interpolate towards it, so it anchors them to GGX.
     free = torch.ones(view0.shape[:4] + (1, 1), device=device)
     free[:, -1] = 0.0 if HOLD_ISOTROPIC else 1.0
+    free[0] = 0.0 if HOLD_ALPHA_MIN else free[0]
     free[:, :THIN_NODES] = 0.0  # v1.3 held the thin-lobe nodes too (see `ok`); v1.4 none
 
     def stored(view):
