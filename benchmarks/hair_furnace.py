@@ -8,7 +8,6 @@ pixels: the accuracy check for kernel builds the CPU tests cannot see (CUDA, fas
 from __future__ import annotations
 
 import argparse
-import os
 
 import numpy as np
 
@@ -33,7 +32,7 @@ def main() -> None:
                                                                resolution=tuple(args.resolution)))
     hair = st["_hair_coverage"] > 0.5
     se = float(np.sqrt(st["_variance_of_mean"][hair, 1].sum()) / max(hair.sum(), 1))
-    rec = {**provenance(args.device), "kernel_options": os.environ.get(occupancy.OPTIONS_ENV, ""),
+    rec = {**provenance(args.device), "kernel_options": occupancy.kernel_options("hair_pt"),
            "resolution": list(args.resolution), "spp": args.spp, "hair_pixels": int(hair.sum()),
            "hair_mean": float(img[hair, 1].mean()), "hair_standard_error": se, "image_mean": float(img.mean()),
            "non_finite_pixels": int((~np.isfinite(img)).any(-1).sum()), "rr_kills": st["rr_kills"]}

@@ -17,7 +17,6 @@ Compilation and BVH builds are excluded from every time; times are medians of --
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
 import numpy as np
@@ -210,7 +209,7 @@ def main():
     device = str(wp.get_device(args.device))
     w, h = args.resolution
     scene = hair_scene(args.strands, args.style, args.melanin)
-    rec = {**provenance(device), "kernel_options": os.environ.get(occupancy.OPTIONS_ENV, ""), "strands": args.strands, "style": args.style, "melanin": args.melanin, "builder": args.builder}
+    rec = {**provenance(device), "kernel_options": occupancy.kernel_options("hair_pt"), "strands": args.strands, "style": args.style, "melanin": args.melanin, "builder": args.builder}
     name = f"hair_pt_{device.replace(':', '')}{'' if args.builder == 'ploc' else '_' + args.builder}{'_' + args.tag if args.tag else ''}"
     on = set(args.sections)
     split = args.split_aspect or None

@@ -152,8 +152,9 @@ def render_hair_pt(
         bar.update(spp)
     else:
         kernel = hair_pt_kernel()
-        # Threads per block on CUDA (occupancy.OPTIONS); the CPU keeps Warp's one-thread blocks.
-        block_dim = occupancy.module_options("hair_pt").get("block_dim") if wp.get_device(device).is_cuda else None
+        # wp.launch uses 256 threads per block unless told, whatever the kernel was built for
+        # (occupancy.OPTIONS); the CPU keeps Warp's one-thread blocks.
+        block_dim = kernel.module.options["block_dim"] if wp.get_device(device).is_cuda else None
         done = 0
         while done < spp:
             k = min(samples_per_launch, spp - done)

@@ -11,6 +11,7 @@ import hashlib
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -64,8 +65,6 @@ def write_training_lights(cache: str, n_random: int, seed: int, n: int, device: 
                           lambda_power: float, workers: int | None = None) -> None:
     """training_lights of refine_table's default points into `cache`: what `start_training_lights`
     runs in a child process."""
-    import time
-
     start = time.perf_counter()
     grid.ANISO_POWER, grid.LAMBDA_POWER = alpha_power, lambda_power
     training_lights(*refinement_points(n_random, seed, n), seed, device, cache, workers)
