@@ -25,8 +25,7 @@ import warp as wp
 import usd_scenes
 from usd_scenes.device import upload
 from warp_hair import pathtrace
-from warp_hair.curve_traversal import curves_any_hit, curves_closest_hit
-from warp_hair.curves import TREE_BUILDERS, CurveBVH, CurveGeometry, curves_to_segments
+from warp_hair.curves import TREE_BUILDERS, CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
 from warp_hair.generate import hair_on_sphere
 from warp_hair.hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
 from warp_ltc import occupancy
@@ -167,7 +166,7 @@ def frame(hair, dscene, camera, w, h, spp, reps, **kw):
     cdf = np.cumsum(hist) / hist.sum()
     seen = st["_hair_coverage"] > 0.5  # E's share where the camera sees hair, not the dome
     return {"spp": spp, "resolution": [w, h], "from_leaf": hair.bvh.from_leaf, "seconds": med, "samples_per_launch": kw.get("samples_per_launch"),
-            "tracer": st["tracer"], "pause": st["pause"], "waves": st["waves"], "_img": st["img"],
+            "tracer": st["tracer"], "waves": st["waves"], "_img": st["img"],
             "times": times, "rays": st["rays"],
             "rays_per_second": st["rays"] / med, "samples_per_second": w * h * spp / med,
             "mean_path_length": st["mean_path_length"], "p99_path_length": int(np.searchsorted(cdf, 0.99)),
@@ -204,9 +203,6 @@ def main():
     ap.add_argument("--from-leaf", type=int, nargs="+", default=[1], choices=[0, 1],
                     help="secondary and frame sections: one row per traversal start of rays leaving a fibre "
                          "(1: from its leaf upwards, 0: from the root; CPU only, CUDA kernels start at the root)")
-    ap.add_argument("--pauses", type=float, nargs="+", default=[pathtrace.PAUSE],
-                    help="frame section, megakernel: one row per pause (pathtrace.PAUSE: the share of a warp's lanes "
-                         "still traversing at which it leaves its traversal loop; 0: never)")
     ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
                     help="frame section: one row per tracer (the depth and e_share sections use the first)")
     args = ap.parse_args()
@@ -231,14 +227,13 @@ def main():
         pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1, tracer=tr)
     if "frame" in on:
         rows = [frame(with_from_leaf(hair, fl), dscene, scene.camera, w, h, args.spp, args.reps,
-                      samples_per_launch=args.samples_per_launch, tracer=tr, pause=pz)
-                for fl in args.from_leaf for tr in args.tracers
-                for pz in (args.pauses if tr == "megakernel" else [pathtrace.PAUSE])]
+                      samples_per_launch=args.samples_per_launch, tracer=tr)
+                for fl in args.from_leaf for tr in args.tracers]
         with_from_leaf(hair, args.from_leaf[0])
         first = rows[0]["_img"]
         for f in rows:
             f["same_image_as_first"] = bool(np.array_equal(f.pop("_img"), first))
-            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}, pause {f['pause']}, from leaf {f['from_leaf']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
+            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}, from leaf {f['from_leaf']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
                   f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']}), "
                   f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
         rec["frame"], rec["frames"] = rows[0], rows

@@ -7,12 +7,12 @@ import warp as wp
 
 from usd_scenes.scene import Curves
 from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_frame
-from warp_hair.curve_traversal import curves_any_hit, curves_closest_hit
-from warp_hair.curves import CurveBVH, CurveGeometry, Segments, curves_to_segments, ray_segment, segment_entry
+from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit, curves_closest_hit, curves_to_segments,
+                              ray_segment, segment_entry)
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.tessellate import tessellate_curves
 
-from conftest import DEVICES  # CUDA builds the traversal without the leaf climb (curve_traversal.from_leaf_compiled)
+from conftest import DEVICES  # CUDA builds the traversal without the leaf climb (curves.from_leaf_compiled)
 
 DEVICE = "cpu"
 # Independent reference: each basis in its textbook power form, weights of P[i..i+3] at t.

@@ -101,19 +101,6 @@ def test06b_path_regeneration_changes_no_sample(small):
     assert max(i for i, c in enumerate(sa["path_length_histogram"]) if c) >= 3  # paths of unequal length
 
 
-def test06d_paused_traversals_change_no_sample(small, furnace):
-    """pause = 1 leaves the traversal loop after every step (on the CPU, one lane a warp, only 1
-    pauses), so each ray resumes from its kept state many times: image, E, histogram and ray
-    count equal those of uninterrupted traversals."""
-    for scene in (small, furnace):
-        a, sa = _render(scene, spp=3, pause=0.0)
-        b, sb = _render(scene, spp=3, pause=1.0)
-        assert np.array_equal(a, b) and np.array_equal(sa["_E"], sb["_E"]) and a.mean() > 0
-        assert sa["path_length_histogram"] == sb["path_length_histogram"] and sa["rays"] == sb["rays"]
-    with pytest.raises(ValueError, match="pause"):
-        _render(small, spp=1, pause=1.5)
-
-
 @pytest.mark.parametrize("name", ["small", "furnace"])
 @pytest.mark.parametrize("tracer", ["wavefront", "wavefront-fused", "wavefront-sorted"])
 def test06c_wavefront_tracer_gives_the_megakernels_image(name, tracer, request):

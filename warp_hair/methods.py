@@ -77,7 +77,7 @@ def render_hair_pt_method(scene, dscene, opts: RenderOptions):
         dscene, hair, scene.camera, w, h, spp=opts.spp, seed=opts.seed, max_depth=hair_depth(opts),
         beta=opts.beta, rr_start=int(opts.extra.get("rr_start", pathtrace.RR_START)),
         samples_per_launch=int(opts.extra.get("samples_per_launch", pathtrace.SAMPLES_PER_LAUNCH)), progress=opts.progress,
-        tracer=tracer, pause=float(opts.extra.get("pause", pathtrace.PAUSE)),
+        tracer=tracer,
     )
     stages["path_trace"] = stats["seconds"]
     stats.update(stages=stages, skipped=skipped, segments=hair.segments, strands=hair.strands)

@@ -20,10 +20,8 @@ from warp_ltc.material import preview_bounce, preview_eval, preview_pdf
 from warp_ltc.sampling import power_heuristic
 from warp_ltc.surface import SurfaceHit, spawn_origin, surface_hit, to_local
 from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setup, hair_frame
-from .curve_traversal import CurveRay, curve_ray_begin, curves_any_hit, curves_closest_hit
-from .curves import CurveHit
+from .curves import CurveHit, curves_any_hit, curves_closest_hit
 from .hair_device import HairData
-from .radix_bvh import EMPTY
 
 HIT_MISS = wp.constant(0)
 HIT_MESH = wp.constant(1)
@@ -58,14 +56,8 @@ class PathResult:
 
 
 @wp.func
-def shadow_t_max(dist: float) -> float:
-    """A shadow ray's end: just short of its light sample (the light itself blocks nothing)."""
-    return wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
-
-
-@wp.func
 def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, seg: int, ignore_t: float) -> bool:
-    t_max = shadow_t_max(dist)
+    t_max = wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
     if wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max):
         return True
     if hair.enabled != 0:
@@ -195,49 +187,23 @@ class PathHit:
 
 
 @wp.func
-def path_hit_mesh(scene: SceneData, st: PathState) -> PathHit:
-    """The closest mesh hit along the path's next ray (kind HIT_MESH or HIT_MISS), which bounds
-    its fibre search."""
+def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
+    """The closest mesh or fibre hit along the path's next ray."""
     h = PathHit()
     t_far = wp.where(st.bounce == 0, st.t_far, INF)
     q = wp.mesh_query_ray(scene.mesh, st.o, st.d, t_far)
     h.t = wp.where(q.result, q.t, t_far)
     h.ch.seg = -1
-    h.kind = wp.where(q.result, HIT_MESH, HIT_MISS)
+    if hair.enabled != 0:
+        h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.seg, st.ignore_t)
+    h.kind = wp.where(h.ch.seg >= 0, HIT_HAIR, wp.where(q.result, HIT_MESH, HIT_MISS))
+    if h.ch.seg >= 0:
+        h.t = h.ch.t
     if q.result:
         h.face = q.face
         h.u = q.u
         h.v = q.v
         h.normal = q.normal
-    return h
-
-
-@wp.func
-def path_hit_finish(h: PathHit, ch: CurveHit) -> PathHit:
-    """The mesh hit h, or the fibre hit ch where there is one (it lies before h)."""
-    out = h
-    if ch.seg >= 0:
-        out.ch = ch
-        out.kind = HIT_HAIR
-        out.t = ch.t
-    return out
-
-
-@wp.func
-def hair_ray_begin(hair: HairData, o: wp.vec3, d: wp.vec3, t_max: float, seg: int, ignore_t: float, any_hit: int) -> CurveRay:
-    """A fibre traversal over [0, t_max) (curve_ray_begin), over at once where the scene has no curves."""
-    ray = curve_ray_begin(hair.curves, o, d, 0.0, t_max, seg, ignore_t, any_hit)
-    if hair.enabled == 0:
-        ray.node = EMPTY
-    return ray
-
-
-@wp.func
-def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
-    """The closest mesh or fibre hit along the path's next ray."""
-    h = path_hit_mesh(scene, st)
-    if hair.enabled != 0:
-        h = path_hit_finish(h, curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.seg, st.ignore_t))
     return h
 
 

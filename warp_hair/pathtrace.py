@@ -29,12 +29,8 @@ from usd_scenes.device import SceneData
 from warp_ltc import occupancy
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from .hair_device import DeviceHair, HairData
-from .curve_traversal import curve_ray_climb, curve_ray_ended, curve_ray_hit, curve_ray_visit, lanes_active
-from .path_vertex import (
-    HIT_HAIR, PathParams, PathResult, PathState, ShadowRay, add_at_depth, hair_ray_begin, path_begin, path_hit_finish,
-    path_hit_mesh, path_scatter, shadow_t_max,
-)
-from .radix_bvh import EMPTY, EntryStack, NodeStack
+from .path_vertex import HIT_HAIR, PathParams, PathResult, PathState, path_begin, path_step
+
 
 
 @wp.func
@@ -78,77 +74,24 @@ def film_add(film: HairFilm, pix: int, r: PathResult):
         wp.atomic_add(film.counters, 0, 1)
 
 
-RAY_NONE = wp.constant(0)  # the lane's path needs its next ray
-RAY_PATH = wp.constant(1)  # the path's next ray (closest hit) is traversing
-RAY_SHADOW = wp.constant(2)  # the last vertex's shadow ray (any hit) is traversing
-
-
 def hair_pt_kernel_body(
     scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int,
-    spp_total: int, sample0: int, samples: int, seed: int, pause: float, film: HairFilm,
+    spp_total: int, sample0: int, samples: int, seed: int, film: HairFilm,
 ):
-    """`samples` paths of one pixel. A lane's rays, its path's next ray and then that vertex's
-    shadow ray, take turns in one fibre traversal loop (warp_hair.curve_traversal), which the
-    warp leaves once no more than `pause` of the lanes that entered it still traverse: the lanes
-    whose ray ended then scatter or add their light sample, and start their next ray, together,
-    while the others keep their place. A lane whose path ends starts its next sample at once
-    (path regeneration). Each lane computes what path_step would, in the same order."""
+    """`samples` paths of one pixel, one vertex per loop iteration: a lane whose path ends
+    starts its next sample at once (path regeneration, see warp_hair.path_vertex)."""
     pix = tile_pixel(wp.tid(), width, height)
     if pix < 0:
         return
-    g = hair.curves
-    stack = NodeStack()
-    entry = EntryStack()
-    sp = int(0)
     s = int(0)
     st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0)
-    h = path_hit_mesh(scene, st)
-    ray = hair_ray_begin(hair, st.o, st.d, h.t, st.seg, st.ignore_t, 0)
-    kind = RAY_PATH
-    sh = ShadowRay()
     while s < samples:
-        if ray.node != EMPTY:
-            entered = lanes_active()
-            while ray.node != EMPTY:
-                ray, push, push_t = curve_ray_visit(g, ray)
-                if push != EMPTY:
-                    stack[sp] = push
-                    entry[sp] = push_t
-                    sp += 1
-                if curve_ray_ended(ray):
-                    sp = 0
-                while ray.node == EMPTY and sp > 0:
-                    sp -= 1
-                    if entry[sp] < ray.t:
-                        ray.node = stack[sp]
-                ray = curve_ray_climb(g, ray)
-                if ray.node != EMPTY and float(lanes_active()) <= pause * float(entered):
-                    break
-        if ray.node == EMPTY:
-            if kind == RAY_PATH:
-                st, sh = path_scatter(scene, hair, prm, st, path_hit_finish(h, curve_ray_hit(g, ray)))
-                kind = RAY_NONE
-                if sh.active != 0:
-                    t_max = shadow_t_max(sh.dist)
-                    if not wp.mesh_query_ray_anyhit(scene.mesh, sh.o, sh.d, t_max):
-                        ray = hair_ray_begin(hair, sh.o, sh.d, t_max, sh.seg, sh.ignore_t, 1)
-                        sp = 0
-                        kind = RAY_SHADOW
-            elif kind == RAY_SHADOW:
-                if ray.seg < 0:
-                    st.r = add_at_depth(st.r, sh.L, sh.depth, prm.beta)
-                kind = RAY_NONE
-            if kind == RAY_NONE:
-                if st.done != 0:
-                    film_add(film, pix, st.r)
-                    s += 1
-                    if s < samples:
-                        st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0 + s)
-                if s < samples:
-                    h = path_hit_mesh(scene, st)
-                    ray = hair_ray_begin(hair, st.o, st.d, h.t, st.seg, st.ignore_t, 0)
-                    sp = 0
-                    kind = RAY_PATH
+        st = path_step(scene, hair, prm, st)
+        if st.done != 0:
+            film_add(film, pix, st.r)
+            s += 1
+            if s < samples:
+                st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0 + s)
 
 
 def hair_pt_kernel() -> wp.Kernel:
@@ -163,31 +106,24 @@ def hair_pt_kernel() -> wp.Kernel:
 HAIR_MIN_DEPTH = 100
 RR_START = 8
 SAMPLES_PER_LAUNCH = 64  # paths per pixel per launch (path regeneration); H100, 81f26c5: 4.51 s, 4.62 s at 16
-# A warp leaves its traversal loop when at most this share of the lanes that entered it still
-# traverse (hair_pt_kernel_body); 0: each ray runs to its end first; 1: after every step (a lane
-# always takes one). The CPU runs one lane a warp, so only 1 pauses there.
-PAUSE = 0.5
 TRACERS = ("megakernel", "wavefront", "wavefront-fused", "wavefront-sorted")  # the same images; warp_hair.wavefront says how they differ
 
 
 def render_hair_pt(
     dscene, hair: DeviceHair, camera, width: int, height: int, spp: int = 16, seed: int = 0,
     max_depth: int = HAIR_MIN_DEPTH, beta: int = 5, rr_start: int = RR_START, samples_per_launch: int = SAMPLES_PER_LAUNCH,
-    progress: bool = False, tracer: str = "megakernel", profile: bool = False, pause: float = PAUSE,
+    progress: bool = False, tracer: str = "megakernel", profile: bool = False,
 ) -> tuple[np.ndarray, dict]:
     """Accumulate `spp` paths per pixel; returns the (H, W, 3) mean of L and stats with the
     private per-pixel arrays "_L_prime", "_E" (same paths as L), "_variance_of_mean" and
     "_hair_coverage" (fraction of camera rays whose first hit is a fibre), plus
     "path_length_histogram" (paths per number of scattering vertices, 0..max_depth).
-    tracer: "megakernel" (samples_per_launch paths per pixel per launch, traversals paused at
-    `pause`, see PAUSE; the image does not depend on either), "wavefront" (one
+    tracer: "megakernel" (samples_per_launch paths per pixel per launch), "wavefront" (one
     kernel per stage, warp_hair.wavefront; samples_per_launch unused; profile: its per-kernel
     times in stats["stage_seconds"]) or "wavefront-fused" (shadow rays traced in the
     bookkeeping kernel) or "wavefront-sorted" (each wave's rays reordered before traversal)."""
     if tracer not in TRACERS:
         raise ValueError(f"hair-pt: tracer {tracer!r} is not one of {TRACERS}")
-    if not 0.0 <= pause <= 1.0:
-        raise ValueError(f"hair-pt: pause {pause!r} is not in [0, 1]")
     from warp_ltc.reference import progress_bar  # tqdm only when shown
 
     device = dscene.device
@@ -223,7 +159,7 @@ def render_hair_pt(
         while done < spp:
             k = min(samples_per_launch, spp - done)
             wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, block_dim=block_dim, inputs=[
-                dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed, float(pause), film,
+                dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed, film,
             ])
             done += k
             bar.update(k)
@@ -240,7 +176,6 @@ def render_hair_pt(
         "seconds": seconds, "rays": total_rays, "rays_per_second": total_rays / max(seconds, 1e-12),
         "samples_per_second": n * spp / max(seconds, 1e-12), "rejected_samples": rejected, "rr_kills": rr_kills,
         "max_depth": int(max_depth), "beta": int(beta), "rr_start": int(rr_start), "tracer": tracer, "waves": waves,
-        "pause": float(pause) if tracer == "megakernel" else None,
         "stage_seconds": stage_seconds,
         "path_length_histogram": hist.tolist(),
         "mean_path_length": float((hist * np.arange(len(hist))).sum() / max(hist.sum(), 1)),
