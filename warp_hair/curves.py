@@ -20,13 +20,6 @@ The climb is compiled in on the CPU only (`from_leaf_compiled`): there it made f
 faster, while on an H100 the megakernel was slower with it, even switched off (RESULTS.md), so
 CUDA kernels always start at the root.
 
-Leaves: a lane that meets a leaf does not test it at once but keeps descending (its next node
-popped against its best hit so far) until every lane of the warp has a leaf waiting, or has met a
-second one or run out of nodes; then the warp tests its leaves together (Aila and Laine 2009,
-"speculative traversal"). The capsule test and a node visit cost about the same, so a warp that
-mixes them in one step pays for both. Hits are exact either way: the waiting only makes the
-culling interval shrink later. On the CPU, one lane a warp, each leaf is tested when met.
-
 Nodes and segments are read element by element, as Warp reads struct and vector elements: one
 16-byte load per node box through `__ldg` (a float4 layout) made the H100 megakernel 1.14x
 slower, although the traversal kernels alone gained 3-6 % (RESULTS.md).
@@ -175,23 +168,6 @@ def from_leaf_compiled() -> int:
     ...
 
 
-# Leaves tested by the whole warp at once (module doc, "Leaves"); WARP_PBR_SPECULATIVE_LEAVES=0 at
-# import tests each leaf as it is met on CUDA too, for benchmarks to compare.
-SPECULATIVE_LEAVES = os.environ.get("WARP_PBR_SPECULATIVE_LEAVES", "1") == "1"
-
-
-@wp.func_native(f"""
-#if defined(__CUDA_ARCH__) && {int(SPECULATIVE_LEAVES)}
-return __all_sync(__activemask(), x) != 0;
-#else
-return x;
-#endif
-""")
-def lanes_all(x: bool) -> bool:
-    """x in every lane of the warp that runs this call with this one (one lane a warp on the CPU)."""
-    ...
-
-
 @wp.func
 def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
     """(first node, the node climbed from, its parent) for a ray leaving start_seg (-1: none)."""
@@ -236,44 +212,31 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     ignore_strand = leaving_strand(g, start_seg)
     at = traversal_start(g, start_seg)
     node = at[0]
-    leaf = EMPTY
     while node != EMPTY:
-        while node != EMPTY:  # descend; the first leaf met waits (module doc, "Leaves")
-            if node < 0:
-                if leaf != EMPTY:
-                    break
-                leaf = node
-                node = EMPTY
-            else:
-                nd = g.nodes[node]
-                c = nd.child
-                tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
-                tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
-                node = EMPTY
-                if tl < 3.0e38 and tr < 3.0e38:
-                    near_left = tl <= tr
-                    stack[sp] = wp.where(near_left, c[1], c[0])
-                    entry[sp] = wp.max(tl, tr)
-                    sp += 1
-                    node = wp.where(near_left, c[0], c[1])
-                elif tl < 3.0e38:
-                    node = c[0]
-                elif tr < 3.0e38:
-                    node = c[1]
-            if lanes_all(leaf != EMPTY):
-                break
-            while node == EMPTY and sp > 0:
-                sp -= 1
-                if entry[sp] < hit.t:
-                    node = stack[sp]
-        if leaf != EMPTY:
-            s = -leaf - 1
+        if node < 0:
+            s = -node - 1
             r = segment_entry(g, s, o, d)
             if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
                 hit.t = r[0]
                 hit.seg = s
                 best = r
-            leaf = EMPTY
+            node = EMPTY
+        else:
+            nd = g.nodes[node]
+            c = nd.child
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
+            node = EMPTY
+            if tl < 3.0e38 and tr < 3.0e38:
+                near_left = tl <= tr
+                stack[sp] = wp.where(near_left, c[1], c[0])
+                entry[sp] = wp.max(tl, tr)
+                sp += 1
+                node = wp.where(near_left, c[0], c[1])
+            elif tl < 3.0e38:
+                node = c[0]
+            elif tr < 3.0e38:
+                node = c[1]
         while node == EMPTY and sp > 0:
             sp -= 1
             if entry[sp] < hit.t:
@@ -307,44 +270,32 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
     ignore_strand = leaving_strand(g, start_seg)
     at = traversal_start(g, start_seg)
     node = at[0]
-    leaf = EMPTY
     while node != EMPTY:
-        while node != EMPTY:  # descend; the first leaf met waits (module doc, "Leaves")
-            if node < 0:
-                if leaf != EMPTY:
-                    break
-                leaf = node
-                node = EMPTY
-            else:
-                nd = g.nodes[node]
-                c = nd.child
-                tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
-                tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
-                hit_l = tl < 3.0e38
-                hit_r = tr < 3.0e38
-                node = EMPTY
-                if hit_l and hit_r:
-                    # Nearer child first: in dense hair a shadow ray is most often blocked close
-                    # to where it starts, so this tends to end the traversal sooner.
-                    near_left = tl <= tr
-                    stack[sp] = wp.where(near_left, c[1], c[0])
-                    sp += 1
-                    node = wp.where(near_left, c[0], c[1])
-                elif hit_l:
-                    node = c[0]
-                elif hit_r:
-                    node = c[1]
-            if lanes_all(leaf != EMPTY):
-                break
-            if node == EMPTY and sp > 0:
-                sp -= 1
-                node = stack[sp]
-        if leaf != EMPTY:
-            s = -leaf - 1
+        if node < 0:
+            s = -node - 1
             r = segment_entry(g, s, o, d)
             if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
                 return True
-            leaf = EMPTY
+            node = EMPTY
+        else:
+            nd = g.nodes[node]
+            c = nd.child
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
+            hit_l = tl < 3.0e38
+            hit_r = tr < 3.0e38
+            node = EMPTY
+            if hit_l and hit_r:
+                # Nearer child first: in dense hair a shadow ray is most often blocked close to
+                # where it starts, so this tends to end the traversal sooner.
+                near_left = tl <= tr
+                stack[sp] = wp.where(near_left, c[1], c[0])
+                sp += 1
+                node = wp.where(near_left, c[0], c[1])
+            elif hit_l:
+                node = c[0]
+            elif hit_r:
+                node = c[1]
         if node == EMPTY and sp > 0:
             sp -= 1
             node = stack[sp]

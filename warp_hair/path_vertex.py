@@ -8,8 +8,6 @@ are done, instead of idling while the longest of 32 paths finishes each sample.
 `trace_path` runs one path to its end.
 """
 
-import os
-
 import warp as wp
 
 from usd_scenes.device import SceneData
@@ -25,9 +23,6 @@ from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setu
 from .curves import CurveHit, curves_any_hit, curves_closest_hit
 from .hair_device import HairData
 
-# 1: rays leaving a fibre search the fibres before the mesh (path_intersect, occluded); 0 at
-# import (WARP_PBR_FIBRES_FIRST=0): the mesh first, as every other ray does, for benchmarks to compare.
-FIBRES_FIRST = wp.constant(int(os.environ.get("WARP_PBR_FIBRES_FIRST", "1") == "1"))
 HIT_MISS = wp.constant(0)
 HIT_MESH = wp.constant(1)
 HIT_HAIR = wp.constant(2)
@@ -62,18 +57,12 @@ class PathResult:
 
 @wp.func
 def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, seg: int, ignore_t: float) -> bool:
-    """Whether the mesh or a fibre blocks the shadow ray. One leaving a fibre (seg >= 0) tests the
-    fibres first (FIBRES_FIRST): in dense hair they block most such rays near their start."""
     t_max = wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
-    fibres_first = FIBRES_FIRST != 0 and seg >= 0 and hair.enabled != 0
-    blocked = False
-    if not fibres_first:
-        blocked = wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max)
-    if not blocked and hair.enabled != 0:
-        blocked = curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t)
-    if not blocked and fibres_first:
-        blocked = wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max)
-    return blocked
+    if wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max):
+        return True
+    if hair.enabled != 0:
+        return curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t)
+    return False
 
 
 @wp.struct
@@ -198,41 +187,23 @@ class PathHit:
 
 
 @wp.func
-def mesh_hit(scene: SceneData, o: wp.vec3, d: wp.vec3, h: PathHit) -> PathHit:
-    """h, or the mesh hit before h.t where there is one."""
-    out = h
-    q = wp.mesh_query_ray(scene.mesh, o, d, h.t)
-    if q.result and q.t < h.t:
-        out.kind = HIT_MESH
-        out.t = q.t
-        out.face = q.face
-        out.u = q.u
-        out.v = q.v
-        out.normal = q.normal
-    return out
-
-
-@wp.func
 def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
-    """The closest mesh or fibre hit along the path's next ray. A ray leaving a fibre searches
-    the fibres first and the mesh only up to the fibre it hits (FIBRES_FIRST): that fibre is
-    mostly a few diameters away, so the mesh search ends at once. Other rays search the mesh
-    first, which bounds the fibre search (a camera ray that meets the head skips the hair behind it)."""
+    """The closest mesh or fibre hit along the path's next ray."""
     h = PathHit()
     t_far = wp.where(st.bounce == 0, st.t_far, INF)
-    fibres_first = FIBRES_FIRST != 0 and st.seg >= 0 and hair.enabled != 0
-    h.t = t_far
-    h.kind = HIT_MISS
+    q = wp.mesh_query_ray(scene.mesh, st.o, st.d, t_far)
+    h.t = wp.where(q.result, q.t, t_far)
     h.ch.seg = -1
-    if not fibres_first:
-        h = mesh_hit(scene, st.o, st.d, h)
     if hair.enabled != 0:
         h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.seg, st.ignore_t)
-        if h.ch.seg >= 0:
-            h.kind = HIT_HAIR
-            h.t = h.ch.t
-    if fibres_first:
-        h = mesh_hit(scene, st.o, st.d, h)
+    h.kind = wp.where(h.ch.seg >= 0, HIT_HAIR, wp.where(q.result, HIT_MESH, HIT_MISS))
+    if h.ch.seg >= 0:
+        h.t = h.ch.t
+    if q.result:
+        h.face = q.face
+        h.u = q.u
+        h.v = q.v
+        h.normal = q.normal
     return h
 
 
