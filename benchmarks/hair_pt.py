@@ -41,7 +41,7 @@ SECTIONS = ["primary", "secondary", "frame", "depth", "e_share"]
 def primary_kernel(g: CurveGeometry, cam: CameraData, width: int, height: int, hits: wp.array[wp.int32]):
     pix = wp.tid()
     d = camera_ray_dir(cam, float(pix % width) + 0.5, float(pix // width) + 0.5, width, height)
-    h = curves_closest_hit(g, cam.origin, d, 0.0, 1.0e30, -1, 0.0)
+    h = curves_closest_hit(g, cam.origin, d, 1.0e30, -1, 0.0)
     hits[pix] = wp.where(h.seg >= 0, 1, 0)
 
 
@@ -51,15 +51,15 @@ def secondary_kernel(g: CurveGeometry, cam: CameraData, width: int, height: int,
     uniform random direction from the fibre it hit (as a path's exit and shadow rays start)."""
     pix = wp.tid()
     d = camera_ray_dir(cam, float(pix % width) + 0.5, float(pix // width) + 0.5, width, height)
-    h = curves_closest_hit(g, cam.origin, d, 0.0, 1.0e30, -1, 0.0)
+    h = curves_closest_hit(g, cam.origin, d, 1.0e30, -1, 0.0)
     if h.seg < 0 or mode == 0:
         return
     rng = wp.rand_init(17, pix)
     w = wp.sample_unit_sphere_surface(rng)
     if mode == 1:
-        hits[pix] = wp.where(curves_closest_hit(g, h.axis, w, 0.0, 1.0e30, h.seg, 2.0 * h.radius).seg >= 0, 1, 0)
+        hits[pix] = wp.where(curves_closest_hit(g, h.axis, w, 1.0e30, h.seg, 2.0 * h.radius).seg >= 0, 1, 0)
     else:
-        hits[pix] = wp.where(curves_any_hit(g, h.axis, w, 0.0, 1.0e30, h.seg, 2.0 * h.radius), 1, 0)
+        hits[pix] = wp.where(curves_any_hit(g, h.axis, w, 1.0e30, h.seg, 2.0 * h.radius), 1, 0)
 
 
 def hair_scene(strands: int, style: str, melanin=None):
@@ -112,19 +112,14 @@ def _hair_mask(bvh, cam, w, h, device):
     return hits.numpy()
 
 
-def secondary(scene, device, w, h, reps, aspect, builder="ploc", from_leaf=(1,)):
+def secondary(scene, device, w, h, reps, aspect, builder="ploc"):
     """Incoherent rays leaving the fibres (what path tracing traces), against camera rays: their
-    rates are (hair pixels) / (time with them - time of the camera rays alone). One row per
-    traversal start (curves.CurveGeometry.from_leaf), on one tree."""
+    rates are (hair pixels) / (time with them - time of the camera rays alone). One row."""
     t0 = time.perf_counter()
     bvh = CurveBVH(curves_to_segments(scene.curves), device, aspect, builder)
     wp.synchronize_device(device)
     build = time.perf_counter() - t0
-    rows = []
-    for fl in from_leaf:
-        bvh.from_leaf = fl
-        rows.append(_secondary_row(bvh, scene.camera, device, w, h, reps, aspect, build))
-    return rows
+    return [_secondary_row(bvh, scene.camera, device, w, h, reps, aspect, build)]
 
 
 def _secondary_row(bvh, camera, device, w, h, reps, aspect, build):
@@ -134,22 +129,15 @@ def _secondary_row(bvh, camera, device, w, h, reps, aspect, build):
     for mode in (0, 1, 2):
         times[mode] = timed_launch(secondary_kernel, w * h, [bvh.geometry, cam, w, h, mode, hits], device, reps)
     n_hair = float(np.count_nonzero(_hair_mask(bvh, cam, w, h, device)))
-    row = {"split_aspect": aspect, "from_leaf": bvh.from_leaf, "build_seconds": build, "tree_build_seconds": bvh.build_seconds, "tree_depth": bvh.depth, "camera_seconds": times[0],
+    row = {"split_aspect": aspect, "build_seconds": build, "tree_build_seconds": bvh.build_seconds, "tree_depth": bvh.depth, "camera_seconds": times[0],
            "camera_rays_per_second": w * h / times[0], "hair_pixels": int(n_hair),
            # nan where the difference is lost in timing noise (tiny CPU runs)
            "closest_hit_rays_per_second": n_hair / (times[1] - times[0]) if times[1] > times[0] else float("nan"),
            "any_hit_rays_per_second": n_hair / (times[2] - times[0]) if times[2] > times[0] else float("nan")}
-    print(f"secondary (split {aspect}, from leaf {bvh.from_leaf}, build {build:.2f} s, tree depth {bvh.depth}): {n_hair:.0f} hair pixels, "
+    print(f"secondary (split {aspect}, build {build:.2f} s, tree depth {bvh.depth}): {n_hair:.0f} hair pixels, "
           f"camera {row['camera_rays_per_second'] / 1e6:.3g} M rays/s, closest-hit {row['closest_hit_rays_per_second'] / 1e6:.3g} M rays/s, "
           f"any-hit {row['any_hit_rays_per_second'] / 1e6:.3g} M rays/s", flush=True)
     return row
-
-
-def with_from_leaf(hair, from_leaf: int):
-    """The uploaded hair with its rays leaving a fibre traversed from the leaf (1) or the root (0)."""
-    hair.bvh.from_leaf = from_leaf
-    hair.data.curves = hair.bvh.geometry
-    return hair
 
 
 def frame(hair, dscene, camera, w, h, spp, reps, **kw):
@@ -165,7 +153,7 @@ def frame(hair, dscene, camera, w, h, spp, reps, **kw):
     hist = np.asarray(st["path_length_histogram"])
     cdf = np.cumsum(hist) / hist.sum()
     seen = st["_hair_coverage"] > 0.5  # E's share where the camera sees hair, not the dome
-    return {"spp": spp, "resolution": [w, h], "from_leaf": hair.bvh.from_leaf, "seconds": med, "samples_per_launch": kw.get("samples_per_launch"),
+    return {"spp": spp, "resolution": [w, h], "seconds": med, "samples_per_launch": kw.get("samples_per_launch"),
             "tracer": st["tracer"], "waves": st["waves"], "_img": st["img"],
             "times": times, "rays": st["rays"],
             "rays_per_second": st["rays"] / med, "samples_per_second": w * h * spp / med,
@@ -200,9 +188,6 @@ def main():
     ap.add_argument("--split-aspect", type=float, default=DEFAULT_SPLIT_ASPECT,
                     help="secondary and frame sections: split segments whose box is longer than this x its width (0: none)")
     ap.add_argument("--tag", default="", help="appended to the record's name (keeps earlier records)")
-    ap.add_argument("--from-leaf", type=int, nargs="+", default=[1], choices=[0, 1],
-                    help="secondary and frame sections: one row per traversal start of rays leaving a fibre "
-                         "(1: from its leaf upwards, 0: from the root; CPU only, CUDA kernels start at the root)")
     ap.add_argument("--tracers", nargs="+", default=["megakernel"], choices=pathtrace.TRACERS,
                     help="frame section: one row per tracer (the depth and e_share sections use the first)")
     args = ap.parse_args()
@@ -216,7 +201,7 @@ def main():
     if "primary" in on:
         rec["primary"] = primary(scene, device, w, h, args.reps, [None, 2.0, 8.0, 16.0])
     if "secondary" in on:
-        rec["secondary"] = secondary(scene, device, w, h, args.reps, split, args.builder, args.from_leaf)
+        rec["secondary"] = secondary(scene, device, w, h, args.reps, split, args.builder)
     save(name, rec)  # after each section: a run cut short keeps what it measured
     dscene = upload(scene, device)
     t0 = time.perf_counter()
@@ -226,14 +211,12 @@ def main():
     for tr in args.tracers:  # compile + warm-up
         pathtrace.render_hair_pt(dscene, hair, scene.camera, 8, 8, spp=1, tracer=tr)
     if "frame" in on:
-        rows = [frame(with_from_leaf(hair, fl), dscene, scene.camera, w, h, args.spp, args.reps,
-                      samples_per_launch=args.samples_per_launch, tracer=tr)
-                for fl in args.from_leaf for tr in args.tracers]
-        with_from_leaf(hair, args.from_leaf[0])
+        rows = [frame(hair, dscene, scene.camera, w, h, args.spp, args.reps,
+                      samples_per_launch=args.samples_per_launch, tracer=tr) for tr in args.tracers]
         first = rows[0]["_img"]
         for f in rows:
             f["same_image_as_first"] = bool(np.array_equal(f.pop("_img"), first))
-            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}, from leaf {f['from_leaf']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
+            print(f"frame {w}x{h} {args.spp} spp, {f['tracer']}: {f['seconds']:.2f} s, {f['rays_per_second'] / 1e9:.3f} G rays/s, "
                   f"mean path length {f['mean_path_length']:.2f} (p99 {f['p99_path_length']}, max {f['max_path_length']}), "
                   f"waves {f['waves']}, same image as {rows[0]['tracer']}: {f['same_image_as_first']}", flush=True)
         rec["frame"], rec["frames"] = rows[0], rows

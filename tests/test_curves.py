@@ -7,12 +7,12 @@ import warp as wp
 
 from usd_scenes.scene import Curves
 from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_frame
-from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit, curves_closest_hit, curves_to_segments,
-                              ray_segment, segment_entry)
+from warp_hair.curve_traversal import curves_any_hit, curves_closest_hit, curves_pair_hit, fibre_ray
+from warp_hair.curves import CurveBVH, CurveGeometry, Segments, curves_to_segments, ray_segment, segment_entry
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.tessellate import tessellate_curves
 
-from conftest import DEVICES  # CUDA builds the traversal without the leaf climb (curves.from_leaf_compiled)
+from conftest import DEVICES  # CUDA: the traversal's leaves wait for the whole warp (curve_traversal)
 
 DEVICE = "cpu"
 # Independent reference: each basis in its textbook power form, weights of P[i..i+3] at t.
@@ -150,7 +150,7 @@ def test03b_segment_hits_match_a_float64_capsule():
 @wp.kernel
 def mirror_kernel(g: CurveGeometry, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec3]):
     i = wp.tid()
-    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
+    hit = curves_closest_hit(g, o[i], d[i], 1.0e30, -1, 0.0)
     p = o[i] + hit.t * d[i]
     n = wp.normalize(p - hit.axis)
     wi = d[i] - 2.0 * wp.dot(d[i], n) * n  # the mirror reflection off the cylinder at the hit
@@ -244,40 +244,51 @@ def test05c_axis_aligned_rays_match_brute_force():
 
 @wp.kernel
 def exit_vs_brute_kernel(g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3], out: wp.array[wp.vec4],
-                         shadow: wp.array[wp.vec2]):
+                         shadow: wp.array[wp.vec2], pair: wp.array[wp.vec4]):
     """Camera ray, then from its fibre's axis an exit ray in a random direction: the BVH's
     closest hit against every segment tested, with the same ignore rule; and
-    any-hit over [0, t_max) of the same ray, t_max drawn either side of the nearest hit."""
+    any-hit over [0, t_max) of the same ray, t_max drawn either side of the nearest hit; and the
+    exit ray traversed together with a shadow ray in another direction."""
     i = wp.tid()
     out[i] = wp.vec4(-1.0)
     shadow[i] = wp.vec2(-1.0)
-    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
+    pair[i] = wp.vec4(-1.0)
+    hit = curves_closest_hit(g, o[i], d[i], 1.0e30, -1, 0.0)
     if hit.seg < 0:
         return
     st = wp.rand_init(11, i)
     wi = wp.sample_unit_sphere_surface(st)
     t_max = wp.randf(st, 0.0, 0.2)
-    nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.seg, 2.0 * hit.radius)
+    nxt = curves_closest_hit(g, hit.axis, wi, 1.0e30, hit.seg, 2.0 * hit.radius)
     best = float(1.0e30)
     for s in range(n):
         r = segment_entry(g, s, hit.axis, wi)
         if r[0] >= 0.0 and r[0] < best and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
             best = r[0]
     out[i] = wp.vec4(nxt.t, float(nxt.seg), best, 1.0)
-    blocked = curves_any_hit(g, hit.axis, wi, 0.0, t_max, hit.seg, 2.0 * hit.radius)
+    blocked = curves_any_hit(g, hit.axis, wi, t_max, hit.seg, 2.0 * hit.radius)
     shadow[i] = wp.vec2(float(blocked), float(best < t_max))
+    # the same exit ray paired with a shadow ray in another direction (curves_pair_hit)
+    ws = wp.sample_unit_sphere_surface(st)
+    t_sh = wp.randf(st, 0.0, 0.2)
+    pc, pb = curves_pair_hit(g, fibre_ray(hit.axis, wi, 1.0e30, hit.seg, 2.0 * hit.radius),
+                             fibre_ray(hit.axis, ws, t_sh, hit.seg, 2.0 * hit.radius))
+    best_s = float(1.0e30)
+    for s in range(n):
+        r = segment_entry(g, s, hit.axis, ws)
+        if r[0] >= 0.0 and r[0] < best_s and (r[0] >= 2.0 * hit.radius or g.strand[s] != hit.strand):
+            best_s = r[0]
+    pair[i] = wp.vec4(pc.t, float(pc.seg), float(pb), float(best_s < t_sh))
 
 
 @pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("from_leaf", [1, 0])
-def test05b_exit_rays_in_dense_hair_match_brute_force(from_leaf, device):
-    """Dense hair: exit rays traversed from their segment's leaf upwards (from_leaf 1) or from
-    the root (0) find the same closest fibre as brute force, whether it is near (within 8
-    diameters), farther or absent; and the same any-hit answers for shadow rays from there."""
+def test05b_exit_rays_in_dense_hair_match_brute_force(device):
+    """Dense hair: exit rays find the same closest fibre as brute force, whether it is near (within 8
+    diameters), farther or absent; and the same any-hit answers for shadow rays from there, also
+    with both rays in one traversal (curves_pair_hit: the exit ray's hit is the one it finds alone)."""
     c = hair_on_sphere(400, style="curly", width_root=0.01, width_tip=0.01, seed=8)
     seg = curves_to_segments([c])
     bvh = CurveBVH(seg, device, split_aspect=8.0)
-    bvh.from_leaf = from_leaf
     rng = np.random.default_rng(9)
     o = np.array([0.0, 0.5, 4.0]) + rng.uniform(-1.0, 1.0, (3000, 3)) * [1, 1, 0]
     d = np.array([0.0, 0.0, -1.0]) + rng.normal(0, 0.05, (3000, 3))
@@ -285,8 +296,9 @@ def test05b_exit_rays_in_dense_hair_match_brute_force(from_leaf, device):
     g = bvh.geometry
     out = wp.empty(len(o), dtype=wp.vec4, device=device)
     sh = wp.empty(len(o), dtype=wp.vec2, device=device)
+    pair = wp.empty(len(o), dtype=wp.vec4, device=device)
     wp.launch(exit_vs_brute_kernel, len(o), [g, len(bvh.segments.p0), wp.array(o.astype(np.float32), dtype=wp.vec3, device=device),
-                                             wp.array(d.astype(np.float32), dtype=wp.vec3, device=device), out, sh], device=device)
+                                             wp.array(d.astype(np.float32), dtype=wp.vec3, device=device), out, sh, pair], device=device)
     t, s, ref, valid = out.numpy().T
     v = valid > 0
     hit_ref = ref < 1e30
@@ -299,17 +311,20 @@ def test05b_exit_rays_in_dense_hair_match_brute_force(from_leaf, device):
     ok = want >= 0
     assert ok.sum() > 500 and 0.1 < want[ok].mean() < 0.9
     assert np.array_equal(got[ok], want[ok])
+    pt, ps, pblocked, pwant = pair.numpy().T
+    assert np.array_equal(pt[v], t[v]) and np.array_equal(ps[v], s[v])
+    assert 0.1 < pwant[v].mean() < 0.9 and np.array_equal(pblocked[v], pwant[v])
 
 
 @wp.kernel
 def exit_kernel(g: CurveGeometry, o: wp.array[wp.vec3], d: wp.array[wp.vec3], seed: int, out: wp.array[wp.vec2]):
     i = wp.tid()
-    hit = curves_closest_hit(g, o[i], d[i], 0.0, 1.0e30, -1, 0.0)
+    hit = curves_closest_hit(g, o[i], d[i], 1.0e30, -1, 0.0)
     out[i] = wp.vec2(-1.0, 0.0)
     if hit.seg >= 0:
         st = wp.rand_init(seed, i)
         wi = wp.sample_unit_sphere_surface(st)
-        nxt = curves_closest_hit(g, hit.axis, wi, 0.0, 1.0e30, hit.seg, 2.0 * hit.radius)
+        nxt = curves_closest_hit(g, hit.axis, wi, 1.0e30, hit.seg, 2.0 * hit.radius)
         out[i] = wp.vec2(nxt.t, 0.0)
         if nxt.seg >= 0 and nxt.strand == hit.strand:
             out[i] = wp.vec2(nxt.t, 2.0 * hit.radius)

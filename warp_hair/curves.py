@@ -8,31 +8,9 @@ returns t (where the ray enters), the unit tangent (p0 -> p1, root to tip) and h
 offset across the fibre in [-1, 1] in the convention of warp_hair.bsdf: h = dot(e, y) / r with
 e the ray's closest-approach offset from the axis and y = normalize(tangent x d).
 
-Exit rays (after a BSDF sample or for shadows) start on the axis, at `hit.axis`, and pass
-`start_seg = hit.seg`, `ignore_t = 2 * hit.radius`: the far-field BSDF already covers the fibre
-itself, so hits on the same strand closer than its diameter are its own surface. Such a ray is
-traversed from its segment's leaf upwards (`climb`): each ancestor's other child is searched
-once, nearest fibres first, so inside dense hair the best hit (closest hit) or a blocker (any
-hit) is found before the far subtrees, which the shrunken interval then culls at their root.
-A search from the root instead meets many boxes that all contain the origin (entry 0) and
-cannot tell which holds the near fibre. `CurveGeometry.from_leaf = 0` turns this off (A/B runs).
-The climb is compiled in on the CPU only (`from_leaf_compiled`): there it made frames 1.3x
-faster, while on an H100 the megakernel was slower with it, even switched off (RESULTS.md), so
-CUDA kernels always start at the root.
-
-Leaves: a lane that meets a leaf does not test it at once but keeps descending (its next node
-popped against its best hit so far) until every lane of the warp has a leaf waiting, or has met a
-second one or run out of nodes; then the warp tests its leaves together (Aila and Laine 2009,
-"speculative traversal"). The capsule test and a node visit cost about the same, so a warp that
-mixes them in one step pays for both. Hits are exact either way: the waiting only makes the
-culling interval shrink later. On the CPU, one lane a warp, each leaf is tested when met.
-
-Nodes and segments are read element by element, as Warp reads struct and vector elements: one
-16-byte load per node box through `__ldg` (a float4 layout) made the H100 megakernel 1.14x
-slower, although the traversal kernels alone gained 3-6 % (RESULTS.md).
+Rays are traversed in warp_hair.curve_traversal.
 """
 
-import os
 import time
 from dataclasses import dataclass, fields
 
@@ -40,7 +18,7 @@ import numpy as np
 import warp as wp
 
 from .ploc_bvh import build_ploc_tree
-from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
+from .radix_bvh import build_radix_tree
 from .tessellate import tessellate_curves
 
 
@@ -63,9 +41,6 @@ class CurveGeometry:
     b: wp.array[wp.vec4]  # segment end and its radius
     prim: wp.array[int]  # index of the Curves prim (material lookup)
     strand: wp.array[int]  # global strand index
-    parent: wp.array[int]  # parent of each internal node (EMPTY at the root) ...
-    leaf_parent: wp.array[int]  # ... and of each segment's leaf
-    from_leaf: int  # 1: rays leaving a segment climb from its leaf (CPU only, module doc)
 
 
 @wp.struct
@@ -149,211 +124,6 @@ def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
     return ray_segment(o, d, wp.vec3(a[0], a[1], a[2]), wp.vec3(b[0], b[1], b[2]), a[3], b[3])
 
 
-@wp.func
-def leaving_strand(g: CurveGeometry, start_seg: int) -> int:
-    """The strand of the segment a ray leaves (-1: none), whose near hits the traversals skip."""
-    if start_seg >= 0:
-        return g.strand[start_seg]
-    return -1
-
-
-# 1 where the leaf-upwards climb is compiled in (the CPU), 0 on CUDA (module doc). A compile-time
-# constant, not a runtime flag: with the climb compiled in and switched off (from_leaf = 0) the
-# H100 megakernel stayed about 1.09x slower than without it (estimated across two calls).
-# WARP_PBR_CUDA_LEAF_CLIMB=1 at import compiles it in on CUDA too, for benchmarks to compare.
-CUDA_LEAF_CLIMB = os.environ.get("WARP_PBR_CUDA_LEAF_CLIMB", "0") == "1"
-
-
-@wp.func_native(f"""
-#if defined(__CUDA_ARCH__)
-return {int(CUDA_LEAF_CLIMB)};
-#else
-return 1;
-#endif
-""")
-def from_leaf_compiled() -> int:
-    ...
-
-
-# Leaves tested by the whole warp at once (module doc, "Leaves"); WARP_PBR_SPECULATIVE_LEAVES=0 at
-# import tests each leaf as it is met on CUDA too, for benchmarks to compare.
-SPECULATIVE_LEAVES = os.environ.get("WARP_PBR_SPECULATIVE_LEAVES", "1") == "1"
-
-
-@wp.func_native(f"""
-#if defined(__CUDA_ARCH__) && {int(SPECULATIVE_LEAVES)}
-return __all_sync(__activemask(), x) != 0;
-#else
-return x;
-#endif
-""")
-def lanes_all(x: bool) -> bool:
-    """x in every lane of the warp that runs this call with this one (one lane a warp on the CPU)."""
-    ...
-
-
-@wp.func
-def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
-    """(first node, the node climbed from, its parent) for a ray leaving start_seg (-1: none)."""
-    if start_seg >= 0 and g.from_leaf != 0 and from_leaf_compiled() != 0:
-        return wp.vec3i(-start_seg - 1, -start_seg - 1, g.leaf_parent[start_seg])
-    return wp.vec3i(g.root, EMPTY, EMPTY)
-
-
-@wp.func
-def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
-    """One step up from at = (_, node climbed from, its parent): the parent's other child if the
-    ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
-    nd = g.nodes[at[2]]
-    c = nd.child
-    lo = nd.lo_l
-    hi = nd.hi_l
-    sib = c[0]
-    if c[0] == at[1]:
-        lo = nd.lo_r
-        hi = nd.hi_r
-        sib = c[1]
-    node = wp.where(ray_box_entry(lo, hi, o, inv_d, t0, t1) < 3.0e38, sib, EMPTY)
-    return wp.vec3i(node, at[2], g.parent[at[2]])
-
-
-@wp.func
-def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
-                       start_seg: int, ignore_t: float) -> CurveHit:
-    """Closest fibre hit with t in [t_min, t_max) along the unit direction d (seg = -1: none).
-
-    start_seg: the segment the ray leaves (-1, with ignore_t 0, for camera rays); hits on its
-    strand closer than `ignore_t` are skipped. Nearest child first, and a pushed child whose
-    box starts beyond the best hit is dropped."""
-    hit = CurveHit()
-    hit.seg = -1
-    hit.t = t_max
-    best = wp.vec4(0.0)
-    inv_d = safe_inverse(d)
-    stack = NodeStack()
-    entry = EntryStack()
-    sp = int(0)
-    ignore_strand = leaving_strand(g, start_seg)
-    at = traversal_start(g, start_seg)
-    node = at[0]
-    leaf = EMPTY
-    while node != EMPTY:
-        while node != EMPTY:  # descend; the first leaf met waits (module doc, "Leaves")
-            if node < 0:
-                if leaf != EMPTY:
-                    break
-                leaf = node
-                node = EMPTY
-            else:
-                nd = g.nodes[node]
-                c = nd.child
-                tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
-                tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
-                node = EMPTY
-                if tl < 3.0e38 and tr < 3.0e38:
-                    near_left = tl <= tr
-                    stack[sp] = wp.where(near_left, c[1], c[0])
-                    entry[sp] = wp.max(tl, tr)
-                    sp += 1
-                    node = wp.where(near_left, c[0], c[1])
-                elif tl < 3.0e38:
-                    node = c[0]
-                elif tr < 3.0e38:
-                    node = c[1]
-            if lanes_all(leaf != EMPTY):
-                break
-            while node == EMPTY and sp > 0:
-                sp -= 1
-                if entry[sp] < hit.t:
-                    node = stack[sp]
-        if leaf != EMPTY:
-            s = -leaf - 1
-            r = segment_entry(g, s, o, d)
-            if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
-                hit.t = r[0]
-                hit.seg = s
-                best = r
-            leaf = EMPTY
-        while node == EMPTY and sp > 0:
-            sp -= 1
-            if entry[sp] < hit.t:
-                node = stack[sp]
-        while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, o, inv_d, t_min, hit.t)
-            node = at[0]
-    if hit.seg < 0:
-        hit.t = t_max
-    else:
-        sa = g.a[hit.seg]
-        sb = g.b[hit.seg]
-        p0 = wp.vec3(sa[0], sa[1], sa[2])
-        a = wp.vec3(sb[0], sb[1], sb[2]) - p0
-        hit.h = best[1]
-        hit.radius = best[3]
-        hit.tangent = wp.normalize(a)
-        hit.axis = p0 + best[2] * a
-        hit.prim = g.prim[hit.seg]
-        hit.strand = g.strand[hit.seg]
-    return hit
-
-
-@wp.func
-def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
-                   start_seg: int, ignore_t: float) -> bool:
-    """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
-    inv_d = safe_inverse(d)
-    stack = NodeStack()
-    sp = int(0)
-    ignore_strand = leaving_strand(g, start_seg)
-    at = traversal_start(g, start_seg)
-    node = at[0]
-    leaf = EMPTY
-    while node != EMPTY:
-        while node != EMPTY:  # descend; the first leaf met waits (module doc, "Leaves")
-            if node < 0:
-                if leaf != EMPTY:
-                    break
-                leaf = node
-                node = EMPTY
-            else:
-                nd = g.nodes[node]
-                c = nd.child
-                tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
-                tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
-                hit_l = tl < 3.0e38
-                hit_r = tr < 3.0e38
-                node = EMPTY
-                if hit_l and hit_r:
-                    # Nearer child first: in dense hair a shadow ray is most often blocked close
-                    # to where it starts, so this tends to end the traversal sooner.
-                    near_left = tl <= tr
-                    stack[sp] = wp.where(near_left, c[1], c[0])
-                    sp += 1
-                    node = wp.where(near_left, c[0], c[1])
-                elif hit_l:
-                    node = c[0]
-                elif hit_r:
-                    node = c[1]
-            if lanes_all(leaf != EMPTY):
-                break
-            if node == EMPTY and sp > 0:
-                sp -= 1
-                node = stack[sp]
-        if leaf != EMPTY:
-            s = -leaf - 1
-            r = segment_entry(g, s, o, d)
-            if r[0] >= t_min and r[0] < t_max and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
-                return True
-            leaf = EMPTY
-        if node == EMPTY and sp > 0:
-            sp -= 1
-            node = stack[sp]
-        while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, o, inv_d, t_min, t_max)
-            node = at[0]
-    return False
-
-
 @wp.kernel
 def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], nodes: wp.array[CurveNode]):
     k = wp.tid()
@@ -364,15 +134,6 @@ def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp
     nd.hi_r = hi[2 * k + 1]
     nd.child = child[k]
     nodes[k] = nd
-
-
-@wp.kernel
-def closest_hit_kernel(g: CurveGeometry, origins: wp.array[wp.vec3], dirs: wp.array[wp.vec3],
-                       out: wp.array[wp.vec4], tangents: wp.array[wp.vec3]):
-    i = wp.tid()
-    hit = curves_closest_hit(g, origins[i], dirs[i], 0.0, 1.0e30, -1, 0.0)
-    out[i] = wp.vec4(hit.t, hit.h, float(hit.seg), float(hit.strand))
-    tangents[i] = hit.tangent
 
 
 @dataclass
@@ -420,17 +181,6 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
 TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": lambda lo, hi, device=None: build_radix_tree(lo, hi)}
 
 
-def tree_parents(child: np.ndarray, n_items: int) -> tuple[np.ndarray, np.ndarray]:
-    """(parent of each internal node, parent of each leaf), EMPTY where there is none."""
-    parent = np.full(len(child), int(EMPTY), np.int32)
-    leaf_parent = np.full(n_items, int(EMPTY), np.int32)
-    k = np.repeat(np.arange(len(child), dtype=np.int32), 2)
-    c = np.asarray(child, np.int64).reshape(-1)
-    parent[c[c >= 0]] = k[c >= 0]
-    leaf_parent[-c[c < 0] - 1] = k[c < 0]
-    return parent, leaf_parent
-
-
 class CurveBVH:
     """Device-side fibre segments and their tree (warp_hair.ploc_bvh); `geometry` is what
     kernels take. `segments` are held in the tree's leaf order, which is how hits index them."""
@@ -457,9 +207,6 @@ class CurveBVH:
         self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
         self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
-        parent, leaf_parent = tree_parents(tree.child, len(tree.order))
-        self.parent, self.leaf_parent = arr(pad(parent), int), arr(pad(leaf_parent), int)
-        self.from_leaf = 1
 
     @classmethod
     def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=None):
@@ -469,11 +216,11 @@ class CurveBVH:
     def geometry(self) -> CurveGeometry:
         g = CurveGeometry()
         g.root, g.nodes, g.a, g.b, g.prim, g.strand = self.root, self.nodes, self.a, self.b, self.prim, self.strand
-        g.parent, g.leaf_parent, g.from_leaf = self.parent, self.leaf_parent, self.from_leaf
         return g
 
     def intersect(self, origins, dirs):
         """Closest hits of unit-direction rays: (N, 4) [t, h, seg, strand] (seg -1: miss), (N, 3) tangents."""
+        from .curve_traversal import closest_hit_kernel  # it imports this module
         o = wp.array(np.asarray(origins, np.float32), dtype=wp.vec3, device=self.device)
         d = wp.array(np.asarray(dirs, np.float32), dtype=wp.vec3, device=self.device)
         out = wp.empty(len(o), dtype=wp.vec4, device=self.device)

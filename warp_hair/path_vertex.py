@@ -22,7 +22,8 @@ from warp_ltc.material import preview_bounce, preview_eval, preview_pdf
 from warp_ltc.sampling import power_heuristic
 from warp_ltc.surface import SurfaceHit, spawn_origin, surface_hit, to_local
 from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setup, hair_frame
-from .curves import CurveHit, curves_any_hit, curves_closest_hit
+from .curve_traversal import FibreRay, curves_any_hit, curves_closest_hit, fibre_ray
+from .curves import CurveHit
 from .hair_device import HairData
 
 # 1: rays leaving a fibre search the fibres before the mesh (path_intersect, occluded); 0 at
@@ -61,17 +62,29 @@ class PathResult:
 
 
 @wp.func
+def fibres_first(hair: HairData, seg: int) -> bool:
+    """Whether a ray leaving segment seg (-1: none) searches the fibres before the mesh (FIBRES_FIRST)."""
+    return FIBRES_FIRST != 0 and seg >= 0 and hair.enabled != 0
+
+
+@wp.func
+def shadow_t_max(dist: float) -> float:
+    """A shadow ray's end: just short of its light sample (the light itself blocks nothing)."""
+    return wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
+
+
+@wp.func
 def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, seg: int, ignore_t: float) -> bool:
     """Whether the mesh or a fibre blocks the shadow ray. One leaving a fibre (seg >= 0) tests the
     fibres first (FIBRES_FIRST): in dense hair they block most such rays near their start."""
-    t_max = wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
-    fibres_first = FIBRES_FIRST != 0 and seg >= 0 and hair.enabled != 0
+    t_max = shadow_t_max(dist)
+    first = fibres_first(hair, seg)
     blocked = False
-    if not fibres_first:
+    if not first:
         blocked = wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max)
     if not blocked and hair.enabled != 0:
-        blocked = curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t)
-    if not blocked and fibres_first:
+        blocked = curves_any_hit(hair.curves, p, wi, t_max, seg, ignore_t)
+    if not blocked and first:
         blocked = wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max)
     return blocked
 
@@ -213,6 +226,17 @@ def mesh_hit(scene: SceneData, o: wp.vec3, d: wp.vec3, h: PathHit) -> PathHit:
 
 
 @wp.func
+def fibre_hit(h: PathHit, ch: CurveHit) -> PathHit:
+    """h, or the fibre hit ch where there is one (it lies before h.t)."""
+    out = h
+    if ch.seg >= 0:
+        out.ch = ch
+        out.kind = HIT_HAIR
+        out.t = ch.t
+    return out
+
+
+@wp.func
 def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
     """The closest mesh or fibre hit along the path's next ray. A ray leaving a fibre searches
     the fibres first and the mesh only up to the fibre it hits (FIBRES_FIRST): that fibre is
@@ -220,18 +244,15 @@ def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
     first, which bounds the fibre search (a camera ray that meets the head skips the hair behind it)."""
     h = PathHit()
     t_far = wp.where(st.bounce == 0, st.t_far, INF)
-    fibres_first = FIBRES_FIRST != 0 and st.seg >= 0 and hair.enabled != 0
+    first = fibres_first(hair, st.seg)
     h.t = t_far
     h.kind = HIT_MISS
     h.ch.seg = -1
-    if not fibres_first:
+    if not first:
         h = mesh_hit(scene, st.o, st.d, h)
     if hair.enabled != 0:
-        h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.seg, st.ignore_t)
-        if h.ch.seg >= 0:
-            h.kind = HIT_HAIR
-            h.t = h.ch.t
-    if fibres_first:
+        h = fibre_hit(h, curves_closest_hit(hair.curves, st.o, st.d, h.t, st.seg, st.ignore_t))
+    if first:
         h = mesh_hit(scene, st.o, st.d, h)
     return h
 
@@ -359,6 +380,54 @@ def path_step(scene: SceneData, hair: HairData, prm: PathParams, st: PathState) 
     out, sh = path_scatter(scene, hair, prm, st, path_intersect(scene, hair, st))
     out.r = shadow_resolve(scene, hair, prm, out.r, sh)
     return out
+
+
+@wp.struct
+class VertexRays:
+    """The path's next ray (a) and the last vertex's pending shadow ray (b), for one paired
+    fibre traversal (curve_traversal.curves_pair_hit), after what the mesh decided first."""
+    h: PathHit  # a's hit so far: the mesh hit that bounds it, or a miss
+    a: FibreRay
+    b: FibreRay
+    open: int  # 1: the shadow ray may still reach its light
+
+
+@wp.func
+def vertex_rays(scene: SceneData, hair: HairData, st: PathState, sh: ShadowRay) -> VertexRays:
+    """Each ray's mesh search where it comes before the fibres (fibres_first)."""
+    v = VertexRays()
+    v.h.t = wp.where(st.bounce == 0, st.t_far, INF)
+    v.h.kind = HIT_MISS
+    v.h.ch.seg = -1
+    if st.done == 0:
+        if not fibres_first(hair, st.seg):
+            v.h = mesh_hit(scene, st.o, st.d, v.h)
+        v.a = fibre_ray(st.o, st.d, v.h.t, st.seg, st.ignore_t)
+    if sh.active != 0:
+        t_max = shadow_t_max(sh.dist)
+        v.open = 1
+        if not fibres_first(hair, sh.seg):
+            v.open = wp.where(wp.mesh_query_ray_anyhit(scene.mesh, sh.o, sh.d, t_max), 0, 1)
+        if v.open != 0:
+            v.b = fibre_ray(sh.o, sh.d, t_max, sh.seg, sh.ignore_t)
+    if hair.enabled == 0:
+        v.a.on = 0
+        v.b.on = 0
+    return v
+
+
+@wp.func
+def vertex_hits(scene: SceneData, hair: HairData, st: PathState, sh: ShadowRay, v: VertexRays, ch: CurveHit,
+                blocked: bool):
+    """After the paired traversal: (the path's next hit, whether the shadow ray reaches its light),
+    with each ray's mesh search where it comes after the fibres."""
+    h = fibre_hit(v.h, ch)
+    if st.done == 0 and fibres_first(hair, st.seg):
+        h = mesh_hit(scene, st.o, st.d, h)
+    lit = v.open != 0 and not blocked
+    if lit and fibres_first(hair, sh.seg):
+        lit = not wp.mesh_query_ray_anyhit(scene.mesh, sh.o, sh.d, shadow_t_max(sh.dist))
+    return h, lit
 
 
 @wp.func

@@ -29,7 +29,11 @@ from usd_scenes.device import SceneData
 from warp_ltc import occupancy
 from warp_ltc.camera import CameraData, camera_data, camera_ray_dir, tile_pixel, tiled_launch_dim
 from .hair_device import DeviceHair, HairData
-from .path_vertex import HIT_HAIR, PathParams, PathResult, PathState, path_begin, path_step
+from .curve_traversal import curves_pair_hit
+from .path_vertex import (
+    HIT_HAIR, PathParams, PathResult, PathState, ShadowRay, add_at_depth, path_begin, path_scatter, vertex_hits,
+    vertex_rays,
+)
 
 
 
@@ -79,15 +83,27 @@ def hair_pt_kernel_body(
     spp_total: int, sample0: int, samples: int, seed: int, film: HairFilm,
 ):
     """`samples` paths of one pixel, one vertex per loop iteration: a lane whose path ends
-    starts its next sample at once (path regeneration, see warp_hair.path_vertex)."""
+    starts its next sample at once (path regeneration, see warp_hair.path_vertex). A vertex's
+    shadow ray waits for the path's next ray, and the two are traversed together
+    (curve_traversal.curves_pair_hit); a path that ends with its shadow ray pending adds it, in
+    the next iteration, before its film_add. Each lane adds the same terms in the same order as
+    path_step."""
     pix = tile_pixel(wp.tid(), width, height)
     if pix < 0:
         return
     s = int(0)
     st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0)
+    sh = ShadowRay()
     while s < samples:
-        st = path_step(scene, hair, prm, st)
-        if st.done != 0:
+        v = vertex_rays(scene, hair, st, sh)
+        ch, blocked = curves_pair_hit(hair.curves, v.a, v.b)
+        h, lit = vertex_hits(scene, hair, st, sh, v, ch, blocked)
+        if lit:
+            st.r = add_at_depth(st.r, sh.L, sh.depth, prm.beta)
+        sh = ShadowRay()
+        if st.done == 0:
+            st, sh = path_scatter(scene, hair, prm, st, h)
+        if st.done != 0 and sh.active == 0:
             film_add(film, pix, st.r)
             s += 1
             if s < samples:
