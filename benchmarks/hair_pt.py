@@ -25,7 +25,8 @@ import warp as wp
 import usd_scenes
 from usd_scenes.device import upload
 from warp_hair import pathtrace
-from warp_hair.curves import TREE_BUILDERS, CurveBVH, CurveGeometry, curves_any_hit, curves_closest_hit, curves_to_segments
+from warp_hair.curve_traversal import curves_any_hit, curves_closest_hit
+from warp_hair.curves import TREE_BUILDERS, CurveBVH, CurveGeometry, curves_to_segments
 from warp_hair.generate import hair_on_sphere
 from warp_hair.hair_device import DEFAULT_SPLIT_ASPECT, upload_hair
 from warp_ltc import occupancy
