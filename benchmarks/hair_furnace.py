@@ -11,8 +11,9 @@ import argparse
 
 import numpy as np
 
-import usd_scenes
 from usd_scenes.render import RenderOptions, render_with_stats
+from warp_hair.bundled_scenes import load_bundled
+from warp_hair.pathtrace import hair_pixel_mean
 from warp_ltc import occupancy
 
 from .common import provenance, save
@@ -25,16 +26,13 @@ def main() -> None:
     ap.add_argument("--spp", type=int, default=32)
     ap.add_argument("--tag", default="")
     args = ap.parse_args()
-    scene = usd_scenes.load(usd_scenes.default_scene_path().rsplit("/", 1)[0] + "/hair_furnace.usda")
-    for c in scene.curves:
-        c.widths = (c.widths * 4.0).astype(np.float32)
+    scene = load_bundled("hair_furnace", 4.0)
     img, st = render_with_stats(scene, "hair-pt", RenderOptions(spp=args.spp, device=args.device,
                                                                resolution=tuple(args.resolution)))
-    hair = st["_hair_coverage"] > 0.5
-    se = float(np.sqrt(st["_variance_of_mean"][hair, 1].sum()) / max(hair.sum(), 1))
+    mean, se, n = hair_pixel_mean(img, st)
     rec = {**provenance(args.device), "kernel_options": occupancy.kernel_options("hair_pt"),
-           "resolution": list(args.resolution), "spp": args.spp, "hair_pixels": int(hair.sum()),
-           "hair_mean": float(img[hair, 1].mean()), "hair_standard_error": se, "image_mean": float(img.mean()),
+           "resolution": list(args.resolution), "spp": args.spp, "hair_pixels": n,
+           "hair_mean": mean, "hair_standard_error": se, "image_mean": float(img.mean()),
            "non_finite_pixels": int((~np.isfinite(img)).any(-1).sum()), "rr_kills": st["rr_kills"]}
     print(f"hair furnace on {args.device}: hair pixels {rec['hair_mean']:.5f} +- {se:.5f} ({rec['hair_pixels']} px), "
           f"image {rec['image_mean']:.5f}, non-finite {rec['non_finite_pixels']}", flush=True)

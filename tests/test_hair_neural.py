@@ -13,6 +13,7 @@ torch.set_num_threads(1)
 
 import usd_scenes  # noqa: E402
 from usd_scenes.render import RenderOptions, render_with_stats  # noqa: E402
+from warp_hair.bundled_scenes import load_bundled  # noqa: E402
 
 DATA = usd_scenes.default_scene_path().rsplit("/", 1)[0]
 RES = (16, 16)
@@ -21,10 +22,7 @@ SMALL = {"batch": 512, "warmup_records": 2048, "train_fraction": 0.25}
 
 
 def _scene(name: str, width_scale: float):
-    s = usd_scenes.load(f"{DATA}/{name}.usda")
-    for c in s.curves:  # thicker fibres: more hair pixels at 16x16
-        c.widths = (c.widths * width_scale).astype(np.float32)
-    return s
+    return load_bundled(name, width_scale)  # thicker fibres: more hair pixels at 16x16
 
 
 def _render(scene, method, spp, seed=0, beta=1, **extra):

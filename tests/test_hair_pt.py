@@ -11,16 +11,15 @@ import pytest
 
 import usd_scenes
 from usd_scenes.render import RenderOptions, render_with_stats
+from warp_hair.bundled_scenes import load_bundled
+from warp_hair.pathtrace import hair_pixel_mean
 
 DATA = usd_scenes.default_scene_path().rsplit("/", 1)[0]
 RES = (32, 24)
 
 
 def _scene(name: str, width_scale: float = 1.0):
-    s = usd_scenes.load(f"{DATA}/{name}.usda")
-    for c in s.curves:  # thicker fibres: more hair pixels and more multiple scattering
-        c.widths = (c.widths * width_scale).astype(np.float32)
-    return s
+    return load_bundled(name, width_scale)  # thicker fibres: more hair pixels and more multiple scattering
 
 
 def _render(scene, spp=8, seed=0, beta=5, res=RES, **extra):
@@ -42,10 +41,8 @@ def test01_furnace_hair_pixels_equal_dome(furnace):
     """sigma_a = 0 fibres on a white Lambertian head under a dome of radiance 1: every pixel
     converges to 1; on hair pixels the mean is 1 within 4 standard errors (and 3 %)."""
     img, st = _render(furnace, spp=32)
-    hair = st["_hair_coverage"] > 0.5
-    assert hair.sum() >= 30
-    se = np.sqrt(st["_variance_of_mean"][hair, 1].sum()) / hair.sum()
-    mean = img[hair, 1].mean()
+    mean, se, n = hair_pixel_mean(img, st)
+    assert n >= 30
     assert abs(mean - 1.0) < max(4 * se, 1e-3) and abs(mean - 1.0) < 0.03, (mean, se)
     assert abs(img.mean() - 1.0) < 0.01
 

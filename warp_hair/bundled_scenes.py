@@ -24,6 +24,19 @@ from .generate import hair_on_sphere, write_hair_usd
 DATA = Path(__file__).resolve().parent.parent / "usd_scenes" / "data"
 
 
+def load_bundled(name: str, width_scale: float = 1.0):
+    """The bundled scene usd_scenes/data/<name>.usda, its fibres `width_scale` times thicker (tests
+    and benchmarks: more hair pixels in a tiny image, and more multiple scattering)."""
+    import numpy as np
+
+    import usd_scenes
+
+    scene = usd_scenes.load(str(DATA / f"{name}.usda"))
+    for c in scene.curves:
+        c.widths = (c.widths * width_scale).astype(np.float32)
+    return scene
+
+
 def _add_key_light(path: Path, intensity: float = 12.0) -> None:
     from pxr import Gf, Usd, UsdLux
 

@@ -185,3 +185,12 @@ def render_hair_pt(
         "_hair_coverage": (hair_hits.numpy() / spp).reshape(height, width).astype(np.float32),
     }
     return img.astype(np.float32), stats
+
+
+def hair_pixel_mean(img: np.ndarray, stats: dict, channel: int = 1) -> tuple[float, float, int]:
+    """(mean, its standard error, count) over the pixels whose camera rays mostly hit fibres, from
+    render_hair_pt's image and stats: the hair furnace's measure (it must converge to the dome)."""
+    hair = stats["_hair_coverage"] > 0.5
+    n = int(hair.sum())
+    se = float(np.sqrt(stats["_variance_of_mean"][hair, channel].sum()) / max(n, 1))
+    return float(img[hair, channel].mean()) if n else float("nan"), se, n
