@@ -5,6 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 
+# A quad 1e-2 above the shading point and 1e5 times wider: it covers the upper hemisphere but
+# for 1e-5 of its solid angle at the horizon (local frame, z up), so an LTC's integral over it
+# is the LTC's mass above the horizon.
+HEMISPHERE_QUAD = np.array([[-1e3, -1e3, 1e-2], [1e3, -1e3, 1e-2], [1e3, 1e3, 1e-2], [-1e3, 1e3, 1e-2]])
+
+
 def polygon_irradiance(p: np.ndarray, n: np.ndarray, verts: np.ndarray) -> np.ndarray:
     """Lambert's formula: E / L = (1 / 2pi) sum_i angle_i (n . unit(v_i x v_i+1)).
 

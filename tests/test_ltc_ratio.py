@@ -11,6 +11,8 @@ from warp_ltc import tables
 from warp_ltc.fit import groundtruth as gt
 from warp_ltc.fit.polygons import lobe_integral, random_configs
 
+from closed_forms import HEMISPHERE_QUAD
+
 DEVICE = "cpu"
 
 
@@ -72,8 +74,7 @@ def test_03_whole_lobe_keeps_the_table_and_degenerate_inputs_stay_finite():
     rng = np.random.default_rng(4)
     n = 300
     wo, ax, ay, _ = random_configs(n, rng, True)
-    big = np.array([[-1e3, -1e3, 1e-2], [1e3, -1e3, 1e-2], [1e3, 1e3, 1e-2], [-1e3, 1e3, 1e-2]])
-    r = run(wo, ax, ay, np.tile(big, (n, 1, 1)), True)
+    r = run(wo, ax, ay, np.tile(HEMISPHERE_QUAD, (n, 1, 1)), True)
     print(f"whole lobe: |F| >= {r[:, 2].min():.4f}, factor in [{r[:, 3].min():.5f}, {r[:, 3].max():.5f}]")
     # Not quite 1: an LTC puts some mass where M maps it below the horizon, which no light covers.
     assert np.all(r[:, 2] > 0.8) and np.allclose(r[:, 3], 1.0, atol=5e-3)

@@ -11,6 +11,8 @@ from warp_ltc import tables
 from warp_ltc.fit import grid
 from warp_ltc.fit import groundtruth as gt
 
+from closed_forms import HEMISPHERE_QUAD
+
 wp.config.log_level = wp.LOG_WARNING
 
 
@@ -464,7 +466,6 @@ def test_20_aniso_alpha_min_row_is_the_isotropic_lobe(aniso):
     np.testing.assert_allclose(m[0], np.broadcast_to(m[0, -1:], m[0].shape), atol=1e-6)
     wo, ax, ay = (a.reshape(-1, *a.shape[4:]) for a in grid.aniso_grid())
     minv = np.linalg.inv(m).reshape(-1, 3, 3)
-    whole = np.array([[-1e3, -1e3, 1e-2], [1e3, -1e3, 1e-2], [1e3, 1e3, 1e-2], [-1e3, 1e3, 1e-2]])
-    above = ltc_ratio_energy(minv.astype(np.float32), wo, ax, ay, np.ones(len(wo)), np.tile(whole, (len(wo), 1, 1)))[:, 2]
+    above = ltc_ratio_energy(minv.astype(np.float32), wo, ax, ay, np.ones(len(wo)), np.tile(HEMISPHERE_QUAD, (len(wo), 1, 1)))[:, 2]
     print(f"node LTC mass above the horizon: min {above.min():.4f}")
     assert above.min() >= 0.9
