@@ -19,6 +19,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from .generate import hair_on_sphere, write_hair_usd
 
 DATA = Path(__file__).resolve().parent.parent / "usd_scenes" / "data"
@@ -27,9 +29,7 @@ DATA = Path(__file__).resolve().parent.parent / "usd_scenes" / "data"
 def load_bundled(name: str, width_scale: float = 1.0):
     """The bundled scene usd_scenes/data/<name>.usda, its fibres `width_scale` times thicker (tests
     and benchmarks: more hair pixels in a tiny image, and more multiple scattering)."""
-    import numpy as np
-
-    import usd_scenes
+    import usd_scenes  # pxr, only when a scene is read
 
     scene = usd_scenes.load(str(DATA / f"{name}.usda"))
     for c in scene.curves:

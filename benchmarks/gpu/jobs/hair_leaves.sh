@@ -3,6 +3,7 @@
 # search the fibres before the mesh) with each switched off in turn, the paired traversal of a
 # vertex's shadow and next rays (.base/dual.tar.xz) with and without the warp-wide leaves;
 # last, the CUDA brute-force traversal test of the paired tree, if pytest is there.
+# Run from a checkout of 7822092 (reverted since), the second tree being 59240ae (RESULTS.md, "Session 24").
 # Call A (carry .gpu0 .gpuc .base; .base/dual.tar.xz holds only the files that differ) unpacks both:
 #   bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/base /tmp/dual && xz -d < .base/base.tar.xz | tar x -C /tmp/base
 #   && cp -r /tmp/base/. /tmp/dual/ && tar xJf .base/dual.tar.xz -C /tmp/dual
