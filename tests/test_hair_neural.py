@@ -21,10 +21,6 @@ RES = (16, 16)
 SMALL = {"batch": 512, "warmup_records": 2048, "train_fraction": 0.25}
 
 
-def _scene(name: str, width_scale: float):
-    return load_bundled(name, width_scale)  # thicker fibres: more hair pixels at 16x16
-
-
 def _render(scene, method, spp, seed=0, beta=1, **extra):
     return render_with_stats(scene, method, RenderOptions(spp=spp, seed=seed, device="cpu", resolution=RES,
                                                           beta=beta, extra={**SMALL, **extra}))
@@ -32,12 +28,12 @@ def _render(scene, method, spp, seed=0, beta=1, **extra):
 
 @pytest.fixture(scope="module")
 def furnace():
-    return _scene("hair_furnace", 4.0)
+    return load_bundled("hair_furnace", 4.0)  # thicker fibres: more hair pixels at 16x16
 
 
 @pytest.fixture(scope="module")
 def small():
-    return _scene("hair_small", 3.0)
+    return load_bundled("hair_small", 3.0)
 
 
 def test01_energy_furnace_converges_to_one_and_to_hair_pt(furnace):

@@ -18,10 +18,6 @@ DATA = usd_scenes.default_scene_path().rsplit("/", 1)[0]
 RES = (32, 24)
 
 
-def _scene(name: str, width_scale: float = 1.0):
-    return load_bundled(name, width_scale)  # thicker fibres: more hair pixels and more multiple scattering
-
-
 def _render(scene, spp=8, seed=0, beta=5, res=RES, **extra):
     return render_with_stats(scene, "hair-pt", RenderOptions(spp=spp, seed=seed, device="cpu", resolution=res,
                                                              beta=beta, extra=extra))
@@ -29,12 +25,12 @@ def _render(scene, spp=8, seed=0, beta=5, res=RES, **extra):
 
 @pytest.fixture(scope="module")
 def furnace():
-    return _scene("hair_furnace", width_scale=4.0)
+    return load_bundled("hair_furnace", width_scale=4.0)  # thicker fibres: more hair pixels, more scattering
 
 
 @pytest.fixture(scope="module")
 def small():
-    return _scene("hair_small", width_scale=3.0)
+    return load_bundled("hair_small", width_scale=3.0)
 
 
 def test01_furnace_hair_pixels_equal_dome(furnace):
@@ -158,7 +154,7 @@ def test06d_unknown_tracer_is_an_error(small):
 
 
 def test07_no_nan_at_roughness_clamps_on_curly_hair():
-    s = _scene("hair_curly", width_scale=3.0)
+    s = load_bundled("hair_curly", width_scale=3.0)
     for m in s.materials:
         if m.hair:
             m.hair.update(beta_m=0.0, beta_n=0.0, alpha=0.0)  # clamped to 0.01 by the BSDF
