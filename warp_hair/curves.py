@@ -20,9 +20,12 @@ The climb is compiled in on the CPU only (`from_leaf_compiled`): there it made f
 faster, while on an H100 the megakernel was slower with it, even switched off (RESULTS.md), so
 CUDA kernels always start at the root.
 
-Nodes and segments are read element by element, as Warp reads struct and vector elements: one
-16-byte load per node box through `__ldg` (a float4 layout) made the H100 megakernel 1.14x
-slower, although the traversal kernels alone gained 3-6 % (RESULTS.md).
+On CUDA a node is read in three 16-byte loads and one 8-byte load through the read-only cache
+(`fetch_node`; the record is padded to 64 bytes, so every one is 16-byte aligned), and a segment
+in two: Warp would read them as 14 and 8 scalar loads, its vector types being 4-byte aligned.
+Since fast_math that made the H200 frame 1.08x faster (RESULTS.md, session 25); before it, the
+bigger kernel had lost more than the loads saved. Slab tests take o * inv_d once per ray, so a
+plane costs one FMA (`ray_box_entry`).
 """
 
 import os
@@ -40,12 +43,13 @@ from .tessellate import tessellate_curves
 @wp.struct
 class CurveNode:
     """An internal node of the fibres' tree, packed: both child boxes and the child ids in one
-    record, so that a traversal step reads one contiguous 56 bytes instead of three arrays."""
+    64-byte record, which `fetch_node` reads in four loads."""
     lo_l: wp.vec3
     hi_l: wp.vec3
     lo_r: wp.vec3
     hi_r: wp.vec3
     child: wp.vec2i
+    pad: wp.vec2i  # to 64 bytes: every record 16-byte aligned (Warp arrays start 256-byte aligned)
 
 
 @wp.struct
@@ -59,6 +63,60 @@ class CurveGeometry:
     parent: wp.array[int]  # parent of each internal node (EMPTY at the root) ...
     leaf_parent: wp.array[int]  # ... and of each segment's leaf
     from_leaf: int  # 1: rays leaving a segment climb from its leaf (CPU only, module doc)
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const float4 v = __ldg(reinterpret_cast<const float4*>(wp::address(arr, i)) + q);
+return wp::vec4(v.x, v.y, v.z, v.w);
+#else
+const float* f = reinterpret_cast<const float*>(wp::address(arr, i)) + 4 * q;
+return wp::vec4(f[0], f[1], f[2], f[3]);
+#endif
+""")
+def node_quad(arr: wp.array[CurveNode], i: int, q: int) -> wp.vec4:
+    """Floats 4q..4q+3 of node record i (CurveNode's first 48 bytes are its boxes)."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 6);
+return wp::vec2i(v.x, v.y);
+#else
+return wp::address(arr, i)->child;
+#endif
+""")
+def node_child(arr: wp.array[CurveNode], i: int) -> wp.vec2i:
+    """The children of node record i (bytes 48..55)."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const float4 v = __ldg(reinterpret_cast<const float4*>(wp::address(arr, i)));
+return wp::vec4(v.x, v.y, v.z, v.w);
+#else
+return *wp::address(arr, i);
+#endif
+""")
+def load_vec4(arr: wp.array[wp.vec4], i: int) -> wp.vec4:
+    """arr[i] in one 16-byte load on CUDA."""
+    ...
+
+
+@wp.func
+def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
+    q0 = node_quad(g.nodes, k, 0)
+    q1 = node_quad(g.nodes, k, 1)
+    q2 = node_quad(g.nodes, k, 2)
+    nd = CurveNode()
+    nd.lo_l = wp.vec3(q0[0], q0[1], q0[2])
+    nd.hi_l = wp.vec3(q0[3], q1[0], q1[1])
+    nd.lo_r = wp.vec3(q1[2], q1[3], q2[0])
+    nd.hi_r = wp.vec3(q2[1], q2[2], q2[3])
+    nd.child = node_child(g.nodes, k)
+    return nd
 
 
 @wp.struct
@@ -137,8 +195,8 @@ def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1:
 @wp.func
 def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
     """ray_segment against segment s of the geometry (two 16-byte loads)."""
-    a = g.a[s]
-    b = g.b[s]
+    a = load_vec4(g.a, s)
+    b = load_vec4(g.b, s)
     return ray_segment(o, d, wp.vec3(a[0], a[1], a[2]), wp.vec3(b[0], b[1], b[2]), a[3], b[3])
 
 
@@ -177,10 +235,10 @@ def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
 
 
 @wp.func
-def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
+def climb(g: CurveGeometry, at: wp.vec3i, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
     """One step up from at = (_, node climbed from, its parent): the parent's other child if the
     ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
-    nd = g.nodes[at[2]]
+    nd = fetch_node(g, at[2])
     c = nd.child
     lo = nd.lo_l
     hi = nd.hi_l
@@ -189,7 +247,7 @@ def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, inv_d: wp.vec3, t0: float,
         lo = nd.lo_r
         hi = nd.hi_r
         sib = c[1]
-    node = wp.where(ray_box_entry(lo, hi, o, inv_d, t0, t1) < 3.0e38, sib, EMPTY)
+    node = wp.where(ray_box_entry(lo, hi, oid, inv_d, t0, t1) < 3.0e38, sib, EMPTY)
     return wp.vec3i(node, at[2], g.parent[at[2]])
 
 
@@ -206,6 +264,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     hit.t = t_max
     best = wp.vec4(0.0)
     inv_d = safe_inverse(d)
+    oid = wp.cw_mul(o, inv_d)
     stack = NodeStack()
     entry = EntryStack()
     sp = int(0)
@@ -222,10 +281,10 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
                 best = r
             node = EMPTY
         else:
-            nd = g.nodes[node]
+            nd = fetch_node(g, node)
             c = nd.child
-            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
-            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, oid, inv_d, t_min, hit.t)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, oid, inv_d, t_min, hit.t)
             node = EMPTY
             if tl < 3.0e38 and tr < 3.0e38:
                 near_left = tl <= tr
@@ -242,7 +301,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
             if entry[sp] < hit.t:
                 node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, o, inv_d, t_min, hit.t)
+            at = climb(g, at, oid, inv_d, t_min, hit.t)
             node = at[0]
     if hit.seg < 0:
         hit.t = t_max
@@ -265,6 +324,7 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
                    start_seg: int, ignore_t: float) -> bool:
     """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
     inv_d = safe_inverse(d)
+    oid = wp.cw_mul(o, inv_d)
     stack = NodeStack()
     sp = int(0)
     ignore_strand = leaving_strand(g, start_seg)
@@ -278,10 +338,10 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
                 return True
             node = EMPTY
         else:
-            nd = g.nodes[node]
+            nd = fetch_node(g, node)
             c = nd.child
-            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
-            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
+            tl = ray_box_entry(nd.lo_l, nd.hi_l, oid, inv_d, t_min, t_max)
+            tr = ray_box_entry(nd.lo_r, nd.hi_r, oid, inv_d, t_min, t_max)
             hit_l = tl < 3.0e38
             hit_r = tr < 3.0e38
             node = EMPTY
@@ -300,7 +360,7 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
             sp -= 1
             node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, o, inv_d, t_min, t_max)
+            at = climb(g, at, oid, inv_d, t_min, t_max)
             node = at[0]
     return False
 

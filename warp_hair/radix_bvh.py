@@ -139,10 +139,12 @@ def safe_inverse(d: wp.vec3) -> wp.vec3:
 
 
 @wp.func
-def ray_box_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
-    """Where the ray enters the box within [t0, t1] (slab test), or EMPTY's float (a miss)."""
-    a = wp.cw_mul(lo - o, inv_d)
-    b = wp.cw_mul(hi - o, inv_d)
+def ray_box_entry(lo: wp.vec3, hi: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+    """Where the ray o + t d enters the box within [t0, t1] (slab test), or EMPTY's float (a miss).
+    oid = o * inv_d, taken once per ray, so that each plane costs one FMA; its rounding, like
+    that of lo - o, is of the order of float epsilon times |o|, which BOX_PAD absorbs."""
+    a = wp.cw_mul(lo, inv_d) - oid
+    b = wp.cw_mul(hi, inv_d) - oid
     t_near = wp.max(wp.max(wp.min(a[0], b[0]), wp.min(a[1], b[1])), wp.max(wp.min(a[2], b[2]), t0))
     t_far = wp.min(wp.min(wp.max(a[0], b[0]), wp.max(a[1], b[1])), wp.min(wp.max(a[2], b[2]), t1))
     return wp.where(t_near <= t_far, t_near, 3.0e38)
