@@ -1,22 +1,26 @@
-# #7, ~5 min: oriented child boxes (WARP_PBR_OBB=1, warp_hair/obb_build.py) in the megakernel
-# frame (100k strands, 1024^2, 256 spp, reps 2), with scalar and vector loads and at caps 80 /
-# 72, run from /tmp/exp (bfce1a3: 3986daf with session 25's switches), against this tree
-# (73bc760: vector loads and FMA slabs, as the switches had them) at caps 80 and 72; the OBB
-# rows and the base's second run also time the isolated exit / shadow rays (--sections
-# secondary). Last, the CUDA brute-force traversal tests with OBB nodes and of this tree.
-# Call A as for hair_s25_switches.sh (carry .gpu0 .gpuc .base; .base/exp also holds 3986daf's radix_bvh.py).
+# #7, ~6 min: oriented child boxes in the megakernel frame (100k strands, 1024^2, 256 spp, reps
+# 2). Rows: this tree (73bc760 and later: vector loads, FMA slabs) at caps 80 and 72; the
+# exp-s25 switches (bfce1a3, run from /tmp/exp: 3986daf's tree with WARP_PBR_OBB=1, scalar or
+# vector loads); the shipping form of the oriented boxes (65b3ddd, run from /tmp/obbt: this tree
+# with its files laid over) at caps 80 and 72. Rows with `secondary` also time isolated exit and
+# shadow rays. Last, the CUDA brute-force traversal tests of 65b3ddd. Records come back as one
+# tar (a call returns at most eight files).
+# Call A (carry .gpu0 .gpuc .base): bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/exp
+#   /tmp/obbt && cp -r . /tmp/exp/ && cp -r . /tmp/obbt/ && cp .base/exp/*.py /tmp/exp/warp_hair/
+#   && cp -r .base/obbt/. /tmp/obbt/   (.base/exp holds 3986daf's radix_bvh.py beside the switches)
 source benchmarks/gpu/jobs/site.sh
 f="python -m benchmarks.hair_pt --device cuda:0 --reps 2"
-exp() {  # tag sections env...
-  echo "cd /tmp/exp && ${@:3} WARP_PBR_COMMIT=${EXP_COMMIT:?set EXP_COMMIT} PYTHONPATH=/tmp/site:/tmp/exp timeout 120 $f --sections $2 --tag $1; cp benchmarks/results/hair_pt_cuda0_$1.json \$OUT/results/"
+in_tree() {  # tree commit tag sections env...: run in /tmp/<tree>, keep its record
+  echo "cd /tmp/$1 && ${@:5} WARP_PBR_COMMIT=$2 PYTHONPATH=/tmp/site:/tmp/$1 timeout 120 $f --sections $4 --tag $3; cp benchmarks/results/hair_pt_cuda0_$3.json \$OUT/results/"
 }
 O="WARP_PBR_OBB=1"
-V="WARP_PBR_VEC_LOADS=1"
+C72="WARP_PBR_MAX_REGISTERS=hair_pt=72"
 bash benchmarks/gpu/job.sh "timeout 100 $f --sections frame --tag s25b_base1" \
-  "$(exp s25b_obb 'secondary frame' $O)" \
-  "$(exp s25b_obbvec 'secondary frame' $O $V WARP_PBR_FMA_SLAB=1)" \
-  "$(exp s25b_obbvec72 frame $O $V WARP_PBR_MAX_REGISTERS=hair_pt=72)" \
-  "WARP_PBR_MAX_REGISTERS=hair_pt=72 timeout 100 $f --sections frame --tag s25b_cap72" \
+  "$(in_tree exp bfce1a3 s25b_obb 'secondary frame' $O)" \
+  "$(in_tree exp bfce1a3 s25b_obbvec 'secondary frame' $O WARP_PBR_VEC_LOADS=1 WARP_PBR_FMA_SLAB=1)" \
+  "$(in_tree obbt 65b3ddd s25b_port frame)" \
+  "$(in_tree obbt 65b3ddd s25b_port72 frame $C72)" \
+  "$C72 timeout 100 $f --sections frame --tag s25b_cap72" \
   "timeout 100 $f --sections secondary frame --tag s25b_base2" \
-  "cd /tmp/exp && $O $V PYTHONPATH=/tmp/site:/tmp/exp timeout 100 python -m pytest -q -x tests/test_curves.py -k 'cuda' 2>&1 | tail -n 5" \
-  "timeout 100 python -m pytest -q -x tests/test_curves.py -k 'cuda' 2>&1 | tail -n 5"
+  "cd /tmp/obbt && PYTHONPATH=/tmp/site:/tmp/obbt timeout 100 python -m pytest -q -x tests/test_curves.py -k 'cuda or test05d' 2>&1 | tail -n 5"
+cd "$OUT" && tar cf records.tar results && rm -rf results
