@@ -1,8 +1,8 @@
 # #7, ~6 min: oriented child boxes in the megakernel frame (100k strands, 1024^2, 256 spp, reps
 # 2). Rows: this tree (73bc760 and later: vector loads, FMA slabs) at caps 80 and 72; the
-# exp-s25 switches (bfce1a3, run from /tmp/exp: 3986daf's tree with WARP_PBR_OBB=1, scalar or
-# vector loads); the shipping form of the oriented boxes (65b3ddd, run from /tmp/obbt: this tree
-# with its files laid over) at caps 80 and 72. Rows with `secondary` also time isolated exit and
+# shipping form of the oriented boxes (65b3ddd, run from /tmp/obbt: this tree with its files
+# laid over) at caps 80 and 72. (The exp-s25 rows, bfce1a3 from /tmp/exp with WARP_PBR_OBB=1,
+# were dropped for want of device time; in_tree runs them the same way.) Rows with `secondary` also time isolated exit and
 # shadow rays. Last, the CUDA brute-force traversal tests of 65b3ddd. Records come back as one
 # tar (a call returns at most eight files).
 # Call A (carry .gpu0 .gpuc .base): bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/exp
@@ -16,9 +16,7 @@ in_tree() {  # tree commit tag sections env...: run in /tmp/<tree>, keep its rec
 O="WARP_PBR_OBB=1"
 C72="WARP_PBR_MAX_REGISTERS=hair_pt=72"
 bash benchmarks/gpu/job.sh "timeout 100 $f --sections frame --tag s25b_base1" \
-  "$(in_tree exp bfce1a3 s25b_obb 'secondary frame' $O)" \
-  "$(in_tree exp bfce1a3 s25b_obbvec 'secondary frame' $O WARP_PBR_VEC_LOADS=1 WARP_PBR_FMA_SLAB=1)" \
-  "$(in_tree obbt 65b3ddd s25b_port frame)" \
+  "$(in_tree obbt 65b3ddd s25b_port 'secondary frame')" \
   "$(in_tree obbt 65b3ddd s25b_port72 frame $C72)" \
   "$C72 timeout 100 $f --sections frame --tag s25b_cap72" \
   "timeout 100 $f --sections secondary frame --tag s25b_base2" \
