@@ -16,9 +16,9 @@ in_tree() {  # tree commit tag sections env...: run in /tmp/<tree>, keep its rec
 O="WARP_PBR_OBB=1"
 C72="WARP_PBR_MAX_REGISTERS=hair_pt=72"
 bash benchmarks/gpu/job.sh "timeout 100 $f --sections frame --tag s25b_base1" \
-  "$(in_tree obbt 65b3ddd s25b_port 'secondary frame')" \
+  "$(in_tree obbt 65b3ddd s25b_port frame)" \
   "$(in_tree obbt 65b3ddd s25b_port72 frame $C72)" \
   "$C72 timeout 100 $f --sections frame --tag s25b_cap72" \
-  "timeout 100 $f --sections secondary --tag s25b_base2" \
-  "cd /tmp/obbt && PYTHONPATH=/tmp/site:/tmp/obbt timeout 100 python -m pytest -q -x tests/test_curves.py -k 'cuda or test05d' 2>&1 | tail -n 5"
+  "cd /tmp/obbt && PYTHONPATH=/tmp/site:/tmp/obbt timeout 100 python -m pytest -q -x tests/test_curves.py -k 'cuda or test05d' 2>&1 | tail -n 5" \
+  "timeout 100 $f --sections secondary --tag s25b_base2"
 cd "$OUT" && tar cf records.tar results && rm -rf results
