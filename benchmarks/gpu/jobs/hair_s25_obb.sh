@@ -1,13 +1,12 @@
-# #7, ~6 min: oriented child boxes in the megakernel frame (100k strands, 1024^2, 256 spp, reps
-# 2). Rows: this tree (73bc760 and later: vector loads, FMA slabs) at caps 80 and 72; the
-# shipping form of the oriented boxes (65b3ddd, run from /tmp/obbt: this tree with its files
-# laid over) at caps 80 and 72. (The exp-s25 rows, bfce1a3 from /tmp/exp with WARP_PBR_OBB=1,
-# were dropped for want of device time; in_tree runs them the same way.) Rows with `secondary` also time isolated exit and
-# shadow rays. Last, the CUDA brute-force traversal tests of 65b3ddd. Records come back as one
-# tar (a call returns at most eight files).
-# Call A (carry .gpu0 .gpuc .base): bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/exp
-#   /tmp/obbt && cp -r . /tmp/exp/ && cp -r . /tmp/obbt/ && cp .base/exp/*.py /tmp/exp/warp_hair/
-#   && cp -r .base/obbt/. /tmp/obbt/   (.base/exp holds 3986daf's radix_bvh.py beside the switches)
+# #7, ~4 min: oriented child boxes in the megakernel frame (100k strands, 1024^2, 256 spp, reps
+# 2). Rows: this tree (73bc760 and later: vector loads, FMA slabs) at cap 80; the shipping form
+# of the oriented boxes (65b3ddd, run from /tmp/obbt: this tree with its files laid over) at
+# caps 80 and 72; this tree at cap 72; the CUDA traversal tests of 65b3ddd; this tree's
+# isolated exit and shadow rays. Records come back as one tar (a call returns at most eight
+# files). The exp-s25 switches (bfce1a3, from /tmp/exp with WARP_PBR_OBB=1) were left out for
+# want of device time; in_tree runs them the same way.
+# Call A (carry .gpu0 .gpuc .base): bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/obbt
+#   && cp -r . /tmp/obbt/ && cp -r .base/obbt/. /tmp/obbt/
 source benchmarks/gpu/jobs/site.sh
 f="python -m benchmarks.hair_pt --device cuda:0 --reps 2"
 in_tree() {  # tree commit tag sections env...: run in /tmp/<tree>, keep its record
