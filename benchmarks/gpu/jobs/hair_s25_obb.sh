@@ -1,7 +1,7 @@
 # #7, ~4 min: oriented child boxes in the megakernel frame (100k strands, 1024^2, 256 spp, reps
 # 2). Rows: this tree (73bc760 and later: vector loads, FMA slabs) at cap 80; the shipping form
 # of the oriented boxes (65b3ddd, run from /tmp/obbt: this tree with its files laid over) at
-# caps 80 and 72; this tree at cap 72; the CUDA traversal tests of 65b3ddd; this tree's
+# cap 80, the CUDA traversal tests of 65b3ddd, 65b3ddd at cap 72; this tree at cap 72; this tree's
 # isolated exit and shadow rays. Records come back as one tar (a call returns at most eight
 # files). The exp-s25 switches (bfce1a3, from /tmp/exp with WARP_PBR_OBB=1) were left out for
 # want of device time; in_tree runs them the same way.
@@ -16,8 +16,8 @@ O="WARP_PBR_OBB=1"
 C72="WARP_PBR_MAX_REGISTERS=hair_pt=72"
 bash benchmarks/gpu/job.sh "timeout 100 $f --sections frame --tag s25b_base1" \
   "$(in_tree obbt 65b3ddd s25b_port frame)" \
+  "cd /tmp/obbt && PYTHONPATH=/tmp/site:/tmp/obbt timeout 100 python -m pytest -q -x tests/test_curves.py -k 'cuda or test05d' 2>&1 | tail -n 5" \
   "$(in_tree obbt 65b3ddd s25b_port72 frame $C72)" \
   "$C72 timeout 100 $f --sections frame --tag s25b_cap72" \
-  "cd /tmp/obbt && PYTHONPATH=/tmp/site:/tmp/obbt timeout 100 python -m pytest -q -x tests/test_curves.py -k 'cuda or test05d' 2>&1 | tail -n 5" \
   "timeout 100 $f --sections secondary --tag s25b_base2"
 cd "$OUT" && tar cf records.tar results && rm -rf results
