@@ -5,8 +5,11 @@
 # isolated exit and shadow rays. Records come back as one tar (a call returns at most eight
 # files). The exp-s25 switches (bfce1a3, from /tmp/exp with WARP_PBR_OBB=1) were left out for
 # want of device time; in_tree runs them the same way.
-# Call A (carry .gpu0 .gpuc .base): bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/obbt
-#   && cp -r . /tmp/obbt/ && cp -r .base/obbt/. /tmp/obbt/
+# The overlay: for f in warp_hair/curves.py warp_hair/radix_bvh.py warp_hair/obb_build.py
+#   tests/test_curves.py; do mkdir -p .base/obbt/$(dirname $f); git show 65b3ddd:$f > .base/obbt/$f; done
+# (65b3ddd is in main's history through a merge that kept none of its changes; precompile its
+# kernels from a worktree of it.) Call A (carry .gpu0 .gpuc .base):
+#   bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/obbt && cp -r . /tmp/obbt/ && cp -r .base/obbt/. /tmp/obbt/
 source benchmarks/gpu/jobs/site.sh
 f="python -m benchmarks.hair_pt --device cuda:0 --reps 2"
 in_tree() {  # tree commit tag sections env...: run in /tmp/<tree>, keep its record
