@@ -37,15 +37,29 @@ from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_e
 from .tessellate import tessellate_curves
 
 
-@wp.struct
-class CurveNode:
-    """An internal node of the fibres' tree, packed: both child boxes and the child ids in one
-    record, so that a traversal step reads one contiguous 56 bytes instead of three arrays."""
-    lo_l: wp.vec3
-    hi_l: wp.vec3
-    lo_r: wp.vec3
-    hi_r: wp.vec3
-    child: wp.vec2i
+# Session-25 experiment switches (read at import; off = the shipped code).
+VEC_LOADS = os.environ.get("WARP_PBR_VEC_LOADS", "0") == "1"
+FMA_SLAB = os.environ.get("WARP_PBR_FMA_SLAB", "0") == "1"
+
+if VEC_LOADS:
+    @wp.struct
+    class CurveNode:
+        lo_l: wp.vec3
+        hi_l: wp.vec3
+        lo_r: wp.vec3
+        hi_r: wp.vec3
+        child: wp.vec2i
+        pad: wp.vec2i  # 64 bytes: every record 16-byte aligned, read as four float4
+else:
+    @wp.struct
+    class CurveNode:
+        """An internal node of the fibres' tree, packed: both child boxes and the child ids in one
+        record, so that a traversal step reads one contiguous 56 bytes instead of three arrays."""
+        lo_l: wp.vec3
+        hi_l: wp.vec3
+        lo_r: wp.vec3
+        hi_r: wp.vec3
+        child: wp.vec2i
 
 
 @wp.struct
@@ -59,6 +73,94 @@ class CurveGeometry:
     parent: wp.array[int]  # parent of each internal node (EMPTY at the root) ...
     leaf_parent: wp.array[int]  # ... and of each segment's leaf
     from_leaf: int  # 1: rays leaving a segment climb from its leaf (CPU only, module doc)
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const float4 v = __ldg(reinterpret_cast<const float4*>(wp::address(arr, i)) + q);
+return wp::vec4(v.x, v.y, v.z, v.w);
+#else
+const float* f = reinterpret_cast<const float*>(wp::address(arr, i)) + 4 * q;
+return wp::vec4(f[0], f[1], f[2], f[3]);
+#endif
+""")
+def node_quad(arr: wp.array[CurveNode], i: int, q: int) -> wp.vec4:
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 6);
+return wp::vec2i(v.x, v.y);
+#else
+const int* c = reinterpret_cast<const int*>(wp::address(arr, i)) + 12;
+return wp::vec2i(c[0], c[1]);
+#endif
+""")
+def node_child(arr: wp.array[CurveNode], i: int) -> wp.vec2i:
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const float4 v = __ldg(reinterpret_cast<const float4*>(wp::address(arr, i)));
+return wp::vec4(v.x, v.y, v.z, v.w);
+#else
+return *wp::address(arr, i);
+#endif
+""")
+def load_vec4(arr: wp.array[wp.vec4], i: int) -> wp.vec4:
+    ...
+
+
+if VEC_LOADS:
+    @wp.func
+    def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
+        q0 = node_quad(g.nodes, k, 0)
+        q1 = node_quad(g.nodes, k, 1)
+        q2 = node_quad(g.nodes, k, 2)
+        nd = CurveNode()
+        nd.lo_l = wp.vec3(q0[0], q0[1], q0[2])
+        nd.hi_l = wp.vec3(q0[3], q1[0], q1[1])
+        nd.lo_r = wp.vec3(q1[2], q1[3], q2[0])
+        nd.hi_r = wp.vec3(q2[1], q2[2], q2[3])
+        nd.child = node_child(g.nodes, k)
+        return nd
+
+    @wp.func
+    def fetch_seg(arr: wp.array[wp.vec4], s: int) -> wp.vec4:
+        return load_vec4(arr, s)
+else:
+    @wp.func
+    def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
+        return g.nodes[k]
+
+    @wp.func
+    def fetch_seg(arr: wp.array[wp.vec4], s: int) -> wp.vec4:
+        return arr[s]
+
+
+if FMA_SLAB:
+    @wp.func
+    def ray_origin_term(o: wp.vec3, inv_d: wp.vec3) -> wp.vec3:
+        return wp.cw_mul(o, inv_d)
+
+    @wp.func
+    def child_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+        """ray_box_entry with each slab plane as one FMA: lo * inv_d - o * inv_d."""
+        a = wp.cw_mul(lo, inv_d) - oid
+        b = wp.cw_mul(hi, inv_d) - oid
+        t_near = wp.max(wp.max(wp.min(a[0], b[0]), wp.min(a[1], b[1])), wp.max(wp.min(a[2], b[2]), t0))
+        t_far = wp.min(wp.min(wp.max(a[0], b[0]), wp.max(a[1], b[1])), wp.min(wp.max(a[2], b[2]), t1))
+        return wp.where(t_near <= t_far, t_near, 3.0e38)
+else:
+    @wp.func
+    def ray_origin_term(o: wp.vec3, inv_d: wp.vec3) -> wp.vec3:
+        return o
+
+    @wp.func
+    def child_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+        return ray_box_entry(lo, hi, o, inv_d, t0, t1)
 
 
 @wp.struct
@@ -137,8 +239,8 @@ def ray_segment(o: wp.vec3, d: wp.vec3, p0: wp.vec3, p1: wp.vec3, r0: float, r1:
 @wp.func
 def segment_entry(g: CurveGeometry, s: int, o: wp.vec3, d: wp.vec3) -> wp.vec4:
     """ray_segment against segment s of the geometry (two 16-byte loads)."""
-    a = g.a[s]
-    b = g.b[s]
+    a = fetch_seg(g.a, s)
+    b = fetch_seg(g.b, s)
     return ray_segment(o, d, wp.vec3(a[0], a[1], a[2]), wp.vec3(b[0], b[1], b[2]), a[3], b[3])
 
 
@@ -180,7 +282,7 @@ def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
 def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
     """One step up from at = (_, node climbed from, its parent): the parent's other child if the
     ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
-    nd = g.nodes[at[2]]
+    nd = fetch_node(g, at[2])
     c = nd.child
     lo = nd.lo_l
     hi = nd.hi_l
@@ -206,6 +308,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     hit.t = t_max
     best = wp.vec4(0.0)
     inv_d = safe_inverse(d)
+    oid = ray_origin_term(o, inv_d)
     stack = NodeStack()
     entry = EntryStack()
     sp = int(0)
@@ -222,10 +325,10 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
                 best = r
             node = EMPTY
         else:
-            nd = g.nodes[node]
+            nd = fetch_node(g, node)
             c = nd.child
-            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, hit.t)
-            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, hit.t)
+            tl = child_entry(nd.lo_l, nd.hi_l, o, oid, inv_d, t_min, hit.t)
+            tr = child_entry(nd.lo_r, nd.hi_r, o, oid, inv_d, t_min, hit.t)
             node = EMPTY
             if tl < 3.0e38 and tr < 3.0e38:
                 near_left = tl <= tr
@@ -265,6 +368,7 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
                    start_seg: int, ignore_t: float) -> bool:
     """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
     inv_d = safe_inverse(d)
+    oid = ray_origin_term(o, inv_d)
     stack = NodeStack()
     sp = int(0)
     ignore_strand = leaving_strand(g, start_seg)
@@ -278,10 +382,10 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
                 return True
             node = EMPTY
         else:
-            nd = g.nodes[node]
+            nd = fetch_node(g, node)
             c = nd.child
-            tl = ray_box_entry(nd.lo_l, nd.hi_l, o, inv_d, t_min, t_max)
-            tr = ray_box_entry(nd.lo_r, nd.hi_r, o, inv_d, t_min, t_max)
+            tl = child_entry(nd.lo_l, nd.hi_l, o, oid, inv_d, t_min, t_max)
+            tr = child_entry(nd.lo_r, nd.hi_r, o, oid, inv_d, t_min, t_max)
             hit_l = tl < 3.0e38
             hit_r = tr < 3.0e38
             node = EMPTY

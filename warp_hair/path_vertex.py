@@ -8,6 +8,8 @@ are done, instead of idling while the longest of 32 paths finishes each sample.
 `trace_path` runs one path to its end.
 """
 
+import os
+
 import warp as wp
 
 from usd_scenes.device import SceneData
@@ -23,6 +25,8 @@ from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setu
 from .curves import CurveHit, curves_any_hit, curves_closest_hit
 from .hair_device import HairData
 
+# Session-25 diagnostic (wrong images): rays leaving a fibre skip the mesh, to time its share.
+DIAG_NO_MESH = wp.constant(int(os.environ.get("WARP_PBR_DIAG_NO_MESH", "0")))
 HIT_MISS = wp.constant(0)
 HIT_MESH = wp.constant(1)
 HIT_HAIR = wp.constant(2)
@@ -58,7 +62,7 @@ class PathResult:
 @wp.func
 def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, seg: int, ignore_t: float) -> bool:
     t_max = wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
-    if wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max):
+    if wp.mesh_query_ray_anyhit(scene.mesh, p, wi, wp.where(DIAG_NO_MESH != 0 and seg >= 0, 1.0e-30, t_max)):
         return True
     if hair.enabled != 0:
         return curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t)
@@ -191,7 +195,7 @@ def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
     """The closest mesh or fibre hit along the path's next ray."""
     h = PathHit()
     t_far = wp.where(st.bounce == 0, st.t_far, INF)
-    q = wp.mesh_query_ray(scene.mesh, st.o, st.d, t_far)
+    q = wp.mesh_query_ray(scene.mesh, st.o, st.d, wp.where(DIAG_NO_MESH != 0 and st.seg >= 0, 1.0e-30, t_far))
     h.t = wp.where(q.result, q.t, t_far)
     h.ch.seg = -1
     if hair.enabled != 0:
