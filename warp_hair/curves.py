@@ -32,6 +32,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import warp as wp
 
+from .obb_build import oriented_rows
 from .ploc_bvh import build_ploc_tree
 from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
@@ -40,8 +41,22 @@ from .tessellate import tessellate_curves
 # Session-25 experiment switches (read at import; off = the shipped code).
 VEC_LOADS = os.environ.get("WARP_PBR_VEC_LOADS", "0") == "1"
 FMA_SLAB = os.environ.get("WARP_PBR_FMA_SLAB", "0") == "1"
+OBB_NODES = os.environ.get("WARP_PBR_OBB", "0") == "1"
 
-if VEC_LOADS:
+if OBB_NODES:
+    @wp.struct
+    class CurveNode:
+        """Both child boxes as oriented boxes: rows m_k of the affine map that takes the child's
+        box to the unit cube (p' = m_k.xyz . p + m_k.w), and the child ids; 112 bytes."""
+        ml0: wp.vec4
+        ml1: wp.vec4
+        ml2: wp.vec4
+        mr0: wp.vec4
+        mr1: wp.vec4
+        mr2: wp.vec4
+        child: wp.vec2i
+        pad: wp.vec2i
+elif VEC_LOADS:
     @wp.struct
     class CurveNode:
         lo_l: wp.vec3
@@ -88,12 +103,12 @@ def node_quad(arr: wp.array[CurveNode], i: int, q: int) -> wp.vec4:
     ...
 
 
-@wp.func_native("""
+@wp.func_native(f"""
 #if defined(__CUDA_ARCH__)
-const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 6);
+const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + {12 if OBB_NODES else 6});
 return wp::vec2i(v.x, v.y);
 #else
-const int* c = reinterpret_cast<const int*>(wp::address(arr, i)) + 12;
+const int* c = reinterpret_cast<const int*>(wp::address(arr, i)) + {24 if OBB_NODES else 12};
 return wp::vec2i(c[0], c[1]);
 #endif
 """)
@@ -113,7 +128,23 @@ def load_vec4(arr: wp.array[wp.vec4], i: int) -> wp.vec4:
     ...
 
 
-if VEC_LOADS:
+if OBB_NODES and VEC_LOADS:
+    @wp.func
+    def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
+        nd = CurveNode()
+        nd.ml0 = node_quad(g.nodes, k, 0)
+        nd.ml1 = node_quad(g.nodes, k, 1)
+        nd.ml2 = node_quad(g.nodes, k, 2)
+        nd.mr0 = node_quad(g.nodes, k, 3)
+        nd.mr1 = node_quad(g.nodes, k, 4)
+        nd.mr2 = node_quad(g.nodes, k, 5)
+        nd.child = node_child(g.nodes, k)
+        return nd
+
+    @wp.func
+    def fetch_seg(arr: wp.array[wp.vec4], s: int) -> wp.vec4:
+        return load_vec4(arr, s)
+elif VEC_LOADS:
     @wp.func
     def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
         q0 = node_quad(g.nodes, k, 0)
@@ -161,6 +192,46 @@ else:
     @wp.func
     def child_entry(lo: wp.vec3, hi: wp.vec3, o: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
         return ray_box_entry(lo, hi, o, inv_d, t0, t1)
+
+
+@wp.func
+def obb_slab(m: wp.vec4, o: wp.vec3, d: wp.vec3) -> wp.vec2:
+    """Where the ray crosses the planes m.p = 0 and m.p = 1 of one oriented slab (sorted)."""
+    oo = m[0] * o[0] + m[1] * o[1] + m[2] * o[2] + m[3]
+    dd = m[0] * d[0] + m[1] * d[1] + m[2] * d[2]
+    inv = 1.0 / wp.where(wp.abs(dd) < 1.0e-20, wp.where(dd < 0.0, -1.0e-20, 1.0e-20), dd)
+    a = -oo * inv
+    b = a + inv
+    return wp.vec2(wp.min(a, b), wp.max(a, b))
+
+
+@wp.func
+def obb_entry(m0: wp.vec4, m1: wp.vec4, m2: wp.vec4, o: wp.vec3, d: wp.vec3, t0: float, t1: float) -> float:
+    """Where the ray enters the oriented box (rows m0..m2 map it to the unit cube) within [t0, t1]."""
+    s0 = obb_slab(m0, o, d)
+    s1 = obb_slab(m1, o, d)
+    s2 = obb_slab(m2, o, d)
+    t_near = wp.max(wp.max(s0[0], s1[0]), wp.max(s2[0], t0))
+    t_far = wp.min(wp.min(s0[1], s1[1]), wp.min(s2[1], t1))
+    return wp.where(t_near <= t_far, t_near, 3.0e38)
+
+
+if OBB_NODES:
+    @wp.func
+    def left_entry(nd: CurveNode, o: wp.vec3, d: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+        return obb_entry(nd.ml0, nd.ml1, nd.ml2, o, d, t0, t1)
+
+    @wp.func
+    def right_entry(nd: CurveNode, o: wp.vec3, d: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+        return obb_entry(nd.mr0, nd.mr1, nd.mr2, o, d, t0, t1)
+else:
+    @wp.func
+    def left_entry(nd: CurveNode, o: wp.vec3, d: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+        return child_entry(nd.lo_l, nd.hi_l, o, oid, inv_d, t0, t1)
+
+    @wp.func
+    def right_entry(nd: CurveNode, o: wp.vec3, d: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+        return child_entry(nd.lo_r, nd.hi_r, o, oid, inv_d, t0, t1)
 
 
 @wp.struct
@@ -279,19 +350,18 @@ def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
 
 
 @wp.func
-def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
+def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, d: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
     """One step up from at = (_, node climbed from, its parent): the parent's other child if the
     ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
     nd = fetch_node(g, at[2])
     c = nd.child
-    lo = nd.lo_l
-    hi = nd.hi_l
+    oid = ray_origin_term(o, inv_d)
+    te = left_entry(nd, o, d, oid, inv_d, t0, t1)
     sib = c[0]
     if c[0] == at[1]:
-        lo = nd.lo_r
-        hi = nd.hi_r
+        te = right_entry(nd, o, d, oid, inv_d, t0, t1)
         sib = c[1]
-    node = wp.where(ray_box_entry(lo, hi, o, inv_d, t0, t1) < 3.0e38, sib, EMPTY)
+    node = wp.where(te < 3.0e38, sib, EMPTY)
     return wp.vec3i(node, at[2], g.parent[at[2]])
 
 
@@ -327,8 +397,8 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
         else:
             nd = fetch_node(g, node)
             c = nd.child
-            tl = child_entry(nd.lo_l, nd.hi_l, o, oid, inv_d, t_min, hit.t)
-            tr = child_entry(nd.lo_r, nd.hi_r, o, oid, inv_d, t_min, hit.t)
+            tl = left_entry(nd, o, d, oid, inv_d, t_min, hit.t)
+            tr = right_entry(nd, o, d, oid, inv_d, t_min, hit.t)
             node = EMPTY
             if tl < 3.0e38 and tr < 3.0e38:
                 near_left = tl <= tr
@@ -345,7 +415,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
             if entry[sp] < hit.t:
                 node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, o, inv_d, t_min, hit.t)
+            at = climb(g, at, o, d, inv_d, t_min, hit.t)
             node = at[0]
     if hit.seg < 0:
         hit.t = t_max
@@ -384,8 +454,8 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
         else:
             nd = fetch_node(g, node)
             c = nd.child
-            tl = child_entry(nd.lo_l, nd.hi_l, o, oid, inv_d, t_min, t_max)
-            tr = child_entry(nd.lo_r, nd.hi_r, o, oid, inv_d, t_min, t_max)
+            tl = left_entry(nd, o, d, oid, inv_d, t_min, t_max)
+            tr = right_entry(nd, o, d, oid, inv_d, t_min, t_max)
             hit_l = tl < 3.0e38
             hit_r = tr < 3.0e38
             node = EMPTY
@@ -404,21 +474,35 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
             sp -= 1
             node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, o, inv_d, t_min, t_max)
+            at = climb(g, at, o, d, inv_d, t_min, t_max)
             node = at[0]
     return False
 
 
-@wp.kernel
-def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], nodes: wp.array[CurveNode]):
-    k = wp.tid()
-    nd = CurveNode()
-    nd.lo_l = lo[2 * k]
-    nd.hi_l = hi[2 * k]
-    nd.lo_r = lo[2 * k + 1]
-    nd.hi_r = hi[2 * k + 1]
-    nd.child = child[k]
-    nodes[k] = nd
+if OBB_NODES:
+    @wp.kernel
+    def pack_obb_nodes(child: wp.array[wp.vec2i], rows: wp.array2d[wp.vec4], nodes: wp.array[CurveNode]):
+        k = wp.tid()
+        nd = CurveNode()
+        nd.ml0 = rows[2 * k, 0]
+        nd.ml1 = rows[2 * k, 1]
+        nd.ml2 = rows[2 * k, 2]
+        nd.mr0 = rows[2 * k + 1, 0]
+        nd.mr1 = rows[2 * k + 1, 1]
+        nd.mr2 = rows[2 * k + 1, 2]
+        nd.child = child[k]
+        nodes[k] = nd
+else:
+    @wp.kernel
+    def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], nodes: wp.array[CurveNode]):
+        k = wp.tid()
+        nd = CurveNode()
+        nd.lo_l = lo[2 * k]
+        nd.hi_l = hi[2 * k]
+        nd.lo_r = lo[2 * k + 1]
+        nd.hi_r = hi[2 * k + 1]
+        nd.child = child[k]
+        nodes[k] = nd
 
 
 @wp.kernel
@@ -507,13 +591,21 @@ class CurveBVH:
         arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
         pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
         self.nodes = wp.empty(max(len(tree.child), 1), dtype=CurveNode, device=self.device)
-        wp.launch(pack_nodes, len(tree.child), [arr(pad(tree.child), wp.vec2i), arr(pad(tree.lo), wp.vec3),
-                                                arr(pad(tree.hi), wp.vec3), self.nodes], device=self.device)
         self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
         self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
         parent, leaf_parent = tree_parents(tree.child, len(tree.order))
         self.parent, self.leaf_parent = arr(pad(parent), int), arr(pad(leaf_parent), int)
+        self.oriented_share = 0.0
+        if OBB_NODES and len(tree.child):
+            t1 = time.perf_counter()
+            rows, self.oriented_share = oriented_rows(tree.child, tree.lo, tree.hi, self.a, self.b, self.parent,
+                                                      self.leaf_parent, self.device)
+            wp.launch(pack_obb_nodes, len(tree.child), [arr(tree.child, wp.vec2i), rows, self.nodes], device=self.device)
+            self.obb_seconds = time.perf_counter() - t1
+        elif not OBB_NODES:
+            wp.launch(pack_nodes, len(tree.child), [arr(pad(tree.child), wp.vec2i), arr(pad(tree.lo), wp.vec3),
+                                                    arr(pad(tree.hi), wp.vec3), self.nodes], device=self.device)
         self.from_leaf = 1
 
     @classmethod
