@@ -102,7 +102,7 @@ def slot_entry(M: wp.array[wp.vec4], slot: int, o: wp.vec3, d: wp.vec3, t0: floa
 @wp.kernel
 def count_kernel(child: wp.array[wp.vec2i], M: wp.array[wp.vec4], a: wp.array[wp.vec4], b: wp.array[wp.vec4],
                  strand: wp.array[int], root: int, origins: wp.array[wp.vec3], dirs: wp.array[wp.vec3],
-                 start: wp.array[int], ign: wp.array[float], out: wp.array[wp.vec3]):
+                 start: wp.array[int], ign: wp.array[float], any_hit: int, out: wp.array[wp.vec3]):
     i = wp.tid()
     o = origins[i]
     d = dirs[i]
@@ -124,6 +124,8 @@ def count_kernel(child: wp.array[wp.vec2i], M: wp.array[wp.vec4], a: wp.array[wp
             r = ray_segment(o, d, wp.vec3(pa[0], pa[1], pa[2]), wp.vec3(pb[0], pb[1], pb[2]), pa[3], pb[3])
             if r[0] >= 0.0 and r[0] < best_t and (r[0] >= ignore_t or strand[s] != ignore_strand):
                 best_t = r[0]
+                if any_hit != 0:
+                    break
             node = EMPTY
         else:
             nodes += 1
@@ -134,7 +136,7 @@ def count_kernel(child: wp.array[wp.vec2i], M: wp.array[wp.vec4], a: wp.array[wp
             if tl < 3.0e38 and tr < 3.0e38:
                 near_left = tl <= tr
                 stack[sp] = wp.where(near_left, c[1], c[0])
-                entry[sp] = wp.max(tl, tr)
+                entry[sp] = wp.where(any_hit != 0, 0.0, wp.max(tl, tr))
                 sp += 1
                 node = wp.where(near_left, c[0], c[1])
             elif tl < 3.0e38:
@@ -164,13 +166,13 @@ def exit_rays(g: CurveGeometry, cam: CameraData, width: int, height: int, origin
     ign[pix] = 2.0 * h.radius
 
 
-def run(tree, s3, M, o, d, st, ig, label):
+def run(tree, s3, M, o, d, st, ig, label, any_hit=0):
     f4 = lambda x: wp.array(x.astype(np.float32), dtype=wp.vec4)
     a = f4(np.concatenate([s3.p0, s3.r0[:, None]], 1))
     b = f4(np.concatenate([s3.p1, s3.r1[:, None]], 1))
     out = wp.empty(len(o), dtype=wp.vec3)
     args = [wp.array(tree.child, dtype=wp.vec2i), wp.array(M, dtype=wp.vec4), a, b, wp.array(s3.strand.astype(np.int32), dtype=int),
-            int(tree.root), o, d, st, ig, out]
+            int(tree.root), o, d, st, ig, any_hit, out]
     wp.launch(count_kernel, len(o), args)
     wp.synchronize()
     t0 = time.perf_counter()
@@ -220,6 +222,9 @@ def main():
     print("OBB chosen for", pick.mean(), "of slots; summed area", np.minimum(area_a, area_o).sum(), flush=True)
     ra = run(tree, s3, Ma, o, d, st, ig, "AABB")
     rm = run(tree, s3, Mm, o, d, st, ig, "OBB where smaller")
+    sa = run(tree, s3, Ma, o, d, st, ig, "AABB, any hit", 1)
+    sm = run(tree, s3, Mm, o, d, st, ig, "OBB where smaller, any hit", 1)
+    print("same any-hit answer:", np.mean((sa[:, 0] < 1e30) == (sm[:, 0] < 1e30)))
     same = np.abs(ra[:, 0] - rm[:, 0]) <= 1e-5 * np.maximum(1, ra[:, 0])
     print("same closest t:", same.mean())
 
