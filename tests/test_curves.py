@@ -244,14 +244,16 @@ def test05c_axis_aligned_rays_match_brute_force():
 
 
 def test05d_oriented_boxes_hold_every_capsule_below_them():
-    """Every child box (oriented or not, curves.CurveNode rows) contains, in float64, the whole
-    capsule of every segment below it: end points +- radius along each of the box's axes; and
-    on hair most boxes are oriented (the eigen-frames work)."""
+    """Every child box, in its node's frame (obb_build.CurveNode: rows r1, r2, r1 x r2), contains
+    in float64 the whole capsule of every segment below it: end points +- radius along each
+    axis of the frame; and on hair most nodes are oriented (the eigen-frames work)."""
     c = hair_on_sphere(150, style="curly", width_root=0.01, width_tip=0.004, seed=6)
     bvh = CurveBVH(curves_to_segments([c]), DEVICE, split_aspect=8.0)
     assert bvh.oriented_share > 0.5
     nodes = bvh.nodes.numpy()
-    rows = np.stack([np.stack([nodes[f"m{side}{k}"] for k in range(3)], 1) for side in "lr"], 1).astype(np.float64)
+    r1, r2 = nodes["r1"].astype(np.float64), nodes["r2"].astype(np.float64)
+    frames = np.stack([r1, r2, np.cross(r1, r2)], 1)
+    box = {s: (nodes[f"lo_{s}"].astype(np.float64), nodes[f"hi_{s}"].astype(np.float64)) for s in "lr"}
     child = nodes["child"].astype(np.int64)
     parent, leaf_parent = bvh.parent.numpy(), bvh.leaf_parent.numpy()
     sg = bvh.segments
@@ -259,13 +261,15 @@ def test05d_oriented_boxes_hold_every_capsule_below_them():
     leaf, node, below = np.arange(len(p0)), leaf_parent.astype(np.int64), -np.arange(1, len(p0) + 1)
     checked = 0
     while len(leaf):
-        side = np.where(child[node, 0] == below, 0, 1)
-        assert np.all(child[node, side] == below)
-        m = rows[node, side]  # (n, 3, 4)
-        reach = r[leaf][:, None] * np.linalg.norm(m[:, :, :3], axis=2)
+        left = child[node, 0] == below
+        assert np.all(left | (child[node, 1] == below))
+        lo = np.where(left[:, None], box["l"][0][node], box["r"][0][node])
+        hi = np.where(left[:, None], box["l"][1][node], box["r"][1][node])
+        f = frames[node]
+        reach = r[leaf][:, None] * np.linalg.norm(f, axis=2)
         for p in (p0[leaf], p1[leaf]):
-            q = np.einsum("nkj,nj->nk", m[:, :, :3], p) + m[:, :, 3]
-            assert np.all(q - reach >= 0.0) and np.all(q + reach <= 1.0)
+            q = np.einsum("nkj,nj->nk", f, p)
+            assert np.all(q - reach >= lo) and np.all(q + reach <= hi)
         checked += len(leaf)
         up = parent[node] != EMPTY
         leaf, below, node = leaf[up], node[up], parent[node[up]].astype(np.int64)

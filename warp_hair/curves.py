@@ -37,25 +37,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 import warp as wp
 
-from .obb_build import oriented_rows
+from .obb_build import CurveNode, frame_rows, oriented_nodes
 from .ploc_bvh import build_ploc_tree
-from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree
+from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
-
-
-@wp.struct
-class CurveNode:
-    """An internal node of the fibres' tree, packed in one 112-byte record: each child's oriented
-    box as the rows m0..m2 of the affine map p -> (m_k.xyz . p + m_k.w) that takes it to the unit
-    cube, and the child ids."""
-    ml0: wp.vec4
-    ml1: wp.vec4
-    ml2: wp.vec4
-    mr0: wp.vec4
-    mr1: wp.vec4
-    mr2: wp.vec4
-    child: wp.vec2i
-    pad: wp.vec2i  # to 112 bytes: every record 16-byte aligned (Warp arrays start 256-byte aligned)
 
 
 @wp.struct
@@ -81,20 +66,34 @@ return wp::vec4(f[0], f[1], f[2], f[3]);
 #endif
 """)
 def node_quad(arr: wp.array[CurveNode], i: int, q: int) -> wp.vec4:
-    """Row q (0..5) of node record i."""
+    """Floats 4q..4q+3 (q < 4) of node record i."""
     ...
 
 
 @wp.func_native("""
 #if defined(__CUDA_ARCH__)
-const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 12);
+const float2 v = __ldg(reinterpret_cast<const float2*>(wp::address(arr, i)) + 8);
+return wp::vec2(v.x, v.y);
+#else
+const float* f = reinterpret_cast<const float*>(wp::address(arr, i)) + 16;
+return wp::vec2(f[0], f[1]);
+#endif
+""")
+def node_tail(arr: wp.array[CurveNode], i: int) -> wp.vec2:
+    """Floats 16 and 17 of node record i (hi_r's y and z)."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 9);
 return wp::vec2i(v.x, v.y);
 #else
 return wp::address(arr, i)->child;
 #endif
 """)
 def node_child(arr: wp.array[CurveNode], i: int) -> wp.vec2i:
-    """The children of node record i (bytes 96..103)."""
+    """The children of node record i (bytes 72..79)."""
     ...
 
 
@@ -113,44 +112,30 @@ def load_vec4(arr: wp.array[wp.vec4], i: int) -> wp.vec4:
 
 @wp.func
 def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
+    q0 = node_quad(g.nodes, k, 0)
+    q1 = node_quad(g.nodes, k, 1)
+    q2 = node_quad(g.nodes, k, 2)
+    q3 = node_quad(g.nodes, k, 3)
+    q4 = node_tail(g.nodes, k)
     nd = CurveNode()
-    nd.ml0 = node_quad(g.nodes, k, 0)
-    nd.ml1 = node_quad(g.nodes, k, 1)
-    nd.ml2 = node_quad(g.nodes, k, 2)
-    nd.mr0 = node_quad(g.nodes, k, 3)
-    nd.mr1 = node_quad(g.nodes, k, 4)
-    nd.mr2 = node_quad(g.nodes, k, 5)
+    nd.r1 = wp.vec3(q0[0], q0[1], q0[2])
+    nd.r2 = wp.vec3(q0[3], q1[0], q1[1])
+    nd.lo_l = wp.vec3(q1[2], q1[3], q2[0])
+    nd.hi_l = wp.vec3(q2[1], q2[2], q2[3])
+    nd.lo_r = wp.vec3(q3[0], q3[1], q3[2])
+    nd.hi_r = wp.vec3(q3[3], q4[0], q4[1])
     nd.child = node_child(g.nodes, k)
     return nd
 
 
 @wp.func
-def obb_slab(m: wp.vec4, o: wp.vec3, d: wp.vec3) -> wp.vec2:
-    """Where the ray crosses the planes m.p = 0 and m.p = 1 of one oriented slab (sorted)."""
-    oo = m[0] * o[0] + m[1] * o[1] + m[2] * o[2] + m[3]
-    dd = m[0] * d[0] + m[1] * d[1] + m[2] * d[2]
-    inv = 1.0 / wp.where(wp.abs(dd) < 1.0e-20, wp.where(dd < 0.0, -1.0e-20, 1.0e-20), dd)
-    a = -oo * inv
-    b = a + inv
-    return wp.vec2(wp.min(a, b), wp.max(a, b))
-
-
-@wp.func
-def obb_entry(m0: wp.vec4, m1: wp.vec4, m2: wp.vec4, o: wp.vec3, d: wp.vec3, t0: float, t1: float) -> float:
-    """Where the ray enters the box that rows m0..m2 map to the unit cube, within [t0, t1], or
-    EMPTY's float (a miss). The map is affine, so t is the ray's own parameter."""
-    s0 = obb_slab(m0, o, d)
-    s1 = obb_slab(m1, o, d)
-    s2 = obb_slab(m2, o, d)
-    t_near = wp.max(wp.max(s0[0], s1[0]), wp.max(s2[0], t0))
-    t_far = wp.min(wp.min(s0[1], s1[1]), wp.min(s2[1], t1))
-    return wp.where(t_near <= t_far, t_near, 3.0e38)
-
-
-@wp.func
 def child_entries(nd: CurveNode, o: wp.vec3, d: wp.vec3, t0: float, t1: float) -> wp.vec2:
-    """Entries of the ray into both child boxes of the node (3.0e38: missed)."""
-    return wp.vec2(obb_entry(nd.ml0, nd.ml1, nd.ml2, o, d, t0, t1), obb_entry(nd.mr0, nd.mr1, nd.mr2, o, d, t0, t1))
+    """Entries of the ray into both child boxes (3.0e38: missed): the ray taken into the node's
+    frame once, then two slab tests there. The frame is a rotation, so t is the ray's own."""
+    f = frame_rows(nd.r1, nd.r2)
+    inv = safe_inverse(f * d)
+    oid = wp.cw_mul(f * o, inv)
+    return wp.vec2(ray_box_entry(nd.lo_l, nd.hi_l, oid, inv, t0, t1), ray_box_entry(nd.lo_r, nd.hi_r, oid, inv, t0, t1))
 
 
 @wp.struct
@@ -274,16 +259,10 @@ def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, d: wp.vec3, t0: float, t1:
     ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
     nd = fetch_node(g, at[2])
     c = nd.child
-    sib = c[0]
-    m0 = nd.ml0
-    m1 = nd.ml1
-    m2 = nd.ml2
+    te = child_entries(nd, o, d, t0, t1)
+    node = wp.where(te[0] < 3.0e38, c[0], EMPTY)
     if c[0] == at[1]:
-        sib = c[1]
-        m0 = nd.mr0
-        m1 = nd.mr1
-        m2 = nd.mr2
-    node = wp.where(obb_entry(m0, m1, m2, o, d, t0, t1) < 3.0e38, sib, EMPTY)
+        node = wp.where(te[1] < 3.0e38, c[1], EMPTY)
     return wp.vec3i(node, at[2], g.parent[at[2]])
 
 
@@ -400,20 +379,6 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
 
 
 @wp.kernel
-def pack_nodes(child: wp.array[wp.vec2i], rows: wp.array2d[wp.vec4], nodes: wp.array[CurveNode]):
-    k = wp.tid()
-    nd = CurveNode()
-    nd.ml0 = rows[2 * k, 0]
-    nd.ml1 = rows[2 * k, 1]
-    nd.ml2 = rows[2 * k, 2]
-    nd.mr0 = rows[2 * k + 1, 0]
-    nd.mr1 = rows[2 * k + 1, 1]
-    nd.mr2 = rows[2 * k + 1, 2]
-    nd.child = child[k]
-    nodes[k] = nd
-
-
-@wp.kernel
 def closest_hit_kernel(g: CurveGeometry, origins: wp.array[wp.vec3], dirs: wp.array[wp.vec3],
                        out: wp.array[wp.vec4], tangents: wp.array[wp.vec3]):
     i = wp.tid()
@@ -507,9 +472,8 @@ class CurveBVH:
         self.oriented_share = 0.0  # child boxes kept oriented (the rest are axis-aligned)
         if len(tree.child):
             t1 = time.perf_counter()
-            rows, self.oriented_share = oriented_rows(tree.child, tree.lo, tree.hi, self.a, self.b, self.parent,
-                                                      self.leaf_parent, self.device)
-            wp.launch(pack_nodes, len(tree.child), [arr(tree.child, wp.vec2i), rows, self.nodes], device=self.device)
+            self.oriented_share = oriented_nodes(tree.child, tree.lo, tree.hi, self.a, self.b, self.parent,
+                                                 self.leaf_parent, self.nodes)
             self.build_seconds += time.perf_counter() - t1
         self.from_leaf = 1
 

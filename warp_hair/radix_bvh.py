@@ -127,3 +127,24 @@ def child_boxes(child: np.ndarray, levels: list, leaf_lo: np.ndarray, leaf_hi: n
         node_hi[ids] = np.maximum(box(l, node_hi, leaf_hi), box(r, node_hi, leaf_hi))
     flat = child.reshape(-1)
     return box(flat, node_lo, leaf_lo).astype(np.float32), box(flat, node_hi, leaf_hi).astype(np.float32)
+
+
+@wp.func
+def safe_inverse(d: wp.vec3) -> wp.vec3:
+    """1 / d with zero components replaced by huge finite ones (no 0 * inf in slab tests)."""
+    tiny = 1.0e-20
+    return wp.vec3(1.0 / wp.where(wp.abs(d[0]) < tiny, wp.where(d[0] < 0.0, -tiny, tiny), d[0]),
+                   1.0 / wp.where(wp.abs(d[1]) < tiny, wp.where(d[1] < 0.0, -tiny, tiny), d[1]),
+                   1.0 / wp.where(wp.abs(d[2]) < tiny, wp.where(d[2] < 0.0, -tiny, tiny), d[2]))
+
+
+@wp.func
+def ray_box_entry(lo: wp.vec3, hi: wp.vec3, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> float:
+    """Where the ray o + t d enters the box within [t0, t1] (slab test), or EMPTY's float (a miss).
+    oid = o * inv_d, taken once per ray, so that each plane costs one FMA; its rounding, like
+    that of lo - o, is of the order of float epsilon times |o|, which BOX_PAD absorbs."""
+    a = wp.cw_mul(lo, inv_d) - oid
+    b = wp.cw_mul(hi, inv_d) - oid
+    t_near = wp.max(wp.max(wp.min(a[0], b[0]), wp.min(a[1], b[1])), wp.max(wp.min(a[2], b[2]), t0))
+    t_far = wp.min(wp.min(wp.max(a[0], b[0]), wp.max(a[1], b[1])), wp.min(wp.max(a[2], b[2]), t1))
+    return wp.where(t_near <= t_far, t_near, 3.0e38)
