@@ -16,7 +16,7 @@ from warp_ltc.camera import CameraData, camera_data, camera_ray_dir
 wp.init()
 
 
-def slot_frames(tree, seg, oriented: bool):
+def slot_frames(tree, seg, oriented: bool, shared: bool = False):
     """Per child slot (2 per internal node): affine rows (3 x vec4) mapping its box to [0, 1]^3."""
     n_int = len(tree.child)
     n = len(tree.order)
@@ -60,6 +60,8 @@ def slot_frames(tree, seg, oriented: bool):
             for a in range(3):
                 for b in range(3):
                     S[:, 3 * a + b] += np.bincount(Sl, tt[:, a] * tt[:, b], minlength=n_slots)
+        if shared:  # one frame per node, for both of its children: the node's whole subtree
+            S = np.repeat(S[0::2] + S[1::2], 2, axis=0)
         w, v = np.linalg.eigh(S.reshape(-1, 3, 3) + 1e-30 * np.eye(3))
         frames = np.transpose(v, (0, 2, 1))  # rows = axes
     lo = np.full((n_slots, 3), np.inf)
@@ -222,6 +224,12 @@ def main():
     print("OBB chosen for", pick.mean(), "of slots; summed area", np.minimum(area_a, area_o).sum(), flush=True)
     ra = run(tree, s3, Ma, o, d, st, ig, "AABB")
     rm = run(tree, s3, Mm, o, d, st, ig, "OBB where smaller")
+    Mn, area_n = slot_frames(tree, s3, True, shared=True)
+    pick_n = np.repeat(area_n[0::2] + area_n[1::2] < area_a[0::2] + area_a[1::2], 2)[:, None, None]
+    Mnn = np.where(pick_n, Mn.reshape(-1, 3, 4), Ma.reshape(-1, 3, 4)).reshape(-1, 4)
+    print("shared frames: oriented nodes", pick_n.mean(), "summed area", np.where(pick_n[:, 0, 0], area_n, area_a).sum(), flush=True)
+    run(tree, s3, Mnn, o, d, st, ig, "OBB, one frame per node")
+    run(tree, s3, Mnn, o, d, st, ig, "OBB, one frame per node, any hit", 1)
     sa = run(tree, s3, Ma, o, d, st, ig, "AABB, any hit", 1)
     sm = run(tree, s3, Mm, o, d, st, ig, "OBB where smaller, any hit", 1)
     print("same any-hit answer:", np.mean((sa[:, 0] < 1e30) == (sm[:, 0] < 1e30)))
