@@ -471,6 +471,9 @@ class CurveBVH:
         parent, leaf_parent = tree_parents(tree.child, len(tree.order))
         self.parent, self.leaf_parent = arr(pad(parent), int), arr(pad(leaf_parent), int)
         self.from_leaf = 1
+        for name in ("nodes", "a", "b"):  # fetch_node and load_vec4 read 16-byte words on CUDA
+            if getattr(self, name).ptr % 16:
+                raise RuntimeError(f"CurveBVH: the {name} array at {getattr(self, name).ptr:#x} is not 16-byte aligned")
 
     @classmethod
     def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=None):
