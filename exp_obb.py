@@ -195,6 +195,7 @@ def main():
     strands = int(sys.argv[1]) if len(sys.argv) > 1 else 100000
     split = sys.argv[2] if len(sys.argv) > 2 else "8"
     res = int(sys.argv[3]) if len(sys.argv) > 3 else 96
+    radius = int(sys.argv[4]) if len(sys.argv) > 4 else 8
     scene = hair_scene(strands, "straight")
     seg = curves_to_segments(scene.curves)
     if split != "none":
@@ -212,7 +213,7 @@ def main():
     print("exit rays", len(o), flush=True)
     r = np.maximum(seg.r0, seg.r1)[:, None]
     t0 = time.time()
-    tree = build_ploc_tree(np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r, device="cpu")
+    tree = build_ploc_tree(np.minimum(seg.p0, seg.p1) - r, np.maximum(seg.p0, seg.p1) + r, radius=radius, device="cpu")
     s3 = type(seg)(*(getattr(seg, f)[tree.order] for f in ("p0", "p1", "r0", "r1", "prim", "strand", "error_bound")))
     print("tree", round(time.time() - t0, 1), "s, depth", tree.depth, flush=True)
     t0 = time.time()
