@@ -84,7 +84,8 @@ def node_quad(arr: wp.array[CurveNode], i: int, q: int) -> wp.vec4:
 const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 6);
 return wp::vec2i(v.x, v.y);
 #else
-return wp::address(arr, i)->child;
+const int* c = reinterpret_cast<const int*>(wp::address(arr, i)) + 12;  // the CUDA offset, so CPU tests check it
+return wp::vec2i(c[0], c[1]);
 #endif
 """)
 def node_child(arr: wp.array[CurveNode], i: int) -> wp.vec2i:
