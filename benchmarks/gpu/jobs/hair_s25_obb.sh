@@ -27,5 +27,6 @@ bash benchmarks/gpu/job.sh "timeout 100 $f --sections frame --tag s25b_base1" \
   "$(in_tree obbt2 101b1cc s25b_node72 frame $C72)" \
   "$(in_tree obbt 65b3ddd s25b_port72 frame $C72)" \
   "$C72 timeout 100 $f --sections frame --tag s25b_cap72" \
-  "timeout 100 $f --sections secondary --tag s25b_base2"
+  "timeout 100 $f --sections secondary --tag s25b_base2" \
+  "$(in_tree obbt2 101b1cc s25b_node_sec secondary)"
 cd "$OUT" && tar cf records.tar results && rm -rf results
