@@ -10,6 +10,7 @@ from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_f
 from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit, curves_closest_hit, curves_to_segments,
                               ray_segment, segment_entry)
 from warp_hair.generate import hair_on_sphere, write_hair_usd
+from warp_hair.radix_bvh import EMPTY
 from warp_hair.tessellate import tessellate_curves
 
 from conftest import DEVICES  # CUDA builds the traversal without the leaf climb (curves.from_leaf_compiled)
@@ -240,6 +241,39 @@ def test05c_axis_aligned_rays_match_brute_force():
     assert (ref < 1e30).sum() > 100 and np.isfinite(hits).all()
     assert np.array_equal(hits[:, 2] >= 0, ref < 1e30)
     assert np.allclose(hits[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-6)
+
+
+def test05d_oriented_boxes_hold_every_capsule_below_them():
+    """Every child box, in its node's frame (obb_build.CurveNode: rows r1, r2, r1 x r2), contains
+    in float64 the whole capsule of every segment below it: end points +- radius along each
+    axis of the frame; and on hair most nodes are oriented (the eigen-frames work)."""
+    c = hair_on_sphere(150, style="curly", width_root=0.01, width_tip=0.004, seed=6)
+    bvh = CurveBVH(curves_to_segments([c]), DEVICE, split_aspect=8.0)
+    assert bvh.oriented_share > 0.5
+    nodes = bvh.nodes.numpy()
+    r1, r2 = nodes["r1"].astype(np.float64), nodes["r2"].astype(np.float64)
+    frames = np.stack([r1, r2, np.cross(r1, r2)], 1)
+    box = {s: (nodes[f"lo_{s}"].astype(np.float64), nodes[f"hi_{s}"].astype(np.float64)) for s in "lr"}
+    child = nodes["child"].astype(np.int64)
+    parent, leaf_parent = bvh.parent.numpy(), bvh.leaf_parent.numpy()
+    sg = bvh.segments
+    p0, p1, r = sg.p0.astype(np.float64), sg.p1.astype(np.float64), np.maximum(sg.r0, sg.r1).astype(np.float64)
+    leaf, node, below = np.arange(len(p0)), leaf_parent.astype(np.int64), -np.arange(1, len(p0) + 1)
+    checked = 0
+    while len(leaf):
+        left = child[node, 0] == below
+        assert np.all(left | (child[node, 1] == below))
+        lo = np.where(left[:, None], box["l"][0][node], box["r"][0][node])
+        hi = np.where(left[:, None], box["l"][1][node], box["r"][1][node])
+        f = frames[node]
+        reach = r[leaf][:, None] * np.linalg.norm(f, axis=2)
+        for p in (p0[leaf], p1[leaf]):
+            q = np.einsum("nkj,nj->nk", f, p)
+            assert np.all(q - reach >= lo) and np.all(q + reach <= hi)
+        checked += len(leaf)
+        up = parent[node] != EMPTY
+        leaf, below, node = leaf[up], node[up], parent[node[up]].astype(np.int64)
+    assert checked > 10 * len(p0)
 
 
 @wp.kernel

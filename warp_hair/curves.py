@@ -1,6 +1,6 @@
-"""USD BasisCurves -> linear segments -> our BVH (radix_bvh's layout, built by ploc_bvh, packed
-on the device as one CurveNode per internal node and two vec4 per segment), and ray-fibre hits
-that return h.
+"""USD BasisCurves -> linear segments -> our BVH (radix_bvh's layout, built by ploc_bvh, with
+oriented child boxes from obb_build, packed on the device as one CurveNode per internal node and
+two vec4 per segment), and ray-fibre hits that return h.
 
 Each segment is a capsule: a cylinder around p0-p1 whose radius is r0..r1 interpolated at the
 ray's closest approach, closed by spheres of radius r0 and r1 at the ends. A hit
@@ -20,12 +20,18 @@ The climb is compiled in on the CPU only (`from_leaf_compiled`): there it made f
 faster, while on an H100 the megakernel was slower with it, even switched off (RESULTS.md), so
 CUDA kernels always start at the root.
 
-On CUDA a node is read in three 16-byte loads and one 8-byte load through the read-only cache
-(`fetch_node`; the record is padded to 64 bytes, so every one is 16-byte aligned), and a segment
-in two: Warp would read them as 14 and 8 scalar loads, its vector types being 4-byte aligned.
-Since fast_math that made the H200 frame 1.08x faster (RESULTS.md, session 25); before it, the
-bigger kernel had lost more than the loads saved. Slab tests take o * inv_d once per ray, so a
-plane costs one FMA (`ray_box_entry`).
+Child boxes are oriented (warp_hair.obb_build, after Woop et al. 2014): locally parallel fibres
+fill a box aligned with them far better than an axis-aligned one, so rays inside the hair meet
+fewer boxes, above all in the long tail that keeps a warp waiting. Each node holds one frame
+for both children; a step turns the ray into it once and runs two slab tests (`child_entries`).
+On an H100 the frame got 1.11x faster (1.16x with hair_pt's register cap at 72); on the CPU,
+which pays the bigger test and gains nothing from a shorter warp tail, 1.15x slower (RESULTS.md,
+session 26).
+
+On CUDA a node is read in six loads through the read-only cache (`fetch_node`: four 16-byte
+words, the last two box floats and the children; the 80-byte record keeps every one 16-byte
+aligned), and a segment in two: Warp would read them as scalars, its vector types being 4-byte
+aligned. Slab tests take o * inv_d once per node, so a plane costs one FMA (`ray_box_entry`).
 """
 
 import os
@@ -35,21 +41,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 import warp as wp
 
+from .obb_build import CurveNode, frame_rows, oriented_nodes
 from .ploc_bvh import build_ploc_tree
 from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
-
-
-@wp.struct
-class CurveNode:
-    """An internal node of the fibres' tree, packed: both child boxes and the child ids in one
-    64-byte record, which `fetch_node` reads in four loads."""
-    lo_l: wp.vec3
-    hi_l: wp.vec3
-    lo_r: wp.vec3
-    hi_r: wp.vec3
-    child: wp.vec2i
-    pad: wp.vec2i  # to 64 bytes: every record 16-byte aligned (Warp arrays start 256-byte aligned)
 
 
 @wp.struct
@@ -75,21 +70,35 @@ return wp::vec4(f[0], f[1], f[2], f[3]);
 #endif
 """)
 def node_quad(arr: wp.array[CurveNode], i: int, q: int) -> wp.vec4:
-    """Floats 4q..4q+3 of node record i (CurveNode's first 48 bytes are its boxes)."""
+    """Floats 4q..4q+3 (q < 4) of node record i."""
     ...
 
 
 @wp.func_native("""
 #if defined(__CUDA_ARCH__)
-const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 6);
+const float2 v = __ldg(reinterpret_cast<const float2*>(wp::address(arr, i)) + 8);
+return wp::vec2(v.x, v.y);
+#else
+const float* f = reinterpret_cast<const float*>(wp::address(arr, i)) + 16;
+return wp::vec2(f[0], f[1]);
+#endif
+""")
+def node_tail(arr: wp.array[CurveNode], i: int) -> wp.vec2:
+    """Floats 16 and 17 of node record i (hi_r's y and z)."""
+    ...
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 9);
 return wp::vec2i(v.x, v.y);
 #else
-const int* c = reinterpret_cast<const int*>(wp::address(arr, i)) + 12;  // the CUDA offset, so CPU tests check it
+const int* c = reinterpret_cast<const int*>(wp::address(arr, i)) + 18;  // the CUDA offset, so CPU tests check it
 return wp::vec2i(c[0], c[1]);
 #endif
 """)
 def node_child(arr: wp.array[CurveNode], i: int) -> wp.vec2i:
-    """The children of node record i (bytes 48..55)."""
+    """The children of node record i (bytes 72..79)."""
     ...
 
 
@@ -111,13 +120,27 @@ def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
     q0 = node_quad(g.nodes, k, 0)
     q1 = node_quad(g.nodes, k, 1)
     q2 = node_quad(g.nodes, k, 2)
+    q3 = node_quad(g.nodes, k, 3)
+    q4 = node_tail(g.nodes, k)
     nd = CurveNode()
-    nd.lo_l = wp.vec3(q0[0], q0[1], q0[2])
-    nd.hi_l = wp.vec3(q0[3], q1[0], q1[1])
-    nd.lo_r = wp.vec3(q1[2], q1[3], q2[0])
-    nd.hi_r = wp.vec3(q2[1], q2[2], q2[3])
+    nd.r1 = wp.vec3(q0[0], q0[1], q0[2])
+    nd.r2 = wp.vec3(q0[3], q1[0], q1[1])
+    nd.lo_l = wp.vec3(q1[2], q1[3], q2[0])
+    nd.hi_l = wp.vec3(q2[1], q2[2], q2[3])
+    nd.lo_r = wp.vec3(q3[0], q3[1], q3[2])
+    nd.hi_r = wp.vec3(q3[3], q4[0], q4[1])
     nd.child = node_child(g.nodes, k)
     return nd
+
+
+@wp.func
+def child_entries(nd: CurveNode, o: wp.vec3, d: wp.vec3, t0: float, t1: float) -> wp.vec2:
+    """Entries of the ray into both child boxes (3.0e38: missed): the ray taken into the node's
+    frame once, then two slab tests there. The frame is a rotation, so t is the ray's own."""
+    f = frame_rows(nd.r1, nd.r2)
+    inv = safe_inverse(f * d)
+    oid = wp.cw_mul(f * o, inv)
+    return wp.vec2(ray_box_entry(nd.lo_l, nd.hi_l, oid, inv, t0, t1), ray_box_entry(nd.lo_r, nd.hi_r, oid, inv, t0, t1))
 
 
 @wp.struct
@@ -236,19 +259,15 @@ def traversal_start(g: CurveGeometry, start_seg: int) -> wp.vec3i:
 
 
 @wp.func
-def climb(g: CurveGeometry, at: wp.vec3i, oid: wp.vec3, inv_d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
+def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, d: wp.vec3, t0: float, t1: float) -> wp.vec3i:
     """One step up from at = (_, node climbed from, its parent): the parent's other child if the
     ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
     nd = fetch_node(g, at[2])
     c = nd.child
-    lo = nd.lo_l
-    hi = nd.hi_l
-    sib = c[0]
+    te = child_entries(nd, o, d, t0, t1)
+    node = wp.where(te[0] < 3.0e38, c[0], EMPTY)
     if c[0] == at[1]:
-        lo = nd.lo_r
-        hi = nd.hi_r
-        sib = c[1]
-    node = wp.where(ray_box_entry(lo, hi, oid, inv_d, t0, t1) < 3.0e38, sib, EMPTY)
+        node = wp.where(te[1] < 3.0e38, c[1], EMPTY)
     return wp.vec3i(node, at[2], g.parent[at[2]])
 
 
@@ -264,8 +283,6 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     hit.seg = -1
     hit.t = t_max
     best = wp.vec4(0.0)
-    inv_d = safe_inverse(d)
-    oid = wp.cw_mul(o, inv_d)
     stack = NodeStack()
     entry = EntryStack()
     sp = int(0)
@@ -284,8 +301,9 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
         else:
             nd = fetch_node(g, node)
             c = nd.child
-            tl = ray_box_entry(nd.lo_l, nd.hi_l, oid, inv_d, t_min, hit.t)
-            tr = ray_box_entry(nd.lo_r, nd.hi_r, oid, inv_d, t_min, hit.t)
+            te = child_entries(nd, o, d, t_min, hit.t)
+            tl = te[0]
+            tr = te[1]
             node = EMPTY
             if tl < 3.0e38 and tr < 3.0e38:
                 near_left = tl <= tr
@@ -302,7 +320,7 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
             if entry[sp] < hit.t:
                 node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, oid, inv_d, t_min, hit.t)
+            at = climb(g, at, o, d, t_min, hit.t)
             node = at[0]
     if hit.seg < 0:
         hit.t = t_max
@@ -324,8 +342,6 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
 def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
                    start_seg: int, ignore_t: float) -> bool:
     """Whether any fibre blocks [t_min, t_max) (shadow rays); same arguments as closest_hit."""
-    inv_d = safe_inverse(d)
-    oid = wp.cw_mul(o, inv_d)
     stack = NodeStack()
     sp = int(0)
     ignore_strand = leaving_strand(g, start_seg)
@@ -341,8 +357,9 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
         else:
             nd = fetch_node(g, node)
             c = nd.child
-            tl = ray_box_entry(nd.lo_l, nd.hi_l, oid, inv_d, t_min, t_max)
-            tr = ray_box_entry(nd.lo_r, nd.hi_r, oid, inv_d, t_min, t_max)
+            te = child_entries(nd, o, d, t_min, t_max)
+            tl = te[0]
+            tr = te[1]
             hit_l = tl < 3.0e38
             hit_r = tr < 3.0e38
             node = EMPTY
@@ -361,21 +378,9 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
             sp -= 1
             node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, oid, inv_d, t_min, t_max)
+            at = climb(g, at, o, d, t_min, t_max)
             node = at[0]
     return False
-
-
-@wp.kernel
-def pack_nodes(child: wp.array[wp.vec2i], lo: wp.array[wp.vec3], hi: wp.array[wp.vec3], nodes: wp.array[CurveNode]):
-    k = wp.tid()
-    nd = CurveNode()
-    nd.lo_l = lo[2 * k]
-    nd.hi_l = hi[2 * k]
-    nd.lo_r = lo[2 * k + 1]
-    nd.hi_r = hi[2 * k + 1]
-    nd.child = child[k]
-    nodes[k] = nd
 
 
 @wp.kernel
@@ -463,14 +468,18 @@ class CurveBVH:
         self.root = tree.root
         arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
         pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
-        self.nodes = wp.empty(max(len(tree.child), 1), dtype=CurveNode, device=self.device)
-        wp.launch(pack_nodes, len(tree.child), [arr(pad(tree.child), wp.vec2i), arr(pad(tree.lo), wp.vec3),
-                                                arr(pad(tree.hi), wp.vec3), self.nodes], device=self.device)
         self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
         self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
         parent, leaf_parent = tree_parents(tree.child, len(tree.order))
         self.parent, self.leaf_parent = arr(pad(parent), int), arr(pad(leaf_parent), int)
+        self.nodes = wp.zeros(max(len(tree.child), 1), dtype=CurveNode, device=self.device)
+        self.oriented_share = 0.0  # child boxes kept oriented (the rest are axis-aligned)
+        if len(tree.child):
+            t1 = time.perf_counter()
+            self.oriented_share = oriented_nodes(tree.child, tree.lo, tree.hi, self.a, self.b, self.parent,
+                                                 self.leaf_parent, self.nodes)
+            self.build_seconds += time.perf_counter() - t1
         self.from_leaf = 1
         for name in ("nodes", "a", "b"):  # fetch_node and load_vec4 read 16-byte words on CUDA
             if getattr(self, name).ptr % 16:

@@ -23,7 +23,9 @@ import warp as wp
 # storage per thread, not its registers, bound it). hair_pt 128 since commit 3ac1056 (own BVH,
 # path regeneration): 188.6 ms against 205.6 at 64 and 201.0 uncapped. hair_pt 80 since fast_math
 # (64a04c1, 512^2 16 spp): 96.3 ms against 118.6 at 128, 122.1 at 96, 101.3 at 64, 150.6 uncapped.
-CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 80}
+# hair_pt 72 since oriented child boxes (H100, session 26, 1024^2 256 spp): 3.52 s against 3.67
+# at 80 and 64, 3.89 at 56.
+CAPS: dict[str, int | None] = {"pt": 64, "ltc": 128, "ltc_shadow": None, "hair_pt": 72}
 ENV = "WARP_PBR_MAX_REGISTERS"  # "pt=128,ltc=80": override CAPS; 0 means no cap
 # Warp module options (fast_math, max_unroll, block_dim: threads per block) of the same kernels. hair_pt: fast_math since
 # 2026-12-22 (H100, 094f14a: 1.66x on the 100k-strand frame, half the SASS, the same image to
