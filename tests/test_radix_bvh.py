@@ -105,3 +105,33 @@ def test04_without_mutual_pairs_the_cheapest_pair_merges(monkeypatch):
     assert np.array_equal(np.sort(items), np.arange(40)) and tree.depth == depths.max()
     b, it = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
     assert np.all(tree.lo[b] <= lo[it].astype(np.float32)) and np.all(tree.hi[b] >= hi[it].astype(np.float32))
+
+
+def _preorder(tree):
+    """Internal node ids in pre-order (left child first), and (box lo, box hi, leaf items) per visit."""
+    ids, shape, stack = [], [], [tree.root]
+    while stack:
+        node = stack.pop()
+        if node < 0:
+            shape.append(("leaf", int(tree.order[-node - 1])))
+            continue
+        ids.append(node)
+        shape.append(("node", tree.lo[2 * node:2 * node + 2].tobytes(), tree.hi[2 * node:2 * node + 2].tobytes()))
+        stack += [tree.child[node, 1], tree.child[node, 0]]
+    return np.array(ids), shape
+
+
+@pytest.mark.parametrize("kind", ["random", "fibres"])
+def test05_depth_first_layout_renumbers_the_same_tree(kind, monkeypatch):
+    """TREE_LAYOUT "depth": the breadth-first tree with its nodes renumbered in pre-order (the
+    ids count 0, 1, 2, ... along a left-first walk), boxes and leaves unchanged."""
+    from warp_hair import ploc_bvh
+
+    lo, hi = _boxes(kind, 3000, np.random.default_rng(7))
+    breadth = build_ploc_tree(lo, hi, device="cpu")
+    monkeypatch.setattr(ploc_bvh, "TREE_LAYOUT", "depth")
+    depth = build_ploc_tree(lo, hi, device="cpu")
+    ids_b, shape_b = _preorder(breadth)
+    ids_d, shape_d = _preorder(depth)
+    assert shape_b == shape_d and (depth.root, depth.depth) == (breadth.root, breadth.depth)
+    assert np.array_equal(ids_d, np.arange(len(depth.child))) and not np.array_equal(ids_b, ids_d)

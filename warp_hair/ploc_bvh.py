@@ -16,12 +16,19 @@ starting at an even position, so that equal boxes pair up in one pass instead of
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import warp as wp
 
 from .radix_bvh import BOX_PAD, MAX_DEPTH, RadixTree, build_radix_tree
 
 NO_COST = wp.constant(wp.float64(1.0e308))
+# Node numbering of the finished tree (`_renumber`): "breadth" (the default) or "depth" first,
+# read from WARP_PBR_TREE_LAYOUT at import, for benchmarks to compare.
+TREE_LAYOUT = os.environ.get("WARP_PBR_TREE_LAYOUT", "breadth")
+if TREE_LAYOUT not in ("breadth", "depth"):
+    raise ValueError(f"WARP_PBR_TREE_LAYOUT={TREE_LAYOUT!r}: expected 'breadth' or 'depth'")
 
 
 @wp.func
@@ -209,20 +216,46 @@ def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None
     depth = int(buf[cur][3].numpy()[0])
     if depth > MAX_DEPTH - 1:
         return build_radix_tree(lo, hi)
-    return _breadth_first(child.numpy(), box_lo.numpy(), box_hi.numpy(), item.numpy()[:n].astype(np.int64), depth)
+    return _renumber(child.numpy(), box_lo.numpy(), box_hi.numpy(), item.numpy()[:n].astype(np.int64), depth)
 
 
-def _breadth_first(child: np.ndarray, lo: np.ndarray, hi: np.ndarray, order: np.ndarray, depth: int) -> RadixTree:
-    """Renumber the nodes breadth-first (root 0, each level's nodes in their parents' order):
-    the top levels, which every ray reads, then share cache lines (camera rays ~10 % faster on
-    the CPU than in merge order)."""
-    new_id = np.empty(len(child), np.int64)
-    frontier, next_id = np.array([0]), 0
+def _levels(child: np.ndarray) -> list[np.ndarray]:
+    """The internal nodes by depth, each level in its parents' order."""
+    levels, frontier = [], np.array([0])
     while len(frontier):
-        new_id[frontier] = next_id + np.arange(len(frontier))
-        next_id += len(frontier)
+        levels.append(frontier)
         kids = child[frontier].reshape(-1)
         frontier = kids[kids >= 0]
+    return levels
+
+
+def _depth_first_ids(child: np.ndarray, levels: list[np.ndarray]) -> np.ndarray:
+    """Pre-order ids: a left child right after its node, the right child after the left subtree."""
+    size = np.ones(len(child), np.int64)  # internal nodes in each subtree
+    for lv in reversed(levels):
+        c = child[lv]
+        size[lv] += np.where(c[:, 0] >= 0, size[np.maximum(c[:, 0], 0)], 0)
+        size[lv] += np.where(c[:, 1] >= 0, size[np.maximum(c[:, 1], 0)], 0)
+    new_id = np.zeros(len(child), np.int64)
+    for lv in levels:
+        c = child[lv]
+        left_size = np.where(c[:, 0] >= 0, size[np.maximum(c[:, 0], 0)], 0)
+        new_id[c[c[:, 0] >= 0, 0]] = new_id[lv][c[:, 0] >= 0] + 1
+        new_id[c[c[:, 1] >= 0, 1]] = (new_id[lv] + 1 + left_size)[c[:, 1] >= 0]
+    return new_id
+
+
+def _renumber(child: np.ndarray, lo: np.ndarray, hi: np.ndarray, order: np.ndarray, depth: int) -> RadixTree:
+    """Renumber the nodes breadth-first (root 0, each level's nodes in their parents' order):
+    the top levels, which every ray reads, then share cache lines (camera rays ~10 % faster on
+    the CPU than in merge order). TREE_LAYOUT = "depth" numbers them depth-first instead, so a
+    subtree's nodes lie together."""
+    levels = _levels(child)
+    if TREE_LAYOUT == "depth":
+        new_id = _depth_first_ids(child, levels)
+    else:
+        new_id = np.empty(len(child), np.int64)
+        new_id[np.concatenate(levels)] = np.arange(len(child))
     old = np.empty_like(new_id)
     old[new_id] = np.arange(len(child))
     out = child[old]
