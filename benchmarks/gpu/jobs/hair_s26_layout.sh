@@ -1,5 +1,5 @@
-# #7, ~4 min: the oriented-box tree (4524716 and later, cap 72) under data-only switches (node
-# layout, segment splitting) and kernel ones (leaf climb on CUDA, threads per block), and 64-byte
+# #7, ~3 min: the oriented-box tree (4524716 and later, cap 72) under data-only switches (node
+# layout, segment splitting) and kernel ones (leaf climb on CUDA, 64 threads per block), and 64-byte
 # nodes (7e4b15c, branch q64-s26: the frame as an int16 quaternion) laid over this tree in /tmp/q64,
 # in one call, the baseline first and last. 100k strands, 1024^2, 256 spp, reps 2.
 # The overlay: for f in warp_hair/curves.py warp_hair/obb_build.py tests/test_curves.py; do
@@ -11,17 +11,14 @@ f="timeout 100 python -m benchmarks.hair_pt --device cuda:0 --reps 2 --sections"
 q="cd /tmp/q64 && WARP_PBR_COMMIT=7e4b15c PYTHONPATH=/tmp/site:/tmp/q64"
 keep() { echo "; cp benchmarks/results/hair_pt_cuda0_$1.json \$OUT/results/"; }
 bash benchmarks/gpu/job.sh "$f frame --tag s26_base1" \
-  "WARP_PBR_TREE_LAYOUT=depth $f frame --tag s26_depth" \
-  "$f frame --split-aspect 16 --tag s26_split16" \
-  "$f frame --split-aspect 5 --tag s26_split5" \
-  "WARP_PBR_CUDA_LEAF_CLIMB=1 $f frame --tag s26_climb" \
-  "WARP_PBR_KERNEL_OPTIONS='hair_pt:block_dim=64' $f frame --tag s26_bd64" \
-  "WARP_PBR_KERNEL_OPTIONS='hair_pt:block_dim=256' $f frame --tag s26_bd256" \
-  "$f secondary --tag s26_base_sec" \
-  "WARP_PBR_TREE_LAYOUT=depth $f secondary --tag s26_depth_sec" \
   "$q $f frame --tag s26_q64 $(keep s26_q64)" \
+  "WARP_PBR_TREE_LAYOUT=depth $f frame --tag s26_depth" \
   "$q WARP_PBR_TREE_LAYOUT=depth $f frame --tag s26_q64_depth $(keep s26_q64_depth)" \
-  "$q $f secondary --tag s26_q64_sec $(keep s26_q64_sec)" \
+  "WARP_PBR_CUDA_LEAF_CLIMB=1 $f frame --tag s26_climb" \
   "$q timeout 100 python -m pytest -q -p no:cacheprovider tests/test_curves.py -k cuda 2>&1 | tail -n 3" \
+  "$f frame --split-aspect 16 --tag s26_split16" \
+  "WARP_PBR_KERNEL_OPTIONS='hair_pt:block_dim=64' $f frame --tag s26_bd64" \
+  "$f secondary --tag s26_base_sec" \
+  "$q $f secondary --tag s26_q64_sec $(keep s26_q64_sec)" \
   "$f frame --tag s26_base2"
 cd "$OUT" && tar cf records.tar results && rm -rf results
