@@ -12,10 +12,10 @@ q="cd /tmp/q64 && WARP_PBR_COMMIT=7e4b15c PYTHONPATH=/tmp/site:/tmp/q64"
 keep() { echo "; cp benchmarks/results/hair_pt_cuda0_$1.json \$OUT/results/"; }
 bash benchmarks/gpu/job.sh "$f frame --tag s26_base1" \
   "$q $f frame --tag s26_q64 $(keep s26_q64)" \
+  "$q timeout 100 python -m pytest -q -p no:cacheprovider tests/test_curves.py -k cuda 2>&1 | tail -n 3" \
   "WARP_PBR_TREE_LAYOUT=depth $f frame --tag s26_depth" \
   "$q WARP_PBR_TREE_LAYOUT=depth $f frame --tag s26_q64_depth $(keep s26_q64_depth)" \
   "WARP_PBR_CUDA_LEAF_CLIMB=1 $f frame --tag s26_climb" \
-  "$q timeout 100 python -m pytest -q -p no:cacheprovider tests/test_curves.py -k cuda 2>&1 | tail -n 3" \
   "$f frame --split-aspect 16 --tag s26_split16" \
   "WARP_PBR_KERNEL_OPTIONS='hair_pt:block_dim=64' $f frame --tag s26_bd64" \
   "$f secondary --tag s26_base_sec" \
