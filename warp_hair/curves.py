@@ -24,9 +24,9 @@ Child boxes are oriented (warp_hair.obb_build, after Woop et al. 2014): locally 
 fill a box aligned with them far better than an axis-aligned one, so rays inside the hair meet
 fewer boxes, above all in the long tail that keeps a warp waiting. Each node holds one frame
 for both children; a step turns the ray into it once and runs two slab tests (`child_entries`).
-On an H100 the frame got 1.11x faster (1.16x with hair_pt's register cap at 72); on the CPU,
-which pays the bigger test and gains nothing from a shorter warp tail, 1.15x slower (RESULTS.md,
-session 26).
+On an H100 the frame got 1.11x faster (1.16x with hair_pt's register cap at 72). A CPU pays for
+the bigger test and gains nothing from a shorter warp tail: here the frame took 1.15x longer in
+one comparison and the same within noise in another (RESULTS.md, session 26).
 
 On CUDA a node is read in six loads through the read-only cache (`fetch_node`: four 16-byte
 words, the last two box floats and the children; the 80-byte record keeps every one 16-byte
