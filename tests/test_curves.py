@@ -8,7 +8,7 @@ import warp as wp
 from usd_scenes.scene import Curves
 from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_frame
 from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit, curves_closest_hit, curves_to_segments,
-                              ray_segment, segment_entry)
+                              ray_segment, require_16_byte_aligned, segment_entry)
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.radix_bvh import EMPTY
 from warp_hair.tessellate import tessellate_curves
@@ -241,6 +241,16 @@ def test05c_axis_aligned_rays_match_brute_force():
     assert (ref < 1e30).sum() > 100 and np.isfinite(hits).all()
     assert np.array_equal(hits[:, 2] >= 0, ref < 1e30)
     assert np.allclose(hits[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-6)
+
+
+def test05e_misaligned_arrays_are_refused():
+    """The 16-byte loads need aligned records: a view 4 bytes into an allocation is refused by
+    name, the allocation itself is accepted."""
+    base = wp.zeros(8, dtype=wp.vec4, device="cpu")
+    require_16_byte_aligned("a", base)
+    view = wp.array(ptr=base.ptr + 4, dtype=wp.vec4, shape=(4,), device="cpu")
+    with pytest.raises(RuntimeError, match="CurveBVH.a: the array at 0x[0-9a-f]+ is not 16-byte aligned"):
+        require_16_byte_aligned("CurveBVH.a", view)
 
 
 def test05d_oriented_boxes_hold_every_capsule_below_them():

@@ -437,6 +437,12 @@ def curves_to_segments(curves_list, max_error: float | None = None, rel_error: f
 TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": lambda lo, hi, device=None: build_radix_tree(lo, hi)}
 
 
+def require_16_byte_aligned(name: str, arr: wp.array) -> None:
+    """Raise if arr's data does not start on a 16-byte boundary (Warp's own allocations do)."""
+    if arr.ptr % 16:
+        raise RuntimeError(f"{name}: the array at {arr.ptr:#x} is not 16-byte aligned")
+
+
 def tree_parents(child: np.ndarray, n_items: int) -> tuple[np.ndarray, np.ndarray]:
     """(parent of each internal node, parent of each leaf), EMPTY where there is none."""
     parent = np.full(len(child), int(EMPTY), np.int32)
@@ -482,8 +488,7 @@ class CurveBVH:
             self.build_seconds += time.perf_counter() - t1
         self.from_leaf = 1
         for name in ("nodes", "a", "b"):  # fetch_node and load_vec4 read 16-byte words on CUDA
-            if getattr(self, name).ptr % 16:
-                raise RuntimeError(f"CurveBVH: the {name} array at {getattr(self, name).ptr:#x} is not 16-byte aligned")
+            require_16_byte_aligned(f"CurveBVH.{name}", getattr(self, name))
 
     @classmethod
     def from_curves(cls, curves_list, device=None, max_error=None, split_aspect=None):
