@@ -243,6 +243,40 @@ def test05c_axis_aligned_rays_match_brute_force():
     assert np.allclose(hits[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-6)
 
 
+@pytest.mark.parametrize("offset", [0.0, 1.0e4])
+def test05f_degenerate_fibres_under_oriented_boxes(offset):
+    """Subtrees whose direction tensor is rank 1 (exactly coincident copies of one diagonal
+    strand) or zero (zero-length segments, i.e. spheres), beside ordinary fibres, near the origin
+    and 1e4 away: every node record is finite and the tree finds what brute force finds."""
+    rng = np.random.default_rng(8)
+    n = 400
+    p0 = rng.uniform(-1, 1, (n, 3))
+    p1 = p0 + rng.normal(0, 0.05, (n, 3))
+    p0[:100] = [0.1, 0.2, 0.3]  # one diagonal strand, copied 100 times
+    p1[:100] = [0.5, 0.6, 0.7]
+    p1[100:200] = p0[100:200]  # zero length
+    c = np.array([offset, -offset, 0.5 * offset])
+    seg = Segments(p0=(p0 + c).astype(np.float32), p1=(p1 + c).astype(np.float32),
+                   r0=np.full(n, 0.01, np.float32), r1=np.full(n, 0.01, np.float32),
+                   prim=np.zeros(n, np.int32), strand=np.arange(n, dtype=np.int32), error_bound=np.zeros(n, np.float32))
+    bvh = CurveBVH(seg, DEVICE, split_aspect=None)
+    nodes = bvh.nodes.numpy()
+    assert all(np.isfinite(nodes[f]).all() for f in nodes.dtype.names if f != "child")
+    o = c + rng.uniform(-1, 1, (3000, 3)) + [0.0, 0.0, 3.0]
+    d = rng.normal(0, 0.3, (3000, 3)) + [0.0, 0.0, -1.0]
+    aim = rng.random(3000) < 0.3  # a third aimed at the copied strand and at the spheres
+    d[aim] = (c + np.where(rng.random((aim.sum(), 1)) < 0.5, [0.3, 0.4, 0.5], p0[rng.integers(100, 200, aim.sum())])) - o[aim]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    wo, wd = wp.array(o.astype(np.float32), dtype=wp.vec3, device=DEVICE), wp.array(d.astype(np.float32), dtype=wp.vec3, device=DEVICE)
+    out = wp.empty(len(o), dtype=float, device=DEVICE)
+    wp.launch(brute_kernel, len(o), [bvh.geometry, n, wo, wd, out], device=DEVICE)
+    ref = out.numpy()
+    hits = bvh.intersect(o, d)[0]
+    assert (ref < 1e30).sum() > 500 and np.isfinite(hits).all()
+    assert np.array_equal(hits[:, 2] >= 0, ref < 1e30)
+    assert np.allclose(hits[ref < 1e30, 0], ref[ref < 1e30], rtol=0, atol=1e-6 * (1.0 + offset))
+
+
 def test05e_misaligned_arrays_are_refused():
     """The 16-byte loads need aligned records: a view 4 bytes into an allocation is refused by
     name, the allocation itself is accepted."""
