@@ -134,12 +134,19 @@ def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
 
 
 @wp.func
-def child_entries(nd: CurveNode, o: wp.vec3, d: wp.vec3, t0: float, t1: float) -> wp.vec2:
-    """Entries of the ray into both child boxes (3.0e38: missed): the ray taken into the node's
-    frame once, then two slab tests there. The frame is a rotation, so t is the ray's own."""
+def frame_ray(nd: CurveNode, o: wp.vec3, d: wp.vec3):
+    """(o * inv_d, inv_d) of the ray taken into the node's frame, for ray_box_entry on its child
+    boxes. The frame is a rotation, so t is the ray's own."""
     f = frame_rows(nd.r1, nd.r2)
     inv = safe_inverse(f * d)
-    oid = wp.cw_mul(f * o, inv)
+    return wp.cw_mul(f * o, inv), inv
+
+
+@wp.func
+def child_entries(nd: CurveNode, o: wp.vec3, d: wp.vec3, t0: float, t1: float) -> wp.vec2:
+    """Entries of the ray into both child boxes (3.0e38: missed): one turn of the ray, then two
+    slab tests."""
+    oid, inv = frame_ray(nd, o, d)
     return wp.vec2(ray_box_entry(nd.lo_l, nd.hi_l, oid, inv, t0, t1), ray_box_entry(nd.lo_r, nd.hi_r, oid, inv, t0, t1))
 
 
@@ -264,10 +271,15 @@ def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, d: wp.vec3, t0: float, t1:
     ray meets its box within [t0, t1] (else EMPTY), the parent, and the parent's parent."""
     nd = fetch_node(g, at[2])
     c = nd.child
-    te = child_entries(nd, o, d, t0, t1)
-    node = wp.where(te[0] < 3.0e38, c[0], EMPTY)
+    lo = nd.lo_l
+    hi = nd.hi_l
+    sib = c[0]
     if c[0] == at[1]:
-        node = wp.where(te[1] < 3.0e38, c[1], EMPTY)
+        lo = nd.lo_r
+        hi = nd.hi_r
+        sib = c[1]
+    oid, inv = frame_ray(nd, o, d)
+    node = wp.where(ray_box_entry(lo, hi, oid, inv, t0, t1) < 3.0e38, sib, EMPTY)
     return wp.vec3i(node, at[2], g.parent[at[2]])
 
 
