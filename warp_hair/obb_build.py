@@ -129,10 +129,12 @@ def choose_kernel(frames: wp.array[wp.mat33], lo: wp.array2d[float], hi: wp.arra
     if use:
         nd.r1 = wp.vec3(F[0, 0], F[0, 1], F[0, 2])
         nd.r2 = wp.vec3(F[1, 0], F[1, 1], F[1, 2])
-        nd.lo_l = ll - padded(ll, lh)
-        nd.hi_l = lh + padded(ll, lh)
-        nd.lo_r = rl - padded(rl, rh)
-        nd.hi_r = rh + padded(rl, rh)
+        pl = padded(ll, lh)
+        pr = padded(rl, rh)
+        nd.lo_l = ll - pl
+        nd.hi_l = lh + pl
+        nd.lo_r = rl - pr
+        nd.hi_r = rh + pr
     else:
         nd.r1 = wp.vec3(1.0, 0.0, 0.0)
         nd.r2 = wp.vec3(0.0, 1.0, 0.0)

@@ -232,16 +232,16 @@ def _levels(child: np.ndarray) -> list[np.ndarray]:
 def _depth_first_ids(child: np.ndarray, levels: list[np.ndarray]) -> np.ndarray:
     """Pre-order ids: a left child right after its node, the right child after the left subtree."""
     size = np.ones(len(child), np.int64)  # internal nodes in each subtree
+    below = lambda col: np.where(col >= 0, size[np.maximum(col, 0)], 0)  # noqa: E731  (0 under a leaf)
     for lv in reversed(levels):
-        c = child[lv]
-        size[lv] += np.where(c[:, 0] >= 0, size[np.maximum(c[:, 0], 0)], 0)
-        size[lv] += np.where(c[:, 1] >= 0, size[np.maximum(c[:, 1], 0)], 0)
+        size[lv] += below(child[lv, 0]) + below(child[lv, 1])
     new_id = np.zeros(len(child), np.int64)
     for lv in levels:
         c = child[lv]
-        left_size = np.where(c[:, 0] >= 0, size[np.maximum(c[:, 0], 0)], 0)
-        new_id[c[c[:, 0] >= 0, 0]] = new_id[lv][c[:, 0] >= 0] + 1
-        new_id[c[c[:, 1] >= 0, 1]] = (new_id[lv] + 1 + left_size)[c[:, 1] >= 0]
+        first = new_id[lv] + 1
+        for side, start in ((0, first), (1, first + below(c[:, 0]))):
+            inner = c[:, side] >= 0
+            new_id[c[inner, side]] = start[inner]
     return new_id
 
 
