@@ -9,6 +9,7 @@ from usd_scenes.scene import Curves
 from warp_hair.bsdf import HairMaterial, hair_bsdf_eval, hair_bsdf_setup, hair_frame
 from warp_hair.curves import (CurveBVH, CurveGeometry, Segments, curves_any_hit, curves_closest_hit, curves_to_segments,
                               ray_segment, require_16_byte_aligned, segment_entry)
+from warp_hair import obb_build
 from warp_hair.generate import hair_on_sphere, write_hair_usd
 from warp_hair.radix_bvh import EMPTY
 from warp_hair.tessellate import tessellate_curves
@@ -287,16 +288,50 @@ def test05e_misaligned_arrays_are_refused():
         require_16_byte_aligned("CurveBVH.a", view)
 
 
+def quat_frames(packed: np.ndarray) -> np.ndarray:
+    """float64 frames (rows) of CurveNode.quat: int16 pairs x | y << 16, z | w << 16, over 32767;
+    the transpose of the textbook rotation matrix of (x, y, z, w)."""
+    p = packed.astype(np.int64) & 0xFFFFFFFF
+    lo, hi = (p & 0xFFFF).astype(np.int16), (p >> 16).astype(np.int16)
+    x, y, z, w = (v.astype(np.float64) / 32767.0 for v in (lo[:, 0], hi[:, 0], lo[:, 1], hi[:, 1]))
+    R = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                  np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                  np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], 1)
+    return np.transpose(R, (0, 2, 1))
+
+
+@wp.kernel
+def quat_round_trip_kernel(frames: wp.array[wp.mat33], out: wp.array[wp.mat33], packed: wp.array[wp.vec2i]):
+    i = wp.tid()
+    packed[i] = obb_build.quat_of_frame(frames[i])
+    out[i] = obb_build.frame_from_quat(packed[i])
+
+
+def test05g_packed_frames_round_trip():
+    """quat_of_frame / frame_from_quat: random rotations (and the identity) come back within the
+    int16 step, the packing matches the float64 decoding above, and IDENTITY_QUAT is the identity."""
+    rng = np.random.default_rng(3)
+    q, _ = np.linalg.qr(rng.normal(size=(500, 3, 3)))
+    q *= np.sign(np.linalg.det(q))[:, None, None]  # proper rotations
+    q[0] = np.eye(3)
+    frames = wp.array(q.astype(np.float32), dtype=wp.mat33, device="cpu")
+    out = wp.empty_like(frames)
+    packed = wp.empty(len(q), dtype=wp.vec2i, device="cpu")
+    wp.launch(quat_round_trip_kernel, len(q), [frames, out, packed], device="cpu")
+    assert np.abs(out.numpy() - q).max() < 2e-4
+    assert np.abs(quat_frames(packed.numpy()) - out.numpy()).max() < 1e-6
+    assert np.array_equal(quat_frames(np.array([obb_build.IDENTITY_QUAT])), np.eye(3)[None])
+
+
 def test05d_oriented_boxes_hold_every_capsule_below_them():
-    """Every child box, in its node's frame (obb_build.CurveNode: rows r1, r2, r1 x r2), contains
+    """Every child box, in its node's frame (obb_build.CurveNode.quat, decoded in float64), contains
     in float64 the whole capsule of every segment below it: end points +- radius along each
     axis of the frame; and on hair most nodes are oriented (the eigen-frames work)."""
     c = hair_on_sphere(150, style="curly", width_root=0.01, width_tip=0.004, seed=6)
     bvh = CurveBVH(curves_to_segments([c]), DEVICE, split_aspect=8.0)
     assert bvh.oriented_share > 0.5
     nodes = bvh.nodes.numpy()
-    r1, r2 = nodes["r1"].astype(np.float64), nodes["r2"].astype(np.float64)
-    frames = np.stack([r1, r2, np.cross(r1, r2)], 1)
+    frames = quat_frames(nodes["quat"])
     box = {s: (nodes[f"lo_{s}"].astype(np.float64), nodes[f"hi_{s}"].astype(np.float64)) for s in "lr"}
     child = nodes["child"].astype(np.int64)
     parent, leaf_parent = bvh.parent.numpy(), bvh.leaf_parent.numpy()

@@ -28,9 +28,8 @@ On an H100 the frame got 1.11x faster (1.16x with hair_pt's register cap at 72).
 the bigger test and gains nothing from a shorter warp tail: here the frame took 1.15x longer in
 one comparison and the same within noise in another (RESULTS.md, session 26).
 
-On CUDA a node is read in six loads through the read-only cache (`fetch_node`: four 16-byte
-words, the last two box floats and the children; the 80-byte record keeps every one 16-byte
-aligned), and a segment in two: Warp would read them as scalars, its vector types being 4-byte
+On CUDA a node is read in four 16-byte loads through the read-only cache (`fetch_node`; the
+64-byte record keeps every one aligned), and a segment in two: Warp would read them as scalars, its vector types being 4-byte
 aligned. Slab tests take o * inv_d once per node, so a plane costs one FMA (`ray_box_entry`).
 """
 
@@ -41,7 +40,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import warp as wp
 
-from .obb_build import CurveNode, frame_rows, oriented_nodes
+from .obb_build import CurveNode, frame_from_quat, oriented_nodes
 from .ploc_bvh import build_ploc_tree
 from .radix_bvh import EMPTY, EntryStack, NodeStack, build_radix_tree, ray_box_entry, safe_inverse
 from .tessellate import tessellate_curves
@@ -76,29 +75,15 @@ def node_quad(arr: wp.array[CurveNode], i: int, q: int) -> wp.vec4:
 
 @wp.func_native("""
 #if defined(__CUDA_ARCH__)
-const float2 v = __ldg(reinterpret_cast<const float2*>(wp::address(arr, i)) + 8);
-return wp::vec2(v.x, v.y);
+const int4 v = __ldg(reinterpret_cast<const int4*>(wp::address(arr, i)));
+return wp::vec4i(v.x, v.y, v.z, v.w);
 #else
-const float* f = reinterpret_cast<const float*>(wp::address(arr, i)) + 16;
-return wp::vec2(f[0], f[1]);
+const int* c = reinterpret_cast<const int*>(wp::address(arr, i));  // the CUDA load, so CPU tests check its layout
+return wp::vec4i(c[0], c[1], c[2], c[3]);
 #endif
 """)
-def node_tail(arr: wp.array[CurveNode], i: int) -> wp.vec2:
-    """Floats 16 and 17 of node record i (hi_r's y and z)."""
-    ...
-
-
-@wp.func_native("""
-#if defined(__CUDA_ARCH__)
-const int2 v = __ldg(reinterpret_cast<const int2*>(wp::address(arr, i)) + 9);
-return wp::vec2i(v.x, v.y);
-#else
-const int* c = reinterpret_cast<const int*>(wp::address(arr, i)) + 18;  // the CUDA offset, so CPU tests check it
-return wp::vec2i(c[0], c[1]);
-#endif
-""")
-def node_child(arr: wp.array[CurveNode], i: int) -> wp.vec2i:
-    """The children of node record i (bytes 72..79)."""
+def node_head(arr: wp.array[CurveNode], i: int) -> wp.vec4i:
+    """The packed frame and the children of node record i (bytes 0..15)."""
     ...
 
 
@@ -117,27 +102,25 @@ def load_vec4(arr: wp.array[wp.vec4], i: int) -> wp.vec4:
 
 @wp.func
 def fetch_node(g: CurveGeometry, k: int) -> CurveNode:
-    q0 = node_quad(g.nodes, k, 0)
+    h = node_head(g.nodes, k)
     q1 = node_quad(g.nodes, k, 1)
     q2 = node_quad(g.nodes, k, 2)
     q3 = node_quad(g.nodes, k, 3)
-    q4 = node_tail(g.nodes, k)
     nd = CurveNode()
-    nd.r1 = wp.vec3(q0[0], q0[1], q0[2])
-    nd.r2 = wp.vec3(q0[3], q1[0], q1[1])
-    nd.lo_l = wp.vec3(q1[2], q1[3], q2[0])
-    nd.hi_l = wp.vec3(q2[1], q2[2], q2[3])
-    nd.lo_r = wp.vec3(q3[0], q3[1], q3[2])
-    nd.hi_r = wp.vec3(q3[3], q4[0], q4[1])
-    nd.child = node_child(g.nodes, k)
+    nd.quat = wp.vec2i(h[0], h[1])
+    nd.child = wp.vec2i(h[2], h[3])
+    nd.lo_l = wp.vec3(q1[0], q1[1], q1[2])
+    nd.hi_l = wp.vec3(q1[3], q2[0], q2[1])
+    nd.lo_r = wp.vec3(q2[2], q2[3], q3[0])
+    nd.hi_r = wp.vec3(q3[1], q3[2], q3[3])
     return nd
 
 
 @wp.func
 def frame_ray(nd: CurveNode, o: wp.vec3, d: wp.vec3):
     """(o * inv_d, inv_d) of the ray taken into the node's frame, for ray_box_entry on its child
-    boxes. The frame is a rotation, so t is the ray's own."""
-    f = frame_rows(nd.r1, nd.r2)
+    boxes. The frame is linear, so t is the ray's own."""
+    f = frame_from_quat(nd.quat)
     inv = safe_inverse(f * d)
     return wp.cw_mul(f * o, inv), inv
 
