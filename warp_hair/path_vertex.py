@@ -58,11 +58,12 @@ class PathResult:
 @wp.func
 def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, seg: int, ignore_t: float) -> bool:
     t_max = wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
-    if wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max):
-        return True
+    # Fibres first: in hair most shadow rays are blocked by a fibre near their start, which ends
+    # the test before the mesh's traversal (H200 frame 2.79 against 3.07 s, RESULTS.md session 27).
     if hair.enabled != 0:
-        return curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t)
-    return False
+        if curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t):
+            return True
+    return wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max)
 
 
 @wp.struct

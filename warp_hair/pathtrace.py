@@ -11,7 +11,7 @@ finite, UsdLux lights are pure emitters that block nothing.
 
 Hair vertices: exit and shadow rays start on the fibre axis and ignore their own strand for
 one diameter (warp_hair.curves). Hair has no normal, so NEE tests no hemisphere and
-hair_bsdf_eval already carries the cosine. Shadow rays test both the mesh BVH and the curves.
+hair_bsdf_eval already carries the cosine. Shadow rays test the curves, then the mesh BVH.
 
 Russian roulette starts only after `rr_start` vertices (default 8) and survives with the
 throughput's largest channel, so bright paths (throughput >= 1, e.g. blond hair, where most
