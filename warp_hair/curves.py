@@ -284,6 +284,29 @@ def climb(g: CurveGeometry, at: wp.vec3i, o: wp.vec3, d: wp.vec3, t0: float, t1:
 
 
 @wp.func
+def hit_record(g: CurveGeometry, s: int, t: float, o: wp.vec3, d: wp.vec3) -> CurveHit:
+    """The CurveHit of segment s entered at t (s = -1: none, t the interval's end). h, the
+    radius and the axis point come from the segment's test run again: the traversal keeps only
+    t and s, so that fewer of its values are live per node."""
+    hit = CurveHit()
+    hit.seg = s
+    hit.t = t
+    if s >= 0:
+        r = segment_entry(g, s, o, d)
+        sa = g.a[s]
+        sb = g.b[s]
+        p0 = wp.vec3(sa[0], sa[1], sa[2])
+        a = wp.vec3(sb[0], sb[1], sb[2]) - p0
+        hit.h = r[1]
+        hit.radius = r[3]
+        hit.tangent = wp.normalize(a)
+        hit.axis = p0 + r[2] * a
+        hit.prim = g.prim[s]
+        hit.strand = g.strand[s]
+    return hit
+
+
+@wp.func
 def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max: float,
                        start_seg: int, ignore_t: float) -> CurveHit:
     """Closest fibre hit with t in [t_min, t_max) along the unit direction d (seg = -1: none).
@@ -291,10 +314,8 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     start_seg: the segment the ray leaves (-1, with ignore_t 0, for camera rays); hits on its
     strand closer than `ignore_t` are skipped. Nearest child first, and a pushed child whose
     box starts beyond the best hit is dropped."""
-    hit = CurveHit()
-    hit.seg = -1
-    hit.t = t_max
-    best = wp.vec4(0.0)
+    t_hit = t_max
+    s_hit = int(-1)
     stack = NodeStack()
     entry = EntryStack()
     sp = int(0)
@@ -304,50 +325,30 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
     while node != EMPTY:
         if node < 0:
             s = -node - 1
-            r = segment_entry(g, s, o, d)
-            if r[0] >= t_min and r[0] < hit.t and (r[0] >= ignore_t or g.strand[s] != ignore_strand):
-                hit.t = r[0]
-                hit.seg = s
-                best = r
+            t = segment_entry(g, s, o, d)[0]
+            if t >= t_min and t < t_hit and (t >= ignore_t or g.strand[s] != ignore_strand):
+                t_hit = t
+                s_hit = s
             node = EMPTY
         else:
             nd = fetch_node(g, node)
             c = nd.child
-            te = child_entries(nd, o, d, t_min, hit.t)
-            tl = te[0]
-            tr = te[1]
-            node = EMPTY
-            if tl < 3.0e38 and tr < 3.0e38:
-                near_left = tl <= tr
-                stack[sp] = wp.where(near_left, c[1], c[0])
-                entry[sp] = wp.max(tl, tr)
-                sp += 1
-                node = wp.where(near_left, c[0], c[1])
-            elif tl < 3.0e38:
-                node = c[0]
-            elif tr < 3.0e38:
-                node = c[1]
+            te = child_entries(nd, o, d, t_min, t_hit)
+            # Branch-free push of the farther child (a miss enters at 3.0e38, so with one child
+            # hit nothing is pushed): written as selects, the loop keeps node and sp in registers.
+            left_first = te[0] <= te[1]
+            stack[sp] = wp.where(left_first, c[1], c[0])
+            entry[sp] = wp.max(te[0], te[1])
+            sp += wp.where(wp.max(te[0], te[1]) < 3.0e38, 1, 0)
+            node = wp.where(wp.min(te[0], te[1]) < 3.0e38, wp.where(left_first, c[0], c[1]), EMPTY)
         while node == EMPTY and sp > 0:
             sp -= 1
-            if entry[sp] < hit.t:
+            if entry[sp] < t_hit:
                 node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
-            at = climb(g, at, o, d, t_min, hit.t)
+            at = climb(g, at, o, d, t_min, t_hit)
             node = at[0]
-    if hit.seg < 0:
-        hit.t = t_max
-    else:
-        sa = g.a[hit.seg]
-        sb = g.b[hit.seg]
-        p0 = wp.vec3(sa[0], sa[1], sa[2])
-        a = wp.vec3(sb[0], sb[1], sb[2]) - p0
-        hit.h = best[1]
-        hit.radius = best[3]
-        hit.tangent = wp.normalize(a)
-        hit.axis = p0 + best[2] * a
-        hit.prim = g.prim[hit.seg]
-        hit.strand = g.strand[hit.seg]
-    return hit
+    return hit_record(g, s_hit, t_hit, o, d)
 
 
 @wp.func
@@ -372,20 +373,12 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
             te = child_entries(nd, o, d, t_min, t_max)
             tl = te[0]
             tr = te[1]
-            hit_l = tl < 3.0e38
-            hit_r = tr < 3.0e38
-            node = EMPTY
-            if hit_l and hit_r:
-                # Nearer child first: in dense hair a shadow ray is most often blocked close to
-                # where it starts, so this tends to end the traversal sooner.
-                near_left = tl <= tr
-                stack[sp] = wp.where(near_left, c[1], c[0])
-                sp += 1
-                node = wp.where(near_left, c[0], c[1])
-            elif hit_l:
-                node = c[0]
-            elif hit_r:
-                node = c[1]
+            # Nearer child first: in dense hair a shadow ray is most often blocked close to
+            # where it starts, so this tends to end the traversal sooner (push as in closest hit).
+            left_first = tl <= tr
+            stack[sp] = wp.where(left_first, c[1], c[0])
+            sp += wp.where(wp.max(tl, tr) < 3.0e38, 1, 0)
+            node = wp.where(wp.min(tl, tr) < 3.0e38, wp.where(left_first, c[0], c[1]), EMPTY)
         if node == EMPTY and sp > 0:
             sp -= 1
             node = stack[sp]
