@@ -33,7 +33,10 @@ from .path_vertex import (
 from .pathtrace import HairFilm, camera_sample, film_add
 from .ploc_bvh import spread_bits
 
-wp.set_module_options({"enable_backward": False})
+import os  # noqa: E402
+
+# WARP_PBR_WAVEFRONT_FAST_MATH=1: the stage kernels with CUDA's fast_math, as the megakernel (A/B switch)
+wp.set_module_options({"enable_backward": False, "fast_math": os.environ.get("WARP_PBR_WAVEFRONT_FAST_MATH", "0") == "1"})
 
 
 @wp.kernel
