@@ -227,6 +227,20 @@ def leaving_strand(g: CurveGeometry, start_seg: int) -> int:
 # H100 megakernel stayed about 1.09x slower than without it (estimated across two calls).
 # WARP_PBR_CUDA_LEAF_CLIMB=1 at import compiles it in on CUDA too, for benchmarks to compare.
 CUDA_LEAF_CLIMB = os.environ.get("WARP_PBR_CUDA_LEAF_CLIMB", "0") == "1"
+POP_BOTH = os.environ.get("WARP_PBR_POP_BOTH", "0") == "1"  # A/B switch (session 27)
+PREFETCH = os.environ.get("WARP_PBR_PREFETCH", "0") == "1"  # A/B switch (session 27)
+
+
+@wp.func_native("""
+#if defined(__CUDA_ARCH__)
+const void* p = i >= 0 ? static_cast<const void*>(nodes.data + i) : static_cast<const void*>(a.data + (-i - 1));
+asm volatile("prefetch.L1 [%0];" :: "l"(p));
+#endif
+""")
+def prefetch_child(nodes: wp.array[CurveNode], a: wp.array[wp.vec4], i: int):
+    """Start bringing child i's record (a node, or for a leaf its segment's first half) into L1,
+    so that the next step, which most often visits a child, finds it there (CUDA; no-op here)."""
+    ...
 
 
 @wp.func_native(f"""
@@ -316,6 +330,9 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
         else:
             nd = fetch_node(g, node)
             c = nd.child
+            if wp.static(PREFETCH):
+                prefetch_child(g.nodes, g.a, c[0])
+                prefetch_child(g.nodes, g.a, c[1])
             te = child_entries(nd, o, d, t_min, t_hit)
             # Branch-free push of the farther child (a miss enters at 3.0e38, so with one child
             # hit nothing is pushed): written as selects, the loop keeps node and sp in registers.
@@ -326,8 +343,12 @@ def curves_closest_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t
             node = wp.where(wp.min(te[0], te[1]) < 3.0e38, wp.where(left_first, c[0], c[1]), EMPTY)
         while node == EMPTY and sp > 0:
             sp -= 1
-            if entry[sp] < t_hit:
-                node = stack[sp]
+            if wp.static(POP_BOTH):
+                nxt = stack[sp]  # both loads issued at once, their latencies overlap
+                node = wp.where(entry[sp] < t_hit, nxt, EMPTY)
+            else:
+                if entry[sp] < t_hit:
+                    node = stack[sp]
         while node == EMPTY and at[2] != EMPTY:
             at = climb(g, at, o, d, t_min, t_hit)
             node = at[0]
@@ -353,6 +374,9 @@ def curves_any_hit(g: CurveGeometry, o: wp.vec3, d: wp.vec3, t_min: float, t_max
         else:
             nd = fetch_node(g, node)
             c = nd.child
+            if wp.static(PREFETCH):
+                prefetch_child(g.nodes, g.a, c[0])
+                prefetch_child(g.nodes, g.a, c[1])
             te = child_entries(nd, o, d, t_min, t_max)
             tl = te[0]
             tr = te[1]

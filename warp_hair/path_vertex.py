@@ -8,6 +8,8 @@ are done, instead of idling while the longest of 32 paths finishes each sample.
 `trace_path` runs one path to its end.
 """
 
+import os
+
 import warp as wp
 
 from usd_scenes.device import SceneData
@@ -23,6 +25,7 @@ from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setu
 from .curves import CurveHit, curves_any_hit, curves_closest_hit
 from .hair_device import HairData
 
+SHADOW_FIBRES_FIRST = os.environ.get("WARP_PBR_SHADOW_FIBRES_FIRST", "0") == "1"  # A/B switch (session 27)
 HIT_MISS = wp.constant(0)
 HIT_MESH = wp.constant(1)
 HIT_HAIR = wp.constant(2)
@@ -58,6 +61,11 @@ class PathResult:
 @wp.func
 def occluded(scene: SceneData, hair: HairData, p: wp.vec3, wi: wp.vec3, dist: float, seg: int, ignore_t: float) -> bool:
     t_max = wp.where(dist >= INF, INF, dist * (1.0 - 1.0e-5))
+    if wp.static(SHADOW_FIBRES_FIRST):
+        if hair.enabled != 0:
+            if curves_any_hit(hair.curves, p, wi, 0.0, t_max, seg, ignore_t):
+                return True
+        return wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max)
     if wp.mesh_query_ray_anyhit(scene.mesh, p, wi, t_max):
         return True
     if hair.enabled != 0:
