@@ -29,8 +29,12 @@ the bigger test and gains nothing from a shorter warp tail: here the frame took 
 one comparison and the same within noise in another (RESULTS.md, session 26).
 
 On CUDA a node is read in four 16-byte loads through the read-only cache (`fetch_node`; the
-64-byte record keeps every one aligned), and a segment in two: Warp would read them as scalars, its vector types being 4-byte
-aligned. Slab tests take o * inv_d once per node, so a plane costs one FMA (`ray_box_entry`).
+64-byte record, its frame an int16 quaternion, keeps every one aligned), and a segment in two:
+Warp would read them as scalars, its vector types being 4-byte aligned. Slab tests take
+o * inv_d once per node, so a plane costs one FMA (`ray_box_entry`). The loops carry only the
+best t and segment and push the farther child with selects, not branches: under hair_pt's
+register cap the branchy form spilled its node and stack index at every step (H200 frame 1.03x;
+with the 64-byte nodes 1.08x, RESULTS.md session 27).
 """
 
 import os
