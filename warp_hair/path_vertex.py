@@ -8,6 +8,8 @@ are done, instead of idling while the longest of 32 paths finishes each sample.
 `trace_path` runs one path to its end.
 """
 
+import os
+
 import warp as wp
 
 from usd_scenes.device import SceneData
@@ -23,6 +25,9 @@ from .bsdf import HairBSDF, hair_bsdf_eval_pdf, hair_bsdf_sample, hair_bsdf_setu
 from .curves import CurveHit, curves_any_hit, curves_closest_hit
 from .hair_device import HairData
 
+# WARP_PBR_FIBRES_FIRST=1: closest-hit rays ask the fibres before the mesh, as shadow rays do
+# (an A/B switch for a GPU run; session 27 had no device time left to time it).
+FIBRES_FIRST = os.environ.get("WARP_PBR_FIBRES_FIRST", "0") == "1"
 HIT_MISS = wp.constant(0)
 HIT_MESH = wp.constant(1)
 HIT_HAIR = wp.constant(2)
@@ -192,6 +197,23 @@ def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
     """The closest mesh or fibre hit along the path's next ray."""
     h = PathHit()
     t_far = wp.where(st.bounce == 0, st.t_far, INF)
+    if wp.static(FIBRES_FIRST):
+        # The fibres over the whole interval, then the mesh only up to their hit.
+        h.t = t_far
+        h.ch.seg = -1
+        if hair.enabled != 0:
+            h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, t_far, st.seg, st.ignore_t)
+            if h.ch.seg >= 0:
+                h.t = h.ch.t
+        q = wp.mesh_query_ray(scene.mesh, st.o, st.d, h.t)
+        h.kind = wp.where(q.result, HIT_MESH, wp.where(h.ch.seg >= 0, HIT_HAIR, HIT_MISS))
+        if q.result:
+            h.t = q.t
+            h.face = q.face
+            h.u = q.u
+            h.v = q.v
+            h.normal = q.normal
+        return h
     q = wp.mesh_query_ray(scene.mesh, st.o, st.d, t_far)
     h.t = wp.where(q.result, q.t, t_far)
     h.ch.seg = -1
