@@ -1,16 +1,17 @@
-# #7, ~2.5 min: main on the card the target names (ask for nvidia-h100-x1), then closest-hit rays
-# asking the fibres before the head mesh (branch exitff-s27 in /tmp/exitff: .base/exitff holds
-# its warp_hair/path_vertex.py; switch WARP_PBR_FIBRES_FIRST=1), main again. 100k strands, 1024^2,
-# 256 spp, reps 2; the frame, the isolated rays, and the CUDA traversal tests.
-# Call A (carry .gpu0 .gpuc .base; .gpuc may be stale, the hair kernels compile there in seconds):
-#   bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/exitff && cp -r . /tmp/exitff/ && cp -r .base/exitff/. /tmp/exitff/
+# #7, ~3 min: main on the card the target names (ask for nvidia-h100-x1), then two switches
+# prepared in session 27 and not yet timed, laid over this tree in /tmp/s28 (.base/s28 holds
+# branch exitff-s27's warp_hair/path_vertex.py and branch persist-s27's warp_hair/pathtrace.py):
+# closest-hit rays asking the fibres before the head mesh (WARP_PBR_FIBRES_FIRST=1) and persistent
+# threads taking pixels from a shared counter (WARP_PBR_PERSISTENT=1), alone and together; main
+# again, its isolated rays, the CUDA traversal tests. 100k strands, 1024^2, 256 spp, reps 2.
+# Call A (carry .gpu0 .gpuc .base; the hair kernels compile there in seconds if .gpuc is stale):
+#   bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/s28 && cp -r . /tmp/s28/ && cp -r .base/s28/. /tmp/s28/
 source benchmarks/gpu/jobs/site.sh
 f="timeout 100 python -m benchmarks.hair_pt --device cuda:0 --reps 2 --sections"
-x="cd /tmp/exitff && export WARP_PBR_COMMIT=exitff-s27 PYTHONPATH=/tmp/site:/tmp/exitff WARP_PBR_FIBRES_FIRST=1 &&"
-keep() { echo "; cp benchmarks/results/hair_pt_cuda0_$1.json \$OUT/results/"; }
+x() { echo "cd /tmp/s28 && export WARP_PBR_COMMIT=s28-prep PYTHONPATH=/tmp/site:/tmp/s28 $1 && $f frame --tag $2; cp benchmarks/results/hair_pt_cuda0_$2.json \$OUT/results/"; }
 bash benchmarks/gpu/job.sh "$f frame --tag s28_base1" \
-  "$x $f frame --tag s28_exitff $(keep s28_exitff)" \
-  "$f secondary --tag s28_base_sec" \
-  "$f frame --tag s28_base2" \
+  "$(x WARP_PBR_FIBRES_FIRST=1 s28_exitff)" "$(x WARP_PBR_PERSISTENT=1 s28_persist)" \
+  "$(x "WARP_PBR_FIBRES_FIRST=1 WARP_PBR_PERSISTENT=1" s28_both)" \
+  "$f frame --tag s28_base2" "$f secondary --tag s28_base_sec" \
   "timeout 100 python -m pytest -q -p no:cacheprovider tests/test_curves.py -k cuda 2>&1 | tail -n 2"
 cd "$OUT" && tar cf records.tar results && rm -rf results
