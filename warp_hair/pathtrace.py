@@ -20,6 +20,7 @@ energy sits at high depth) are never cut; dark paths die once they stop matterin
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -74,24 +75,55 @@ def film_add(film: HairFilm, pix: int, r: PathResult):
         wp.atomic_add(film.counters, 0, 1)
 
 
+@wp.func
+def next_pixel(work: wp.array[wp.int32], slots: int, width: int, height: int) -> int:
+    """The next pixel of the shared work counter (tiled order), or -1 once every slot is taken."""
+    pix = int(-1)
+    item = int(0)
+    while pix < 0 and item < slots:
+        item = wp.atomic_add(work, 0, 1)
+        if item < slots:
+            pix = tile_pixel(item, width, height)
+    return pix
+
+
 def hair_pt_kernel_body(
     scene: SceneData, hair: HairData, cam: CameraData, prm: PathParams, width: int, height: int,
-    spp_total: int, sample0: int, samples: int, seed: int, film: HairFilm,
+    spp_total: int, sample0: int, samples: int, seed: int, film: HairFilm, work: wp.array[wp.int32], slots: int,
 ):
-    """`samples` paths of one pixel, one vertex per loop iteration: a lane whose path ends
-    starts its next sample at once (path regeneration, see warp_hair.path_vertex)."""
-    pix = tile_pixel(wp.tid(), width, height)
-    if pix < 0:
-        return
-    s = int(0)
-    st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0)
-    while s < samples:
-        st = path_step(scene, hair, prm, st)
-        if st.done != 0:
-            film_add(film, pix, st.r)
-            s += 1
-            if s < samples:
-                st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0 + s)
+    """`samples` paths of a pixel, one vertex per loop iteration: a lane whose path ends starts
+    its next sample at once (path regeneration, see warp_hair.path_vertex). With PERSISTENT, a
+    lane whose pixel is done takes the next one from the `work` counter, so that lanes and blocks
+    stay busy until the launch's last pixels; each pixel's samples still run in order in one
+    thread, so the image is the same."""
+    if wp.static(PERSISTENT):
+        pix = next_pixel(work, slots, width, height)
+        s = int(0)
+        if pix >= 0:
+            st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0)
+            while pix >= 0:
+                st = path_step(scene, hair, prm, st)
+                if st.done != 0:
+                    film_add(film, pix, st.r)
+                    s += 1
+                    if s >= samples:
+                        s = 0
+                        pix = next_pixel(work, slots, width, height)
+                    if pix >= 0:
+                        st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0 + s)
+    else:
+        pix = tile_pixel(wp.tid(), width, height)
+        if pix < 0:
+            return
+        s = int(0)
+        st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0)
+        while s < samples:
+            st = path_step(scene, hair, prm, st)
+            if st.done != 0:
+                film_add(film, pix, st.r)
+                s += 1
+                if s < samples:
+                    st = camera_sample(cam, width, height, pix, seed, pix * spp_total + sample0 + s)
 
 
 def hair_pt_kernel() -> wp.Kernel:
@@ -105,6 +137,10 @@ def hair_pt_kernel() -> wp.Kernel:
 
 HAIR_MIN_DEPTH = 100
 RR_START = 8
+# WARP_PBR_PERSISTENT=1: threads take pixels from a shared counter until none is left (A/B switch
+# for a GPU run, session 27: not timed). On the CPU, whose launch runs one thread after another,
+# the first thread then renders every pixel.
+PERSISTENT = os.environ.get("WARP_PBR_PERSISTENT", "0") == "1"
 SAMPLES_PER_LAUNCH = 64  # paths per pixel per launch (path regeneration); H100, 81f26c5: 4.51 s, 4.62 s at 16
 TRACERS = ("megakernel", "wavefront", "wavefront-fused", "wavefront-sorted")  # the same images; warp_hair.wavefront says how they differ
 
@@ -155,11 +191,16 @@ def render_hair_pt(
         # wp.launch uses 256 threads per block unless told, whatever the kernel was built for
         # (occupancy.OPTIONS); the CPU keeps Warp's one-thread blocks.
         block_dim = kernel.module.options["block_dim"] if wp.get_device(device).is_cuda else None
+        slots = tiled_launch_dim(width, height)
+        work = wp.zeros(1, dtype=wp.int32, device=device)
+        # Persistent threads: as many as can be resident (2048 a Hopper SM), else one per slot.
+        dim = min(slots, wp.get_device(device).sm_count * 2048) if PERSISTENT and wp.get_device(device).is_cuda else slots
         done = 0
         while done < spp:
             k = min(samples_per_launch, spp - done)
-            wp.launch(kernel, dim=tiled_launch_dim(width, height), device=device, block_dim=block_dim, inputs=[
-                dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed, film,
+            work.zero_()
+            wp.launch(kernel, dim=dim, device=device, block_dim=block_dim, inputs=[
+                dscene.data, hair.data, cam, prm, width, height, spp, done, k, seed, film, work, slots,
             ])
             done += k
             bar.update(k)
