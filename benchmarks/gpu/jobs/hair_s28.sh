@@ -3,7 +3,8 @@
 # branch exitff-s27's warp_hair/path_vertex.py and branch persist-s27's warp_hair/pathtrace.py):
 # closest-hit rays asking the fibres before the head mesh (WARP_PBR_FIBRES_FIRST=1) and persistent
 # threads taking pixels from a shared counter (WARP_PBR_PERSISTENT=1), alone and together; main
-# again, its isolated rays, the CUDA traversal tests. 100k strands, 1024^2, 256 spp, reps 2.
+# again, its isolated rays, the CUDA traversal tests; and main with the whole frame in one launch
+# and with 64-thread blocks (both options, no code). 100k strands, 1024^2, 256 spp, reps 2.
 # Call A (carry .gpu0 .gpuc .base; the hair kernels compile there in seconds if .gpuc is stale):
 #   bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/s28 && cp -r . /tmp/s28/ && cp -r .base/s28/. /tmp/s28/
 source benchmarks/gpu/jobs/site.sh
@@ -12,6 +13,8 @@ x() { echo "cd /tmp/s28 && export WARP_PBR_COMMIT=s28-prep PYTHONPATH=/tmp/site:
 bash benchmarks/gpu/job.sh "$f frame --tag s28_base1" \
   "$(x WARP_PBR_FIBRES_FIRST=1 s28_exitff)" "$(x WARP_PBR_PERSISTENT=1 s28_persist)" \
   "$(x "WARP_PBR_FIBRES_FIRST=1 WARP_PBR_PERSISTENT=1" s28_both)" \
+  "$f frame --samples-per-launch 256 --tag s28_spl256" \
+  "WARP_PBR_KERNEL_OPTIONS='hair_pt:block_dim=64' $f frame --tag s28_bd64" \
   "$f frame --tag s28_base2" "$f secondary --tag s28_base_sec" \
   "timeout 100 python -m pytest -q -p no:cacheprovider tests/test_curves.py -k cuda 2>&1 | tail -n 2"
 cd "$OUT" && tar cf records.tar results && rm -rf results
