@@ -7,6 +7,9 @@
 # alone and all together; main
 # again, its isolated rays, the CUDA traversal tests; and main with the whole frame in one launch
 # and with 64-thread blocks (both options, no code). 100k strands, 1024^2, 256 spp, reps 2.
+# The overlay (git-ignored), from the branches' commits:
+#   mkdir -p .base/s28/warp_hair && git show e3a8fc7:warp_hair/path_vertex.py > .base/s28/warp_hair/path_vertex.py &&
+#   git show b06afc0:warp_hair/pathtrace.py > .base/s28/warp_hair/pathtrace.py && git show 261ee23:warp_hair/curves.py > .base/s28/warp_hair/curves.py
 # Call A (carry .gpu0 .gpuc .base; the hair kernels compile there in seconds if .gpuc is stale):
 #   bash benchmarks/gpu/jobs/a_unpack.sh && mkdir -p /tmp/s28 && cp -r . /tmp/s28/ && cp -r .base/s28/. /tmp/s28/
 source benchmarks/gpu/jobs/site.sh
