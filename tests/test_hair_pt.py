@@ -10,8 +10,13 @@ import numpy as np
 import pytest
 
 import usd_scenes
+import warp as wp
+from usd_scenes.device import SceneData, upload
 from usd_scenes.render import RenderOptions, render_with_stats
 from warp_hair.bundled_scenes import load_bundled
+from warp_hair.curves import CurveGeometry, segment_entry
+from warp_hair.hair_device import HairData, upload_hair
+from warp_hair.path_vertex import occluded
 from warp_hair.pathtrace import hair_pixel_mean
 
 DATA = usd_scenes.default_scene_path().rsplit("/", 1)[0]
@@ -75,6 +80,55 @@ def test05_beta_at_max_depth_leaves_no_e_and_beta_0_only_visible_emitters(small)
     assert np.array_equal(img0, img)  # beta only sorts contributions; the paths are the same
     covered = st0["_hair_coverage"] == 1.0  # every camera ray hit a fibre: nothing seen directly
     assert covered.sum() > 0 and np.all(st0["_L_prime"][covered] == 0.0)
+
+
+@wp.kernel
+def occlusion_kernel(scene: SceneData, hair: HairData, o: wp.array[wp.vec3], d: wp.array[wp.vec3], dist: wp.array[float],
+                     seg: wp.array[int], ignore_t: wp.array[float], out: wp.array[int]):
+    i = wp.tid()
+    out[i] = wp.where(occluded(scene, hair, o[i], d[i], dist[i], seg[i], ignore_t[i]), 1, 0)
+
+
+@wp.kernel
+def occlusion_reference_kernel(scene: SceneData, g: CurveGeometry, n: int, o: wp.array[wp.vec3], d: wp.array[wp.vec3],
+                               dist: wp.array[float], seg: wp.array[int], ignore_t: wp.array[float], out: wp.array[int]):
+    """Every segment tested (no tree), then Warp's own mesh query; the same interval and
+    self-intersection rule as a shadow ray."""
+    i = wp.tid()
+    t_max = wp.where(dist[i] >= 1.0e30, 1.0e30, dist[i] * (1.0 - 1.0e-5))
+    own = g.strand[seg[i]]
+    hit = int(0)
+    for s in range(n):
+        t = segment_entry(g, s, o[i], d[i])[0]
+        if t >= 0.0 and t < t_max and (t >= ignore_t[i] or g.strand[s] != own):
+            hit = 1
+    if wp.mesh_query_ray_anyhit(scene.mesh, o[i], d[i], t_max):
+        hit = 1
+    out[i] = hit
+
+
+def test05b_shadow_rays_match_brute_force(small):
+    """`occluded` (fibres first, then the head mesh) against every segment tested one by one plus
+    the mesh query, for rays leaving random fibres as shadow rays do: towards a far light, and up
+    to a finite distance."""
+    ds, hair = upload(small, "cpu"), upload_hair(small, "cpu")
+    sg = hair.bvh.segments
+    rng = np.random.default_rng(11)
+    n = 600
+    s = rng.integers(0, len(sg.p0), n)
+    o = sg.p0[s] + rng.uniform(0, 1, (n, 1)) * (sg.p1[s] - sg.p0[s])
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    dist = np.where(rng.random(n) < 0.5, 1.0e30, rng.uniform(0.01, 1.0, n))
+    ign = 2.0 * np.maximum(sg.r0[s], sg.r1[s])
+    arrs = [wp.array(x.astype(t), dtype=dt, device="cpu") for x, t, dt in
+            ((o, np.float32, wp.vec3), (d, np.float32, wp.vec3), (dist, np.float32, float), (s, np.int32, int), (ign, np.float32, float))]
+    got, ref = (wp.zeros(n, dtype=int, device="cpu") for _ in range(2))
+    wp.launch(occlusion_kernel, n, [ds.data, hair.data, *arrs, got], device="cpu")
+    wp.launch(occlusion_reference_kernel, n, [ds.data, hair.bvh.geometry, len(sg.p0), *arrs, ref], device="cpu")
+    got, ref = got.numpy(), ref.numpy()
+    assert 0.2 < ref.mean() < 0.95, ref.mean()  # both blocked and free rays
+    assert np.array_equal(got, ref)
 
 
 def test06_deterministic_with_a_seed(small):
