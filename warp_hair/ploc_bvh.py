@@ -50,6 +50,19 @@ def merged_area(alo: wp.vec3d, ahi: wp.vec3d, blo: wp.vec3d, bhi: wp.vec3d) -> w
     return e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
 
 
+DIR_WEIGHT = wp.constant(wp.float64(float(os.environ.get("WARP_PBR_PLOC_DIR_WEIGHT", "0"))))
+
+
+@wp.func
+def alignment_weight(a: wp.vec3d, b: wp.vec3d) -> wp.float64:
+    """1 + w (1 - |cos|) of the clusters' mean fibre directions (experiment: orientation-aware merge)."""
+    la = wp.length(a)
+    lb = wp.length(b)
+    if la <= wp.float64(0.0) or lb <= wp.float64(0.0):
+        return wp.float64(1.0)
+    return wp.float64(1.0) + DIR_WEIGHT * (wp.float64(1.0) - wp.abs(wp.dot(a, b)) / (la * lb))
+
+
 @wp.func
 def tie_weight(k: int, first: int) -> wp.float64:
     """Cost factor of the pair (first, first + k): a nudge that breaks ties (module doc)."""
@@ -71,7 +84,7 @@ def morton_kernel(lo: wp.array[wp.vec3d], hi: wp.array[wp.vec3d], c_min: wp.vec3
 @wp.kernel(enable_backward=False)
 def leaf_kernel(lo: wp.array[wp.vec3d], hi: wp.array[wp.vec3d], item: wp.array[wp.int32],
                 c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], c_id: wp.array[wp.int32],
-                c_height: wp.array[wp.int32]):
+                c_height: wp.array[wp.int32], dirs: wp.array[wp.vec3d], c_dir: wp.array[wp.vec3d]):
     """Clusters = the leaves in Morton order, padded (float32 slab tests must not miss a fibre)."""
     p = wp.tid()
     a = lo[item[p]]
@@ -84,11 +97,12 @@ def leaf_kernel(lo: wp.array[wp.vec3d], hi: wp.array[wp.vec3d], item: wp.array[w
     c_hi[p] = b + wp.vec3d(pad, pad, pad)
     c_id[p] = -(p + 1)
     c_height[p] = 0
+    c_dir[p] = dirs[item[p]]
 
 
 @wp.kernel(enable_backward=False)
 def nearest_kernel(c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], m: int, radius: int,
-                   nn: wp.array[wp.int32], cost: wp.array[wp.float64]):
+                   nn: wp.array[wp.int32], cost: wp.array[wp.float64], c_dir: wp.array[wp.vec3d]):
     """Each cluster's cheapest merge partner within `radius` positions (nearer first on ties)."""
     i = wp.tid()
     best = NO_COST
@@ -96,13 +110,13 @@ def nearest_kernel(c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], m: int, r
     for k in range(1, radius + 1):
         j = i + k
         if j < m:
-            c = merged_area(c_lo[i], c_hi[i], c_lo[j], c_hi[j]) * tie_weight(k, i)
+            c = merged_area(c_lo[i], c_hi[i], c_lo[j], c_hi[j]) * tie_weight(k, i) * alignment_weight(c_dir[i], c_dir[j])
             if c < best:
                 best = c
                 b = j
         j = i - k
         if j >= 0:
-            c = merged_area(c_lo[j], c_hi[j], c_lo[i], c_hi[i]) * tie_weight(k, j)
+            c = merged_area(c_lo[j], c_hi[j], c_lo[i], c_hi[i]) * tie_weight(k, j) * alignment_weight(c_dir[j], c_dir[i])
             if c < best:
                 best = c
                 b = j
@@ -133,7 +147,7 @@ def merge_kernel(c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], c_id: wp.ar
                  merge_at: wp.array[wp.int32], keeps: wp.array[wp.int32], keep_at: wp.array[wp.int32],
                  first_node: int, lo_out: wp.array[wp.vec3d], hi_out: wp.array[wp.vec3d],
                  id_out: wp.array[wp.int32], height_out: wp.array[wp.int32], child: wp.array[wp.vec2i],
-                 box_lo: wp.array[wp.vec3], box_hi: wp.array[wp.vec3]):
+                 box_lo: wp.array[wp.vec3], box_hi: wp.array[wp.vec3], c_dir: wp.array[wp.vec3d], dir_out: wp.array[wp.vec3d]):
     """Make this pass's nodes (ids counting down from first_node) and compact the clusters."""
     i = wp.tid()
     if keeps[i] == 0:
@@ -144,6 +158,7 @@ def merge_kernel(c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], c_id: wp.ar
         hi_out[p] = c_hi[i]
         id_out[p] = c_id[i]
         height_out[p] = c_height[i]
+        dir_out[p] = c_dir[i]
         return
     j = nn[i]
     node = first_node - merge_at[i]
@@ -156,6 +171,8 @@ def merge_kernel(c_lo: wp.array[wp.vec3d], c_hi: wp.array[wp.vec3d], c_id: wp.ar
     hi_out[p] = wp.max(c_hi[i], c_hi[j])
     id_out[p] = node
     height_out[p] = wp.max(c_height[i], c_height[j]) + 1
+    dj = c_dir[j]
+    dir_out[p] = c_dir[i] + wp.where(wp.dot(c_dir[i], dj) < wp.float64(0.0), -dj, dj)
 
 
 def _cheapest_pair(nn: wp.array, cost: wp.array, merges: wp.array, keeps: wp.array, m: int) -> None:
@@ -173,7 +190,7 @@ def _cheapest_pair(nn: wp.array, cost: wp.array, merges: wp.array, keeps: wp.arr
     wp.copy(nn, wp.array(n_, dtype=wp.int32, device=nn.device), count=m)
 
 
-def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None) -> RadixTree:
+def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None, dirs: np.ndarray | None = None) -> RadixTree:
     """Tree over the boxes [lo, hi] (n, 3), built on `device` (default: Warp's); falls back to
     the radix tree below 3 items or if it would be deeper than the traversal stack allows."""
     n = len(lo)
@@ -188,7 +205,9 @@ def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None
     wp.launch(morton_kernel, n, [d_lo, d_hi, wp.vec3d(*c_min), wp.vec3d(*c_ext), code, item], device=dev)
     wp.utils.radix_sort_pairs(code, item, n)  # stable: equal codes keep their input order
     buf = [[wp.empty(n, dtype=t, device=dev) for t in (wp.vec3d, wp.vec3d, wp.int32, wp.int32)] for _ in range(2)]
-    wp.launch(leaf_kernel, n, [d_lo, d_hi, item, *buf[0]], device=dev)
+    d_dirs = wp.array(np.zeros((n, 3)) if dirs is None else np.ascontiguousarray(dirs, np.float64), dtype=wp.vec3d, device=dev)
+    cdir = [wp.empty(n, dtype=wp.vec3d, device=dev) for _ in range(2)]
+    wp.launch(leaf_kernel, n, [d_lo, d_hi, item, *buf[0], d_dirs, cdir[0]], device=dev)
     nn, cost = wp.empty(n, dtype=wp.int32, device=dev), wp.empty(n, dtype=wp.float64, device=dev)
     merges, keeps, merge_at, keep_at = (wp.empty(n, dtype=wp.int32, device=dev) for _ in range(4))
     counts = wp.empty(2, dtype=wp.int32, device=dev)
@@ -201,7 +220,7 @@ def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None
     m, made, cur = n, 0, 0
     while m > 1:
         src, dst = buf[cur], buf[1 - cur]
-        wp.launch(nearest_kernel, m, [src[0], src[1], m, radius, nn, cost], device=dev)
+        wp.launch(nearest_kernel, m, [src[0], src[1], m, radius, nn, cost, cdir[cur]], device=dev)
         wp.launch(mark_kernel, m, [nn, merges, keeps], device=dev)
         positions(m)
         wp.launch(count_kernel, 1, [merges, merge_at, keep_at, keeps, m, counts], device=dev)
@@ -211,7 +230,7 @@ def build_ploc_tree(lo: np.ndarray, hi: np.ndarray, radius: int = 8, device=None
             positions(m)
             made_now, m_next = 1, m - 1
         wp.launch(merge_kernel, m, [*src, nn, merges, merge_at, keeps, keep_at, n - 2 - made, *dst,
-                                    child, box_lo, box_hi], device=dev)
+                                    child, box_lo, box_hi, cdir[cur], cdir[1 - cur]], device=dev)
         made, m, cur = made + made_now, m_next, 1 - cur
     depth = int(buf[cur][3].numpy()[0])
     if depth > MAX_DEPTH - 1:
