@@ -430,8 +430,9 @@ TREE_BUILDERS = {"ploc": build_ploc_tree, "radix": lambda lo, hi, device=None: b
 
 
 def require_16_byte_aligned(name: str, arr: wp.array) -> None:
-    """Raise if arr's data does not start on a 16-byte boundary (Warp's own allocations do)."""
-    if arr.ptr % 16:
+    """Raise if arr's data does not start on a 16-byte boundary (Warp's own allocations do), or
+    its stride breaks it."""
+    if arr.ptr % 16 or any(st % 16 for st in arr.strides):
         raise RuntimeError(f"{name}: the array at {arr.ptr:#x} is not 16-byte aligned")
 
 
@@ -466,8 +467,12 @@ class CurveBVH:
         self.root = tree.root
         arr = lambda x, dt: wp.array(np.ascontiguousarray(x), dtype=dt, device=self.device)  # noqa: E731
         pad = lambda x: x if len(x) else np.zeros((1,) + x.shape[1:], x.dtype)  # noqa: E731  (no empty arrays)
-        self.a = arr(pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32)), wp.vec4)
-        self.b = arr(pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32)), wp.vec4)
+        a = pad(np.concatenate([seg.p0, seg.r0[:, None]], 1).astype(np.float32))
+        b = pad(np.concatenate([seg.p1, seg.r1[:, None]], 1).astype(np.float32))
+        # One 32-byte record per segment, a and b side by side, read through strided views: a
+        # leaf test touches one sector, not two (H100 frame 2.74 against 2.79 s, RESULTS.md s28).
+        self._ab = arr(np.stack([a, b], 1), wp.vec4)
+        self.a, self.b = self._ab[:, 0], self._ab[:, 1]
         self.prim, self.strand = arr(pad(seg.prim), int), arr(pad(seg.strand), int)
         parent, leaf_parent = tree_parents(tree.child, len(tree.order))
         self.parent, self.leaf_parent = arr(pad(parent), int), arr(pad(leaf_parent), int)

@@ -191,16 +191,19 @@ class PathHit:
 def path_intersect(scene: SceneData, hair: HairData, st: PathState) -> PathHit:
     """The closest mesh or fibre hit along the path's next ray."""
     h = PathHit()
-    t_far = wp.where(st.bounce == 0, st.t_far, INF)
-    q = wp.mesh_query_ray(scene.mesh, st.o, st.d, t_far)
-    h.t = wp.where(q.result, q.t, t_far)
+    h.t = wp.where(st.bounce == 0, st.t_far, INF)
     h.ch.seg = -1
+    # Fibres first, then the mesh only up to their hit: in hair most rays end on a nearby fibre,
+    # which shortens the mesh's divergent traversal (H100 frame 2.79 against 2.93 s, RESULTS.md
+    # session 28). The closest of the two either way.
     if hair.enabled != 0:
         h.ch = curves_closest_hit(hair.curves, st.o, st.d, 0.0, h.t, st.seg, st.ignore_t)
-    h.kind = wp.where(h.ch.seg >= 0, HIT_HAIR, wp.where(q.result, HIT_MESH, HIT_MISS))
-    if h.ch.seg >= 0:
-        h.t = h.ch.t
+        if h.ch.seg >= 0:
+            h.t = h.ch.t
+    q = wp.mesh_query_ray(scene.mesh, st.o, st.d, h.t)
+    h.kind = wp.where(q.result, HIT_MESH, wp.where(h.ch.seg >= 0, HIT_HAIR, HIT_MISS))
     if q.result:
+        h.t = q.t
         h.face = q.face
         h.u = q.u
         h.v = q.v
