@@ -1,0 +1,46 @@
+"""hair-pt on the CPU against the same render on CUDA: both EXRs from `warp-render --method
+hair-pt` with the same scene, resolution, spp and seed, so both devices trace the same paths
+and differ only where floating point (CUDA's fast_math) moves one. Reports per channel the
+image means and their relative difference, and the share of pixels that agree to 1e-3.
+
+    python -m benchmarks.hair_cpu_cuda CPU.exr CUDA.exr [--tag T]
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from usd_scenes.film import read_exr
+
+from .common import provenance, save
+
+
+def compare(cpu: np.ndarray, cuda: np.ndarray) -> dict:
+    if cpu.shape != cuda.shape:
+        raise ValueError(f"image shapes differ: {cpu.shape} against {cuda.shape}")
+    a, b = cpu[..., :3].astype(np.float64), cuda[..., :3].astype(np.float64)
+    ma, mb = a.mean((0, 1)), b.mean((0, 1))
+    close = np.abs(a - b) <= 1e-3 * np.maximum(np.abs(a), 1e-6)
+    return {"cpu_mean": ma.tolist(), "cuda_mean": mb.tolist(),
+            "relative_difference": ((mb - ma) / np.maximum(np.abs(ma), 1e-30)).tolist(),
+            "pixels_within_1e-3": float(close.all(-1).mean()),
+            "non_finite": int((~np.isfinite(b)).any(-1).sum() + (~np.isfinite(a)).any(-1).sum())}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("cpu_exr")
+    ap.add_argument("cuda_exr")
+    ap.add_argument("--tag", default="")
+    args = ap.parse_args()
+    rec = {**provenance("cpu"), "cpu_exr": args.cpu_exr, "cuda_exr": args.cuda_exr,
+           **compare(read_exr(args.cpu_exr), read_exr(args.cuda_exr))}
+    rel = ", ".join(f"{x:+.2e}" for x in rec["relative_difference"])
+    print(f"CPU {args.cpu_exr} / CUDA {args.cuda_exr}: mean relative difference {rel}; "
+          f"{100 * rec['pixels_within_1e-3']:.1f} % of pixels within 1e-3; non-finite {rec['non_finite']}")
+    save(f"hair_cpu_cuda{'_' + args.tag if args.tag else ''}", rec)
+
+
+if __name__ == "__main__":
+    main()
