@@ -1,9 +1,11 @@
 """hair-pt on the CPU against the same render on CUDA: both EXRs from `warp-render --method
 hair-pt` with the same scene, resolution, spp and seed, so both devices trace the same paths
 and differ only where floating point (CUDA's fast_math) moves one. Reports per channel the
-image means and their relative difference, and the share of pixels that agree to 1e-3.
+image means and their relative difference, and the share of pixels that agree to 1e-3. With
+--other-seeds (the CPU render again with other --seed values), also the relative standard
+deviation of the seeds' means (CPU.exr's included): the noise scale of a mean.
 
-    python -m benchmarks.hair_cpu_cuda CPU.exr CUDA.exr [--tag T]
+    python -m benchmarks.hair_cpu_cuda CPU.exr CUDA.exr [--other-seeds SEED1.exr ...] [--tag T]
 """
 from __future__ import annotations
 
@@ -32,13 +34,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("cpu_exr")
     ap.add_argument("cuda_exr")
+    ap.add_argument("--other-seeds", nargs="*", default=[], help="the CPU render with other seeds (noise scale)")
     ap.add_argument("--tag", default="")
     args = ap.parse_args()
     rec = {**provenance("cpu"), "cpu_exr": args.cpu_exr, "cuda_exr": args.cuda_exr,
            **compare(read_exr(args.cpu_exr), read_exr(args.cuda_exr))}
-    rel = ", ".join(f"{x:+.2e}" for x in rec["relative_difference"])
-    print(f"CPU {args.cpu_exr} / CUDA {args.cuda_exr}: mean relative difference {rel}; "
-          f"{100 * rec['pixels_within_1e-3']:.1f} % of pixels within 1e-3; non-finite {rec['non_finite']}")
+    fmt = lambda v: ", ".join(f"{x:+.2e}" for x in v)  # noqa: E731
+    seeds = ""
+    if args.other_seeds:
+        means = np.array([read_exr(p)[..., :3].astype(np.float64).mean((0, 1)) for p in [args.cpu_exr, *args.other_seeds]])
+        rec["other_seed_exrs"] = args.other_seeds
+        rec["seed_mean_relative_std"] = (means.std(0, ddof=1) / np.abs(means.mean(0))).tolist()
+        seeds = f" (seed to seed, {len(means)} CPU seeds: {fmt(rec['seed_mean_relative_std'])})"
+    print(f"CPU {args.cpu_exr} / CUDA {args.cuda_exr}: mean relative difference {fmt(rec['relative_difference'])}"
+          f"{seeds}; {100 * rec['pixels_within_1e-3']:.1f} % of pixels within 1e-3; non-finite {rec['non_finite']}")
     save(f"hair_cpu_cuda{'_' + args.tag if args.tag else ''}", rec)
 
 

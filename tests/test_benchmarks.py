@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 
+from benchmarks.hair_cpu_cuda import compare
 from benchmarks.metrics import bias, mse, rel_mse
 from benchmarks.report import pt_error_at, pt_time_for
 
@@ -15,6 +16,17 @@ def test_metrics_on_known_values():
     assert np.isclose(rel_mse(x, ref), 0.01 / (0.01 + 1e-2))
     assert np.isclose(bias(x, ref), 1.0)
     assert bias(ref, ref) == 0.0
+
+
+def test_cpu_cuda_comparison_on_known_images():
+    a = np.random.default_rng(0).uniform(0.1, 1.0, (4, 5, 4))
+    b = a.copy()
+    b[0, 0, :3] *= 1.01  # one pixel of 20 off by 1 %
+    r = compare(a, b)
+    assert np.allclose(r["relative_difference"], 0.01 * a[0, 0, :3] / 20 / a[..., :3].mean((0, 1)))
+    assert np.isclose(r["pixels_within_1e-3"], 19 / 20) and r["non_finite"] == 0
+    b[1, 1, 0] = np.nan
+    assert compare(a, b)["non_finite"] == 1
 
 
 def test_equal_time_and_equal_error_follow_the_pt_curve():
