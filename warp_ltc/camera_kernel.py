@@ -141,14 +141,15 @@ _FUNCS: dict[tuple, tuple] = {}
 _KERNELS: dict[tuple, wp.Kernel] = {}
 
 
-def camera_funcs(aniso: bool, visibility: int) -> tuple:
-    """(camera_trace, camera_shade, camera_sample) for this table and visibility choice; each
-    kernel calls camera_shade from one place only (its code is large: a second call site
-    would double the kernel's size and compile time)."""
-    key = (bool(aniso), int(visibility))
+def camera_funcs(aniso: bool, visibility: int, ratio: bool = True) -> tuple:
+    """(camera_trace, camera_shade, camera_sample) for this table, visibility and ltc_ratio
+    choice (ratio=False compiles none of the correction: the plain LTC's kernel is smaller and
+    spills less); each kernel calls camera_shade from one place only (its code is large: a
+    second call site would double the kernel's size and compile time)."""
+    key = (bool(aniso), int(visibility), bool(ratio))
     if key in _FUNCS:
         return _FUNCS[key]
-    ANISO, VIS = key
+    ANISO, VIS, RATIO = key
 
     @wp.func
     def camera_trace(scene: SceneData, cam: CameraData, width: int, height: int, x: float, y: float) -> CameraRay:
@@ -195,18 +196,20 @@ def camera_funcs(aniso: bool, visibility: int) -> tuple:
             else:
                 lobe = tables.ltc_iso_lookup(iso, wo, m.alpha_x)
         if wp.static(VIS == VIS_NONE):
-            cs.L = shade_hit(scene, ltc, hit, m, lobe, wo, spec)
+            cs.L = shade_hit(scene, ltc, hit, m, lobe, wo, spec, wp.static(RATIO))
         else:
             R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
             minv = lobe.minv * R
             f_spec = specular_scale(m, lobe)
-            M = lobe_matrix(lobe, spec and ltc.ratio != 0)
+            M = lobe_matrix(lobe, spec and wp.static(RATIO))
             out = wp.vec3(0.0)  # summed as shade_hit sums, so unoccluded pixels equal `ltc`'s
             for li in range(scene.num_lights):
                 light = scene.lights[li]
                 if light_above(light, ltc.bound[li], hit):
-                    r = shade_light(scene, ltc, shd, li, hit, R, minv, m, wo, spec, key * scene.num_lights + li)
-                    out += light_colour(light, m, ratio_specular(ltc, m, M, wo, f_spec, r.f, spec), r.e, spec)
+                    r = shade_light(scene, ltc, shd, li, hit, R, minv, m, wo, spec, wp.static(RATIO),
+                                    key * scene.num_lights + li)
+                    out += light_colour(light, m, ratio_specular(m, M, wo, f_spec, r.f, spec and wp.static(RATIO)), r.e,
+                                        spec)
                     fl = cs.c[C_FLAGS] | r.c[C_FLAGS]
                     cs.c += r.c
                     cs.c[C_FLAGS] = fl  # flags are or-ed, the rest summed
@@ -225,20 +228,20 @@ def camera_funcs(aniso: bool, visibility: int) -> tuple:
     return _FUNCS[key]
 
 
-def _kernel_key(kind: str, aniso: bool, visibility: int) -> tuple[tuple, dict]:
+def _kernel_key(kind: str, aniso: bool, visibility: int, ratio: bool) -> tuple[tuple, dict]:
     """The kernel cache's key, and the launch options (register caps) it includes."""
     opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
-    return (kind, bool(aniso), int(visibility), tuple(sorted(opts.items()))), opts
+    return (kind, bool(aniso), int(visibility), bool(ratio), tuple(sorted(opts.items()))), opts
 
 
-def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
+def shading_kernel(aniso: bool, visibility: int, ratio: bool = True) -> wp.Kernel:
     """aniso=False compiles no anisotropic lookup; VIS_NONE compiles no visibility at all
-    (`ltc`), VIS_SHADOWS the shadowed path of shadow.shade_light."""
-    key, opts = _kernel_key("shading", aniso, visibility)
+    (`ltc`), VIS_SHADOWS the shadowed path of shadow.shade_light; ratio=False no ltc_ratio."""
+    key, opts = _kernel_key("shading", aniso, visibility, ratio)
     if key in _KERNELS:
         return _KERNELS[key]
     VIS = key[2]
-    camera_trace, camera_shade, camera_sample = camera_funcs(aniso, visibility)
+    camera_trace, camera_shade, camera_sample = camera_funcs(aniso, visibility, ratio)
 
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable, atab: AnisoTable,
@@ -302,7 +305,7 @@ def shading_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     return shading
 
 
-def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
+def msaa_kernel(aniso: bool, visibility: int, ratio: bool = True) -> wp.Kernel:
     """The edge pixels by multisampling, one thread a pixel (camera_launch, msaa): its kr x kr
     fine rays give each surface's coverage and every ray's emission (EMIT_RAYS of them where an
     emitter's outline crosses the pixel); each surface (the first
@@ -311,11 +314,11 @@ def msaa_kernel(aniso: bool, visibility: int) -> wp.Kernel:
     smoothly over a piece of one surface, the coverage does not: that is where the rays go.
     Quadrants keep a soft shadow's curvature across a large pixel (one point a surface: 5x
     the error at 20 x 20 pixels on shadow_box). Rays on further surfaces are shaded one by one."""
-    key, opts = _kernel_key("msaa", aniso, visibility)
+    key, opts = _kernel_key("msaa", aniso, visibility, ratio)
     if key in _KERNELS:
         return _KERNELS[key]
     VIS = key[2]
-    camera_trace, camera_shade, _ = camera_funcs(aniso, visibility)
+    camera_trace, camera_shade, _ = camera_funcs(aniso, visibility, ratio)
 
     @wp.kernel(module="unique", enable_backward=False, **opts)
     def msaa_shading(scene: SceneData, ltc: LtcData, shd: ShadowData, cam: CameraData, iso: IsoTable,

@@ -151,7 +151,8 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
     img = wp.empty(n, dtype=wp.vec3, device=dev)
     counts = wp.zeros(n if visibility != VIS_NONE else 1, dtype=Counters, device=dev)
     data = shd.data if shd is not None else ShadowData()
-    kernel = shading_kernel(aniso, visibility)
+    ratio = bool(ltc.data.ratio)  # compiled in or out (camera_kernel.camera_funcs)
+    kernel = shading_kernel(aniso, visibility, ratio)
     cam = camera_data(camera, width, height)
     none_i, none_v, none_c = (wp.empty(1, dtype=t, device=dev) for t in (wp.int32, wp.vec3, Counters))
     flags = wp.empty(n, dtype=wp.int32, device=dev) if kr > k else none_i  # the coarse pass writes every pixel's
@@ -174,7 +175,7 @@ def launch_shading(dscene: DeviceScene, ltc: LtcScene, shd: ShadowScene | None, 
         wp.launch(compact_edges, dim=n, device=dev, inputs=[flags, slot, edges])
         if msaa:
             slots = wp.empty(n_edges * min(int(msaa), MSAA_CLUSTERS), dtype=EdgeKey, device=dev)
-            wp.launch(msaa_kernel(aniso, visibility), dim=n_edges, device=dev, inputs=fixed + [edges, img, counts, slots])
+            wp.launch(msaa_kernel(aniso, visibility, ratio), dim=n_edges, device=dev, inputs=fixed + [edges, img, counts, slots])
         else:
             rows = wp.empty(n_edges * kr, dtype=wp.vec3, device=dev)
             row_counts = wp.empty(n_edges * kr if visibility != VIS_NONE else 1, dtype=Counters, device=dev)

@@ -372,31 +372,31 @@ def lobe_matrix(lobe: LtcLobe, spec: bool) -> wp.mat33:
 
 
 @wp.func
-def ratio_specular(ltc: LtcData, m: MaterialData, M: wp.mat33, wo: wp.vec3, f_spec: wp.vec3, f: wp.vec3,
-                   spec: bool) -> wp.vec3:
+def ratio_specular(m: MaterialData, M: wp.mat33, wo: wp.vec3, f_spec: wp.vec3, f: wp.vec3, on: bool) -> wp.vec3:
     """f_spec times ltc_ratio's per-channel correction for one light of specular vector f
-    (f_spec itself where ltc.ratio is 0)."""
-    if not spec or ltc.ratio == 0:
+    (f_spec itself unless on)."""
+    if not on:
         return f_spec
     return wp.cw_mul(f_spec, ltc_ratio(f, M, wo, m.alpha_x, m.alpha_y, m.f0, f_spec))
 
 
 @wp.func
 def shade_hit(scene: SceneData, ltc: LtcData, hit: SurfaceHit, m: MaterialData, lobe: LtcLobe, wo: wp.vec3,
-              spec: bool) -> wp.vec3:
+              spec: bool, ratio: bool) -> wp.vec3:
     """Reflected radiance at a camera hit seen along wo (shading frame), summed over the lights;
-    lobe is the LTC for wo."""
+    lobe is the LTC for wo. ratio: ltc_ratio's correction, a compile-time constant of the
+    kernel (camera_kernel.camera_funcs), so that the plain LTC's kernel holds none of its code."""
     R = wp.matrix_from_rows(hit.t, hit.b, hit.ns)  # world -> shading frame
     minv = lobe.minv * R
-    M = lobe_matrix(lobe, spec and ltc.ratio != 0)
+    M = lobe_matrix(lobe, spec and ratio)
     f_spec = specular_scale(m, lobe)
     out = wp.vec3(0.0)
     for li in range(scene.num_lights):
         light = scene.lights[li]
         if light_above(light, ltc.bound[li], hit):
             e = unshadowed_pair(ltc, li, light, R, minv, hit.p, spec)
-            out += light_colour(light, m, ratio_specular(ltc, m, M, wo, f_spec, pair_vector(e), spec), pair_integrals(e),
-                                spec)
+            out += light_colour(light, m, ratio_specular(m, M, wo, f_spec, pair_vector(e), spec and ratio),
+                                pair_integrals(e), spec)
     return out
 
 
@@ -414,12 +414,12 @@ def camera_emission(scene: SceneData, o: wp.vec3, d: wp.vec3, hit: bool, t: floa
     return L
 
 
-def shade_kernel(aniso: bool) -> wp.Kernel:
-    """The unshadowed LTC kernel; aniso=False compiles no anisotropic lookup at all. It is the
-    shared camera-ray kernel of shadow.py with visibility off."""
+def shade_kernel(aniso: bool, ratio: bool = True) -> wp.Kernel:
+    """The unshadowed LTC kernel; aniso=False compiles no anisotropic lookup at all, ratio=False
+    no ltc_ratio. It is the shared camera-ray kernel of shadow.py with visibility off."""
     from .camera_kernel import VIS_NONE, shading_kernel
 
-    return shading_kernel(aniso, VIS_NONE)
+    return shading_kernel(aniso, VIS_NONE, ratio)
 
 
 # --- host ------------------------------------------------------------------------------------
@@ -500,7 +500,7 @@ def render_scene(scene, dscene: DeviceScene, opts, force_triangles: bool = False
     ltc.data.ratio = shade_data.parse_ltc_ratio(opts.extra.get("ltc_ratio", True))
     stages["ltc_light_data"] = time.perf_counter() - t
     t = time.perf_counter()
-    wp.load_module(shade_kernel(dscene.has_aniso).module, device=dscene.device)
+    wp.load_module(shade_kernel(dscene.has_aniso, bool(ltc.data.ratio)).module, device=dscene.device)
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
     img, stats = render_ltc(dscene, ltc, tabs, scene.camera, w, h, opts.spp, refine=opts.extra.get("edge_refine"),

@@ -33,7 +33,8 @@ class LtcData:
     bound: wp.array[wp.vec4]  # per light: bounding sphere (centre, radius), for the horizon cull
     mesh_slot: wp.array[int]  # per light: index into mesh_lights, or -1
     mesh_lights: wp.array[MeshLight]
-    ratio: wp.int32  # 1: specular terms take warp_ltc.ltc_ratio's correction (the default); 0: plain LTC
+    ratio: wp.int32  # 1: specular terms take warp_ltc.ltc_ratio's correction (the default); 0: plain LTC. The host
+    # picks the kernel compiled for it (camera_kernel.camera_funcs); no kernel reads it
 
 
 @dataclass

@@ -172,8 +172,9 @@ def with_unshadowed(out: LightShade, e: wp.vec4) -> LightShade:
 
 @wp.func
 def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: SurfaceHit, R: wp.mat33,
-                minv: wp.mat33, m: MaterialData, wo: wp.vec3, spec: bool, key: int) -> LightShade:
-    """Visible (form factor, LTC integral) of light li at the hit: steps 1-3 of the module doc."""
+                minv: wp.mat33, m: MaterialData, wo: wp.vec3, spec: bool, ratio: bool, key: int) -> LightShade:
+    """Visible (form factor, LTC integral) of light li at the hit: steps 1-3 of the module doc;
+    ratio (a compile-time constant): out.f is wanted, for ltc_ratio."""
     out = LightShade()
     out.c = Counters()
     out.c[C_PAIRS] = 1
@@ -226,7 +227,7 @@ def shade_light(scene: SceneData, ltc: LtcData, shd: ShadowData, li: int, hit: S
         if s.flags == 0:
             out.c[C_ANALYTIC] = 1
             out.e = s.e
-            if spec and ltc.ratio != 0:  # the correction's points are the whole light's
+            if spec and ratio:  # the correction's points are the whole light's
                 out.f = pair_vector(unshadowed_pair(ltc, li, light, R, minv, hit.p, spec))
             return out
         out.c[C_FALLBACK] = 1
@@ -308,7 +309,7 @@ def render_scene(scene, dscene: DeviceScene, opts) -> tuple[np.ndarray, dict]:
     shd = shadow_data.with_seed(shd, opts.seed)
     stages["occluders"] = time.perf_counter() - t
     t = time.perf_counter()
-    wp.load_module(shading_kernel(dscene.has_aniso, VIS_SHADOWS).module, device=dscene.device)
+    wp.load_module(shading_kernel(dscene.has_aniso, VIS_SHADOWS, bool(ltc.data.ratio)).module, device=dscene.device)
     stages["compile"] = time.perf_counter() - t
     w, h = image_size(scene, opts)
     k = shade.samples_grid(opts.spp)

@@ -40,8 +40,9 @@ def build_factory_kernels(aniso_options) -> None:
 
     for aniso in aniso_options:
         for vis in (VIS_NONE, VIS_SHADOWS):
-            camera_kernel.shading_kernel(aniso, vis)
-            camera_kernel.msaa_kernel(aniso, vis)
+            for ratio in (True, False):  # ltc_ratio on (the default) and off (--no-ltc-ratio)
+                camera_kernel.shading_kernel(aniso, vis, ratio)
+                camera_kernel.msaa_kernel(aniso, vis, ratio)
     camera_kernel.outline_emission_kernel()
     reference.pt_kernel()
     pathtrace.hair_pt_kernel()
