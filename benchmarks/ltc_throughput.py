@@ -6,7 +6,10 @@ BVH build are excluded; each figure is the median of repetitions.
 A floor fills the frame (every pixel is a hit) under a 4 x 4 grid of lights, all above every
 point's horizon, so every light-pixel pair is integrated. evaluations/s = W H N / seconds.
 
-    python -m benchmarks.ltc_throughput --device cuda:0 --resolution 1920 1080
+    python -m benchmarks.ltc_throughput --device cuda:0 --resolution 1920 1080 [--lights rect] [--tag T]
+
+--lights keeps some of the rows (rect, disk, sphere, mesh, mesh_triangles), for sweeps of the
+kernel options (warp_ltc.occupancy's environment variables) that compile each variant once.
 """
 
 from __future__ import annotations
@@ -18,10 +21,11 @@ import warp as wp
 
 from usd_scenes.device import upload
 from usd_scenes.scene import Camera, Light, LightKind, Material, Mesh, Scene
-from warp_ltc import shade, shade_data
+from warp_ltc import occupancy, shade, shade_data
 
 from .common import median_time, provenance, save
 
+LIGHT_ROWS = ["rect", "disk", "sphere", "mesh", "mesh_triangles"]
 DOWN = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # local -Z -> world -Y
 
 
@@ -77,6 +81,8 @@ def main():
     ap.add_argument("--device", default=None)
     ap.add_argument("--resolution", type=int, nargs=2, default=None, help="default 1920 1080 on CUDA, 96 54 on CPU")
     ap.add_argument("--reps", type=int, default=None)
+    ap.add_argument("--lights", nargs="+", choices=LIGHT_ROWS, default=LIGHT_ROWS)
+    ap.add_argument("--tag", default="", help="appended to the record's name")
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
     device = str(wp.get_device(args.device))
@@ -88,7 +94,8 @@ def main():
         if aniso and not shade.aniso_table_available():
             print("aniso: skipped, no anisotropic LTC table")
             continue
-        for kind, tri in (("rect", False), ("disk", False), ("sphere", False), ("mesh", False), ("mesh", True)):
+        for row in args.lights:
+            kind, tri = row.removesuffix("_triangles"), row.endswith("_triangles")
             for on in (1, 0):  # with ltc_ratio (the default), then the plain LTC, interleaved
                 r = measure(kind, aniso, device, w, h, 4, reps, tri, on)
                 rows.append(r)
@@ -100,14 +107,16 @@ def main():
     cost = {("aniso_" if r["aniso"] else "iso_") + r["light"]: q["median_seconds"] / r["median_seconds"]
             for r, q in zip(rows[1::2], rows[0::2])}  # ltc_ratio's cost: with / without
     # The 16-rect 1080p frame is the rect row at 1920x1080 (CPU runs at a small size skip it).
-    frame = iso["rect"] if (w, h) == (1920, 1080) else None
+    frame = iso["rect"] if (w, h) == (1920, 1080) and "rect" in iso else None
     if frame:
+        plain = next(r for r in rows if r["light"] == "rect" and not r["aniso"] and not r["ltc_ratio"])
         print(f"1920x1080, 16 rect lights, camera rays included: {frame['median_seconds'] * 1e3:.3f} ms "
-              f"({rows[1]['median_seconds'] * 1e3:.3f} ms without ltc_ratio)")
+              f"({plain['median_seconds'] * 1e3:.3f} ms without ltc_ratio)")
     print(f"aniso/iso cost: {ratio}")
     print(f"ltc_ratio cost (with / without): {cost}")
-    path = save(f"ltc_throughput_{device.replace(':', '')}", {**provenance(device), "rows": rows, "aniso_over_iso": ratio,
-                                                              "ltc_ratio_cost": cost, "frame_1080p_16_rects": frame})
+    rec = {**provenance(device), "kernel_options": occupancy.kernel_options("ltc"), "rows": rows, "aniso_over_iso": ratio,
+           "ltc_ratio_cost": cost, "frame_1080p_16_rects": frame}
+    path = save(f"ltc_throughput_{device.replace(':', '')}{'_' + args.tag if args.tag else ''}", rec)
     print("wrote", path)
 
 
