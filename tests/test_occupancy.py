@@ -40,6 +40,19 @@ def test_module_options_override(monkeypatch):
         occupancy.module_options("pt")
 
 
+def test_ltc_kernels_take_module_options_and_the_ratio_switch(monkeypatch):
+    """The LTC shading kernels are cached by their options (a dict among them) and by ltc_ratio."""
+    from warp_ltc.camera_kernel import VIS_NONE, shading_kernel
+
+    monkeypatch.delenv(occupancy.ENV, raising=False)
+    monkeypatch.setenv(occupancy.OPTIONS_ENV, "ltc:fast_math=1")
+    a = shading_kernel(False, VIS_NONE)
+    assert a.module.options["fast_math"] is True and shading_kernel(False, VIS_NONE) is a
+    assert shading_kernel(False, VIS_NONE, ratio=False) is not a
+    monkeypatch.delenv(occupancy.OPTIONS_ENV)
+    assert shading_kernel(False, VIS_NONE) is not a
+
+
 def test_one_kernel_per_cap(monkeypatch):
     monkeypatch.delenv(occupancy.ENV, raising=False)
     monkeypatch.setitem(occupancy.CAPS, "pt", 64)

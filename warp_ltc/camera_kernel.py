@@ -231,7 +231,8 @@ def camera_funcs(aniso: bool, visibility: int, ratio: bool = True) -> tuple:
 def _kernel_key(kind: str, aniso: bool, visibility: int, ratio: bool) -> tuple[tuple, dict]:
     """The kernel cache's key, and the launch options (register caps) it includes."""
     opts = occupancy.kernel_options("ltc" if visibility == VIS_NONE else "ltc_shadow")
-    return (kind, bool(aniso), int(visibility), bool(ratio), tuple(sorted(opts.items()))), opts
+    frozen = tuple(sorted((k, tuple(sorted(v.items())) if isinstance(v, dict) else v) for k, v in opts.items()))
+    return (kind, bool(aniso), int(visibility), bool(ratio), frozen), opts  # module_options is a dict
 
 
 def shading_kernel(aniso: bool, visibility: int, ratio: bool = True) -> wp.Kernel:
