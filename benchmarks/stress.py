@@ -118,6 +118,19 @@ def stress_polygons(total: int, batch: int, seed: int, device: str, independent:
             "float64_kernel_vs_independent_formula": error_summary(np.concatenate(e_64))}
 
 
+def fast_math_everywhere() -> None:
+    """CUDA fast_math for the kernels of every section (the CPU ignores it): the modules they
+    launch from, imported here so that the option is set before they compile."""
+    from warp._src.context import user_modules
+
+    from . import ltc_tables, stress_more, visibility_cases  # noqa: F401
+    from warp_ltc import tables  # noqa: F401
+
+    for name, module in list(user_modules.items()):
+        if name.startswith(("benchmarks.", "warp_ltc.", "warp_hair.", "usd_scenes.")):
+            wp.set_module_options({"fast_math": True}, module)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--device", default=None)
@@ -126,8 +139,12 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--sections", nargs="+", choices=SECTIONS, default=None,
                     help="run only these (default: all; --quick leaves out scenes)")
+    ap.add_argument("--fast-math", action="store_true",
+                    help="compile every kernel here with CUDA fast_math, as the hair_pt and ltc kernels ship")
     args = ap.parse_args(argv)
     device = str(wp.get_device(args.device))
+    if args.fast_math:
+        fast_math_everywhere()
     n = 100_000 if args.quick else args.queries
     from .stress_more import stress_hair, stress_ltc_ratio, stress_scenes, stress_tables, stress_visibility
 
@@ -142,8 +159,9 @@ def main(argv=None):
     for k in sections:
         report[k] = runs[k]()
         print(k, report[k], flush=True)
+    report["fast_math"] = bool(args.fast_math)
     if not args.quick:
-        tag = "" if args.sections is None else "_" + "_".join(sections)
+        tag = ("" if args.sections is None else "_" + "_".join(sections)) + ("_fast_math" if args.fast_math else "")
         save(f"stress_{device.replace(':', '')}{tag}", report)
     return report
 
