@@ -127,7 +127,7 @@ def fast_math_everywhere() -> None:
     from warp_ltc import tables  # noqa: F401
 
     for name, module in list(user_modules.items()):
-        if name.startswith(("benchmarks.", "warp_ltc.", "warp_hair.", "usd_scenes.")):
+        if name == "__main__" or name.startswith(("benchmarks.", "warp_ltc.", "warp_hair.", "usd_scenes.")):
             wp.set_module_options({"fast_math": True}, module)
 
 

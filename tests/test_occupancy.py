@@ -12,8 +12,7 @@ def test_caps_and_environment_override(monkeypatch):
     assert occupancy.register_cap("pt") == occupancy.CAPS["pt"]
     monkeypatch.setenv(occupancy.ENV, "ltc=80, pt=0")
     assert occupancy.register_cap("pt") is None and occupancy.register_cap("ltc") == 80
-    assert occupancy.kernel_options("ltc") == {"cuda_max_registers": 80, "module_options": occupancy.OPTIONS["ltc"]}
-    assert occupancy.kernel_options("pt") == {}
+    assert occupancy.kernel_options("ltc") == {"cuda_max_registers": 80} and occupancy.kernel_options("pt") == {}
     monkeypatch.setenv(occupancy.ENV, "pt=many")
     with pytest.raises(ValueError, match="pt=many"):
         occupancy.register_cap("pt")
@@ -30,7 +29,7 @@ def test_module_options_override(monkeypatch):
     assert occupancy.module_options("hair_pt") == {**occupancy.OPTIONS["hair_pt"], "max_unroll": 1, "fast_math": False}
     assert occupancy.kernel_options("pt") == {"cuda_max_registers": occupancy.CAPS["pt"],
                                               "module_options": {"fast_math": False}}
-    assert occupancy.module_options("ltc") == occupancy.OPTIONS["ltc"] == {"fast_math": True}
+    assert occupancy.module_options("ltc") == {}
     a = reference.pt_kernel()
     assert a.module.options["fast_math"] is False
     monkeypatch.setenv(occupancy.OPTIONS_ENV, "pt:fast_math=1")
@@ -46,13 +45,13 @@ def test_ltc_kernels_take_module_options_and_the_ratio_switch(monkeypatch):
     from warp_ltc.camera_kernel import VIS_NONE, shading_kernel
 
     monkeypatch.delenv(occupancy.ENV, raising=False)
-    monkeypatch.setenv(occupancy.OPTIONS_ENV, "ltc:fast_math=0")
+    monkeypatch.setenv(occupancy.OPTIONS_ENV, "ltc:fast_math=1")
     a = shading_kernel(False, VIS_NONE)
-    assert a.module.options["fast_math"] is False and shading_kernel(False, VIS_NONE) is a
+    assert a.module.options["fast_math"] is True and shading_kernel(False, VIS_NONE) is a
     assert shading_kernel(False, VIS_NONE, ratio=False) is not a
     monkeypatch.delenv(occupancy.OPTIONS_ENV)
     b = shading_kernel(False, VIS_NONE)
-    assert b is not a and b.module.options["fast_math"] is True  # occupancy.OPTIONS["ltc"]
+    assert b is not a and not b.module.options.get("fast_math", False)
 
 
 def test_one_kernel_per_cap(monkeypatch):
