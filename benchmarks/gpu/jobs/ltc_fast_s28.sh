@@ -1,4 +1,5 @@
-# ~5 min: `ltc` with CUDA fast_math, the default since session 28 (occupancy.OPTIONS["ltc"]): every
+# ~5 min, run once at 9cc05b8, where `ltc` had CUDA fast_math by default (occupancy.OPTIONS["ltc"],
+# reverted in f757bd4; now WARP_PBR_KERNEL_OPTIONS=ltc:fast_math=1 on the throughput row): every
 # throughput row; the numerical stress sections whose code the `ltc` kernel runs (polygons, tables, ltc_ratio)
 # at 10^6 queries without and with fast_math; default.usda by `ltc` at its default
 # sampling (edge pixels multisampled), 160 x 90, as an EXR for a comparison with the CPU's.
