@@ -18,11 +18,15 @@ from usd_scenes.film import read_exr
 from .common import provenance, save
 
 
+def channel_means(img: np.ndarray) -> np.ndarray:
+    return img[..., :3].astype(np.float64).mean((0, 1))
+
+
 def compare(cpu: np.ndarray, cuda: np.ndarray) -> dict:
     if cpu.shape != cuda.shape:
         raise ValueError(f"image shapes differ: {cpu.shape} against {cuda.shape}")
     a, b = cpu[..., :3].astype(np.float64), cuda[..., :3].astype(np.float64)
-    ma, mb = a.mean((0, 1)), b.mean((0, 1))
+    ma, mb = channel_means(a), channel_means(b)
     close = np.abs(a - b) <= 1e-3 * np.maximum(np.abs(a), 1e-6)
     return {"cpu_mean": ma.tolist(), "cuda_mean": mb.tolist(),
             "relative_difference": ((mb - ma) / np.maximum(np.abs(ma), 1e-30)).tolist(),
@@ -37,12 +41,13 @@ def main() -> None:
     ap.add_argument("--other-seeds", nargs="*", default=[], help="the CPU render with other seeds (noise scale)")
     ap.add_argument("--tag", default="")
     args = ap.parse_args()
+    cpu = read_exr(args.cpu_exr)
     rec = {**provenance("cpu"), "cpu_exr": args.cpu_exr, "cuda_exr": args.cuda_exr,
-           **compare(read_exr(args.cpu_exr), read_exr(args.cuda_exr))}
+           **compare(cpu, read_exr(args.cuda_exr))}
     fmt = lambda v: ", ".join(f"{x:+.2e}" for x in v)  # noqa: E731
     seeds = ""
     if args.other_seeds:
-        means = np.array([read_exr(p)[..., :3].astype(np.float64).mean((0, 1)) for p in [args.cpu_exr, *args.other_seeds]])
+        means = np.array([channel_means(cpu)] + [channel_means(read_exr(p)) for p in args.other_seeds])
         rec["other_seed_exrs"] = args.other_seeds
         rec["seed_mean_relative_std"] = (means.std(0, ddof=1) / np.abs(means.mean(0))).tolist()
         seeds = f" (seed to seed, {len(means)} CPU seeds: {fmt(rec['seed_mean_relative_std'])})"

@@ -140,7 +140,7 @@ def main(argv=None):
     ap.add_argument("--sections", nargs="+", choices=SECTIONS, default=None,
                     help="run only these (default: all; --quick leaves out scenes)")
     ap.add_argument("--fast-math", action="store_true",
-                    help="compile every kernel here with CUDA fast_math, as the hair_pt and ltc kernels ship")
+                    help="compile every kernel here with CUDA fast_math (as hair_pt ships; ltc: RESULTS.md session 28)")
     args = ap.parse_args(argv)
     device = str(wp.get_device(args.device))
     if args.fast_math:
